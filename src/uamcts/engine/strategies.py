@@ -1,0 +1,465 @@
+"""Phase strategies: the parts in which the four planners differ.
+
+A planner is the loop of Alg. 1 plus one strategy per phase:
+
+- ``mcts``: :class:`ModelStep`, :class:`UCTSelection` (eq. 3),
+  :class:`FullExpansion`, :class:`UniformRollout`, :class:`SumBackup`.
+- ``mcts-inflated``: as ``mcts`` with :class:`InflatedModelStep`.
+- ``ua-mcts-1``: as ``mcts`` with :class:`UncertaintyAwareSelection` (eq. 4,
+  Alg. 2) and :class:`SigmoidExpansion` (Alg. 3).
+- ``ua-mcts-0``: :class:`UA0Selection`, :class:`UA0Expansion`,
+  :class:`UA0Rollout`, :class:`UA0Backup` (``shared/specs/ua-mcts-0.md``), with
+  the root expanded before the first iteration.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from uamcts.engine import scores
+from uamcts.engine.problem import ModelOutputError, Problem
+from uamcts.engine.tree import Tree
+
+__all__ = [
+    "Backup",
+    "Expansion",
+    "FullExpansion",
+    "InflatedModelStep",
+    "ModelStep",
+    "SearchContext",
+    "Selection",
+    "SigmoidExpansion",
+    "Simulation",
+    "SumBackup",
+    "UA0Backup",
+    "UA0Expansion",
+    "UA0Rollout",
+    "UA0Selection",
+    "UCTSelection",
+    "UncertaintyAwareSelection",
+    "UniformRollout",
+    "mde_transform",
+]
+
+MDETransform = Callable[[np.ndarray], np.ndarray]
+
+
+def mde_transform(name: str | MDETransform) -> MDETransform:
+    """Resolve an MDE transform: ``"identity"`` (default), ``"sqrt"`` (a variance-valued
+    MDE becomes a standard deviation), or any callable mapping an array to an array."""
+    if callable(name):
+        return name
+    if name == "identity":
+        return lambda m: m
+    if name == "sqrt":
+        return np.sqrt
+    raise ValueError(f"mde_transform must be 'identity', 'sqrt' or a callable, got {name!r}")
+
+
+# ---------------------------------------------------------------- model step
+class ModelStep:
+    """The plain model step: ``x_{k+1} = f_hat(x_k, u_k)`` and its MDE."""
+
+    def next_states(self, predicted: np.ndarray, mde: np.ndarray) -> np.ndarray:
+        """States the search propagates, given the model's prediction and MDE."""
+        return predicted
+
+
+@dataclass(frozen=True)
+class InflatedModelStep(ModelStep):
+    """MCTS-inflated's conservative step: ``f_hat(x, u) + w * MDE(x, u)`` (Sec. VI-A),
+    added to every state component."""
+
+    w: float
+
+    def next_states(self, predicted: np.ndarray, mde: np.ndarray) -> np.ndarray:
+        return predicted + self.w * mde[:, None]
+
+
+class SearchContext:
+    """What the phases share during one search: the problem, checked model calls,
+    the action table and the depth limit."""
+
+    def __init__(
+        self,
+        problem: Problem,
+        model_step: ModelStep,
+        transform: MDETransform,
+        max_depth: int,
+    ) -> None:
+        self.problem = problem
+        self.model_step = model_step
+        self.transform = transform
+        self.max_depth = max_depth
+        self.actions = np.asarray(problem.actions, dtype=np.float64)
+        self.n_actions = int(self.actions.shape[0])
+        self.state_dim = int(problem.state_dim)
+        self.all_actions = np.arange(self.n_actions)
+        self.model_calls = 0
+        self.model_rows = 0
+
+    def step(self, states: np.ndarray, action_idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """One batched, checked model call: next states (after the model-step strategy)
+        and the transformed MDE."""
+        acts = self.actions[action_idx]
+        out = self.problem.step(states, acts)
+        self.model_calls += 1
+        b = states.shape[0]
+        self.model_rows += b
+        if not (isinstance(out, tuple) and len(out) == 2):
+            raise ModelOutputError("problem.step must return a tuple (next_states, mde)")
+        nxt = np.asarray(out[0], dtype=np.float64)
+        mde = np.asarray(out[1], dtype=np.float64)
+        if nxt.shape != (b, self.state_dim):
+            raise ModelOutputError(
+                f"problem.step returned next_states of shape {nxt.shape}; "
+                f"expected ({b}, {self.state_dim}) for a batch of {b}"
+            )
+        if mde.shape != (b,):
+            raise ModelOutputError(
+                f"problem.step returned mde of shape {mde.shape}; expected ({b},)"
+            )
+        if not np.isfinite(nxt).all():
+            raise ModelOutputError("problem.step returned non-finite next_states (NaN or inf)")
+        if not (np.isfinite(mde).all() and (mde >= 0.0).all()):
+            raise ModelOutputError(
+                "problem.step returned an mde outside [0, inf) (negative, NaN or inf)"
+            )
+        mde = self.transform(mde)
+        return self.model_step.next_states(nxt, mde), mde
+
+    def outcome(
+        self, states: np.ndarray, action_idx: np.ndarray, next_states: np.ndarray, k: int
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Checked reward and terminal flags of a batch of transitions at depth ``k``."""
+        acts = self.actions[action_idx]
+        b = states.shape[0]
+        r = np.asarray(self.problem.reward(states, acts, next_states, k), dtype=np.float64)
+        t = np.asarray(self.problem.is_terminal(states, acts, next_states, k), dtype=bool)
+        if r.shape != (b,) or not np.isfinite(r).all():
+            raise ModelOutputError(
+                f"problem.reward must return {b} finite values, got shape {r.shape}"
+            )
+        if t.shape != (b,):
+            raise ModelOutputError(
+                f"problem.is_terminal must return {b} flags, got shape {t.shape}"
+            )
+        return r, t
+
+    def legal_actions(self, state: np.ndarray) -> np.ndarray:
+        """Indices of the legal actions of one state."""
+        mask = self.problem.legal_mask(state[None, :])
+        if mask is None:
+            return self.all_actions
+        mask = np.asarray(mask, dtype=bool)
+        if mask.shape != (1, self.n_actions):
+            raise ModelOutputError(
+                f"problem.legal_mask returned shape {mask.shape}; expected (1, {self.n_actions})"
+            )
+        return np.flatnonzero(mask[0])
+
+    def random_actions(self, states: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """One uniformly random legal action per state; ``-1`` where none is legal."""
+        b = states.shape[0]
+        mask = self.problem.legal_mask(states)
+        if mask is None:
+            return np.asarray(rng.integers(self.n_actions, size=b))
+        mask = np.asarray(mask, dtype=bool)
+        if mask.shape != (b, self.n_actions):
+            raise ModelOutputError(
+                f"problem.legal_mask returned shape {mask.shape}; expected ({b}, {self.n_actions})"
+            )
+        keys = np.where(mask, rng.random(mask.shape), -1.0)
+        choice = keys.argmax(axis=1)
+        return np.asarray(np.where(mask.any(axis=1), choice, -1))
+
+
+def _argmax_tiebreak(score: np.ndarray, key: np.ndarray) -> int:
+    """Index of the largest ``score``; exact ties go to the largest ``key``."""
+    best = score.max()
+    ties = score == best
+    if ties.sum() == 1:
+        return int(ties.argmax())
+    return int(np.where(ties, key, -np.inf).argmax())
+
+
+# ---------------------------------------------------------------- selection
+class Selection:
+    """Chooses the child of an expanded node to descend into."""
+
+    def select_child(self, tree: Tree, node: int) -> int:
+        raise NotImplementedError
+
+
+@dataclass(frozen=True)
+class UCTSelection(Selection):
+    """UCT, eq. (3). Exact ties (such as several unvisited children) go to the child
+    with the largest random key drawn at its creation."""
+
+    c: float
+
+    def select_child(self, tree: Tree, node: int) -> int:
+        s = int(tree.first_child[node])
+        e = s + int(tree.n_children[node])
+        sc = scores.uct_scores(tree.W[s:e], tree.N[s:e], tree.N[node], self.c)
+        return s + _argmax_tiebreak(sc, tree.tiebreak[s:e])
+
+
+@dataclass(frozen=True)
+class UncertaintyAwareSelection(Selection):
+    """UA-MCTS-1 selection, eq. (4) and Alg. 2: ``UCT_i (1 - softmax(MDE/tau)_i)``.
+
+    Unvisited children come first, the least uncertain of them first; remaining
+    exact ties go to the largest random key."""
+
+    c: float
+    tau: float
+
+    def select_child(self, tree: Tree, node: int) -> int:
+        s = int(tree.first_child[node])
+        e = s + int(tree.n_children[node])
+        n = tree.N[s:e]
+        if (n == 0).any():
+            factor = 1.0 - scores.softmax(tree.mde[s:e], self.tau)
+            # An unvisited child with factor 0 scores 0 (see ua_uct_scores); it only
+            # comes first when no other child is unvisited with factor > 0.
+            key = np.where((n == 0) & (factor > 0.0), factor, -np.inf)
+            if np.isfinite(key).any():
+                return s + _argmax_tiebreak(key, tree.tiebreak[s:e])
+        sc = scores.ua_uct_scores(tree.W[s:e], n, tree.N[node], tree.mde[s:e], self.c, self.tau)
+        return s + _argmax_tiebreak(sc, tree.tiebreak[s:e])
+
+
+@dataclass(frozen=True)
+class UA0Selection(Selection):
+    """UA-MCTS-0 selection (``ua-mcts-0.md``): the first unvisited child at once;
+    otherwise min-max normalised ``Vbar_i + r_i`` plus the UCT bonus, times
+    ``1 - softmax(u/tau)_i``."""
+
+    c: float
+    tau: float
+
+    def select_child(self, tree: Tree, node: int) -> int:
+        s = int(tree.first_child[node])
+        e = s + int(tree.n_children[node])
+        n = tree.N[s:e]
+        unvisited = n == 0
+        if unvisited.any():
+            return s + int(unvisited.argmax())
+        vbar = scores.ua0_weighted_value(tree.W[s:e], n, tree.wcv[s:e], tree.terminal[s:e])
+        q = vbar + tree.reward[s:e]
+        sc = scores.ua0_selection_scores(q, n, tree.N[node], tree.mde[s:e], self.c, self.tau)
+        return s + _argmax_tiebreak(sc, tree.tiebreak[s:e])
+
+
+# ---------------------------------------------------------------- expansion
+def _candidates(
+    tree: Tree, node: int, ctx: SearchContext
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
+    """All children of ``node`` from one batched model call: action indices, next
+    states, MDE, rewards and terminal flags; ``None`` when no action is legal."""
+    state = tree.states[node]
+    legal = ctx.legal_actions(state)
+    if legal.size == 0:
+        return None
+    states = np.broadcast_to(state, (legal.size, ctx.state_dim))
+    nxt, mde = ctx.step(states, legal)
+    r, t = ctx.outcome(states, legal, nxt, int(tree.depth[node]))
+    return legal, nxt, mde, r, t
+
+
+class Expansion:
+    """Creates the children of a leaf and names the child to simulate from."""
+
+    def expand(self, tree: Tree, node: int, ctx: SearchContext, rng: np.random.Generator) -> int:
+        """Expand ``node``; return the child to simulate from, or ``-1`` for a dead end."""
+        raise NotImplementedError
+
+    @staticmethod
+    def _add(
+        tree: Tree,
+        node: int,
+        cand: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+        keep: np.ndarray | None,
+        rng: np.random.Generator,
+    ) -> int:
+        a, nxt, mde, r, t = cand
+        if keep is not None:
+            a, nxt, mde, r, t = a[keep], nxt[keep], mde[keep], r[keep], t[keep]
+        return tree.add_children(node, a, nxt, mde, r, t, rng.random(a.size))
+
+
+class FullExpansion(Expansion):
+    """Standard expansion: every legal action becomes a child; simulate from a random one
+    (Alg. 1)."""
+
+    def expand(self, tree: Tree, node: int, ctx: SearchContext, rng: np.random.Generator) -> int:
+        cand = _candidates(tree, node, ctx)
+        if cand is None:
+            return -1
+        start = self._add(tree, node, cand, None, rng)
+        return start + int(rng.integers(tree.n_children[node]))
+
+
+@dataclass(frozen=True)
+class SigmoidExpansion(Expansion):
+    """UA-MCTS-1 expansion, Alg. 3 with the intended sign: child ``i`` is kept with
+    probability :func:`~uamcts.engine.scores.keep_probability` (``h`` the steepness).
+    If every child is dropped, the one with the lowest MDE is kept, so that a node
+    never ends up without children. Simulate from a random kept child."""
+
+    h: float
+
+    def expand(self, tree: Tree, node: int, ctx: SearchContext, rng: np.random.Generator) -> int:
+        cand = _candidates(tree, node, ctx)
+        if cand is None:
+            return -1
+        mde = cand[2]
+        keep = rng.random(mde.size) < scores.keep_probability(mde, self.h)
+        if not keep.any():
+            keep[int(mde.argmin())] = True
+        start = self._add(tree, node, cand, keep, rng)
+        return start + int(rng.integers(tree.n_children[node]))
+
+
+@dataclass(frozen=True)
+class UA0Expansion(Expansion):
+    """UA-MCTS-0 expansion: with probability ``1 - tau`` (and only when the MDEs sum to
+    more than 0 and there are at least two candidates) drop exactly one candidate,
+    drawn with probability ``u_i / sum u``; simulate from the first child."""
+
+    tau: float
+
+    def expand(self, tree: Tree, node: int, ctx: SearchContext, rng: np.random.Generator) -> int:
+        cand = _candidates(tree, node, ctx)
+        if cand is None:
+            return -1
+        u = cand[2]
+        total = float(u.sum())
+        keep = None
+        if u.size >= 2 and total > 0.0 and rng.random() < 1.0 - self.tau:
+            drop = int(rng.choice(u.size, p=u / total))
+            keep = np.ones(u.size, dtype=bool)
+            keep[drop] = False
+        return self._add(tree, node, cand, keep, rng)
+
+
+# ---------------------------------------------------------------- simulation
+def _rollouts(
+    ctx: SearchContext,
+    state: np.ndarray,
+    depth: int,
+    n: int,
+    gamma: float,
+    rng: np.random.Generator,
+) -> tuple[np.ndarray, np.ndarray]:
+    """``n`` independent uniformly random rollouts from ``state`` at tree depth ``depth``,
+    stepped together (one batched model call per step) until each hits a terminal
+    transition, a state with no legal action, or the depth limit. Returns each rollout's
+    return ``G_j = sum_t gamma^t r_t`` and uncertainty ``U_j = sum_t gamma^t u_t``."""
+    states = np.repeat(state[None, :], n, axis=0)
+    G = np.zeros(n)
+    U = np.zeros(n)
+    active = np.arange(n)
+    k = depth
+    disc = 1.0
+    while active.size and k < ctx.max_depth:
+        cur = states[active]
+        a = ctx.random_actions(cur, rng)
+        if (a < 0).any():
+            ok = a >= 0
+            active, cur, a = active[ok], cur[ok], a[ok]
+            if not active.size:
+                break
+        nxt, mde = ctx.step(cur, a)
+        r, t = ctx.outcome(cur, a, nxt, k)
+        G[active] += disc * r
+        U[active] += disc * mde
+        states[active] = nxt
+        active = active[~t]
+        k += 1
+        disc *= gamma
+    return G, U
+
+
+class Simulation:
+    """Estimates the value of a node's state by rollouts."""
+
+    def simulate(
+        self, ctx: SearchContext, state: np.ndarray, depth: int, rng: np.random.Generator
+    ) -> float:
+        raise NotImplementedError
+
+
+class UniformRollout(Simulation):
+    """One rollout with uniformly random legal actions; its return is the value (Alg. 1)."""
+
+    def simulate(
+        self, ctx: SearchContext, state: np.ndarray, depth: int, rng: np.random.Generator
+    ) -> float:
+        G, _ = _rollouts(ctx, state, depth, 1, 1.0, rng)
+        return float(G[0])
+
+
+@dataclass(frozen=True)
+class UA0Rollout(Simulation):
+    """UA-MCTS-0 simulation: ``n_rollouts`` rollouts, value ``sum_j w_j G_j`` with
+    ``w = softmax(-U / tau)``, so rollouts through less uncertain transitions count
+    more."""
+
+    n_rollouts: int
+    tau: float
+    gamma: float
+
+    def simulate(
+        self, ctx: SearchContext, state: np.ndarray, depth: int, rng: np.random.Generator
+    ) -> float:
+        G, U = _rollouts(ctx, state, depth, self.n_rollouts, self.gamma, rng)
+        return float(scores.ua0_rollout_weights(U, self.tau) @ G)
+
+
+# ---------------------------------------------------------------- backup
+class Backup:
+    """Propagates a simulated value from the end of the selected path to the root."""
+
+    def backup(self, tree: Tree, path: list[int], value: float) -> None:
+        raise NotImplementedError
+
+
+class SumBackup(Backup):
+    """Plain backup: each node on the path adds the return from its own incoming
+    transition onward (its edge reward, the rewards below it, and the rollout value)
+    to ``Q`` and counts a visit in ``N``."""
+
+    def backup(self, tree: Tree, path: list[int], value: float) -> None:
+        idx = np.asarray(path, dtype=np.int64)
+        returns = value + np.cumsum(tree.reward[idx][::-1])[::-1]
+        tree.W[idx] += returns
+        tree.N[idx] += 1.0
+
+
+@dataclass(frozen=True)
+class UA0Backup(Backup):
+    """UA-MCTS-0 backup: ``sum += g; N += 1``, then ``g = (gamma g + r_v) w_v`` on the way
+    to the parent, ``w_v = softmax(-u/tau)`` over the siblings of ``v``. The parent's
+    weighted child-visit sum ``sum_c w_c N(c)`` is kept up to date for ``Vbar``."""
+
+    tau: float
+    gamma: float
+
+    def backup(self, tree: Tree, path: list[int], value: float) -> None:
+        g = value
+        for v in reversed(path):
+            tree.W[v] += g
+            tree.N[v] += 1.0
+            p = int(tree.parent[v])
+            if p < 0:
+                break
+            s = int(tree.first_child[p])
+            e = s + int(tree.n_children[p])
+            w = float(scores.ua0_sibling_weights(tree.mde[s:e], self.tau)[v - s])
+            tree.wcv[p] += w
+            g = (self.gamma * g + float(tree.reward[v])) * w

@@ -1,0 +1,286 @@
+"""A compact search tree stored in flat arrays.
+
+Nodes are integer indices; the children of a node are created together by one
+expansion and occupy a contiguous block ``first_child[v] : first_child[v] +
+n_children[v]``, so a selection step reads its siblings as array slices with no
+per-node Python objects. Node 0 is the root.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+__all__ = ["Tree"]
+
+
+class Tree:
+    """Arrays of node statistics, grown by doubling.
+
+    Per node: ``parent``, ``action`` (index into the problem's action table,
+    ``-1`` at the root), ``depth``, ``first_child``, ``n_children``, visit count
+    ``N``, value sum ``W`` (``Q`` in eq. 3), ``mde`` (of the transition that made
+    the node), ``reward`` (of that transition), ``terminal``, ``wcv`` (the
+    UA-MCTS-0 weighted child-visit sum), ``tiebreak`` (a random key drawn at
+    creation, used to break exact ties) and ``states``.
+    """
+
+    def __init__(self, root_state: np.ndarray, capacity: int = 1024) -> None:
+        root_state = np.asarray(root_state, dtype=np.float64)
+        self.state_dim = int(root_state.shape[0])
+        self.size = 0
+        self._alloc(max(int(capacity), 1))
+        self._append(
+            parent=np.array([-1]),
+            action=np.array([-1]),
+            depth=0,
+            states=root_state[None, :],
+            mde=np.zeros(1),
+            reward=np.zeros(1),
+            terminal=np.zeros(1, dtype=bool),
+            tiebreak=np.zeros(1),
+        )
+
+    def _alloc(self, capacity: int) -> None:
+        self.capacity = capacity
+        self.parent = np.full(capacity, -1, dtype=np.int64)
+        self.action = np.full(capacity, -1, dtype=np.int64)
+        self.depth = np.zeros(capacity, dtype=np.int64)
+        self.first_child = np.full(capacity, -1, dtype=np.int64)
+        self.n_children = np.zeros(capacity, dtype=np.int64)
+        self.N = np.zeros(capacity, dtype=np.float64)
+        self.W = np.zeros(capacity, dtype=np.float64)
+        self.mde = np.zeros(capacity, dtype=np.float64)
+        self.reward = np.zeros(capacity, dtype=np.float64)
+        self.terminal = np.zeros(capacity, dtype=bool)
+        self.wcv = np.zeros(capacity, dtype=np.float64)
+        self.tiebreak = np.zeros(capacity, dtype=np.float64)
+        self.states = np.zeros((capacity, self.state_dim), dtype=np.float64)
+
+    _FIELDS = (
+        "parent",
+        "action",
+        "depth",
+        "first_child",
+        "n_children",
+        "N",
+        "W",
+        "mde",
+        "reward",
+        "terminal",
+        "wcv",
+        "tiebreak",
+        "states",
+    )
+
+    def _grow(self, needed: int) -> None:
+        new_cap = self.capacity
+        while new_cap < needed:
+            new_cap *= 2
+        for name in self._FIELDS:
+            old = getattr(self, name)
+            shape = (new_cap, *old.shape[1:])
+            fill = -1 if name in ("parent", "action", "first_child") else 0
+            new = np.full(shape, fill, dtype=old.dtype)
+            new[: self.size] = old[: self.size]
+            setattr(self, name, new)
+        self.capacity = new_cap
+
+    def _append(
+        self,
+        *,
+        parent: np.ndarray,
+        action: np.ndarray,
+        depth: int,
+        states: np.ndarray,
+        mde: np.ndarray,
+        reward: np.ndarray,
+        terminal: np.ndarray,
+        tiebreak: np.ndarray,
+    ) -> int:
+        m = states.shape[0]
+        start = self.size
+        end = start + m
+        if end > self.capacity:
+            self._grow(end)
+        self.parent[start:end] = parent
+        self.action[start:end] = action
+        self.depth[start:end] = depth
+        self.states[start:end] = states
+        self.mde[start:end] = mde
+        self.reward[start:end] = reward
+        self.terminal[start:end] = terminal
+        self.tiebreak[start:end] = tiebreak
+        self.size = end
+        return start
+
+    def add_children(
+        self,
+        node: int,
+        actions: np.ndarray,
+        next_states: np.ndarray,
+        mde: np.ndarray,
+        reward: np.ndarray,
+        terminal: np.ndarray,
+        tiebreak: np.ndarray,
+    ) -> int:
+        """Append the children of ``node`` as one contiguous block; return the first index."""
+        start = self._append(
+            parent=np.full(actions.shape[0], node),
+            action=actions,
+            depth=int(self.depth[node]) + 1,
+            states=next_states,
+            mde=mde,
+            reward=reward,
+            terminal=terminal,
+            tiebreak=tiebreak,
+        )
+        self.first_child[node] = start
+        self.n_children[node] = actions.shape[0]
+        return start
+
+    def children(self, node: int) -> np.ndarray:
+        """Indices of the children of ``node``."""
+        s = int(self.first_child[node])
+        if s < 0:
+            return np.zeros(0, dtype=np.int64)
+        return np.arange(s, s + int(self.n_children[node]))
+
+    def mean_value(self, node: int) -> float:
+        """``Q(v)/N(v)``, or 0 for an unvisited node."""
+        n = self.N[node]
+        return float(self.W[node] / n) if n > 0 else 0.0
+
+    @property
+    def max_depth(self) -> int:
+        """Depth of the deepest node."""
+        return int(self.depth[: self.size].max())
+
+    # ------------------------------------------------------------------ export
+    def to_dict(
+        self,
+        max_depth: int | None = None,
+        describe_action: Callable[[int], Any] | None = None,
+        node: int = 0,
+    ) -> dict[str, Any]:
+        """A JSON-serializable nested structure of the tree down to ``max_depth``.
+
+        Each node holds its action index (and ``action_label`` when
+        ``describe_action`` is given), state, ``N``, ``Q`` (value sum), mean value,
+        MDE, reward, terminal flag, depth and ``children``.
+        """
+        out: dict[str, Any] = {
+            "id": int(node),
+            "depth": int(self.depth[node]),
+            "action": int(self.action[node]),
+            "state": [float(v) for v in self.states[node]],
+            "N": int(self.N[node]),
+            "Q": float(self.W[node]),
+            "mean_value": self.mean_value(node),
+            "mde": float(self.mde[node]),
+            "reward": float(self.reward[node]),
+            "terminal": bool(self.terminal[node]),
+        }
+        if describe_action is not None and self.action[node] >= 0:
+            out["action_label"] = describe_action(int(self.action[node]))
+        if max_depth is None or self.depth[node] < max_depth:
+            out["children"] = [
+                self.to_dict(max_depth, describe_action, int(c)) for c in self.children(node)
+            ]
+        else:
+            out["children"] = []
+        return out
+
+    def to_json(self, max_depth: int | None = None, **kwargs: Any) -> str:
+        """:meth:`to_dict` as JSON text."""
+        return json.dumps(self.to_dict(max_depth), **kwargs)
+
+    def _walk(self, max_depth: int | None, min_visits: int) -> list[int]:
+        order: list[int] = []
+        stack = [0]
+        while stack:
+            v = stack.pop()
+            order.append(v)
+            if max_depth is not None and self.depth[v] >= max_depth:
+                continue
+            kids = [int(c) for c in self.children(v) if self.N[c] >= min_visits]
+            stack.extend(reversed(kids))
+        return order
+
+    def to_dot(
+        self,
+        max_depth: int | None = 2,
+        describe_action: Callable[[int], str] | None = None,
+        min_visits: int = 0,
+    ) -> str:
+        """Graphviz ``dot`` text of the tree down to ``max_depth``."""
+        lines = ["digraph mcts {", "  node [shape=box, fontname=monospace];"]
+        for v in self._walk(max_depth, min_visits):
+            label = f"#{v} N={int(self.N[v])}\\nV={self.mean_value(v):.3g}"
+            if v > 0:
+                act = (
+                    describe_action(int(self.action[v]))
+                    if describe_action is not None
+                    else f"a{int(self.action[v])}"
+                )
+                label = f"{act}\\n" + label + f" MDE={self.mde[v]:.3g}"
+                if self.terminal[v]:
+                    label += f"\\nterminal r={self.reward[v]:.3g}"
+            lines.append(f'  n{v} [label="{label}"];')
+            if v > 0:
+                lines.append(f"  n{int(self.parent[v])} -> n{v};")
+        lines.append("}")
+        return "\n".join(lines)
+
+    def render(
+        self,
+        max_depth: int | None = 2,
+        describe_action: Callable[[int], str] | None = None,
+        describe_state: Callable[[np.ndarray], str] | None = None,
+        min_visits: int = 1,
+    ) -> str:
+        """Readable text of the tree down to ``max_depth``, children sorted by visits.
+
+        Children with fewer than ``min_visits`` visits are left out.
+        """
+
+        def label(v: int) -> str:
+            st = (
+                describe_state(self.states[v])
+                if describe_state is not None
+                else "x=[" + ", ".join(f"{x:.4g}" for x in self.states[v]) + "]"
+            )
+            text = f"N={int(self.N[v])} V={self.mean_value(v):.3f} {st}"
+            if v == 0:
+                return "root " + text
+            act = (
+                describe_action(int(self.action[v]))
+                if describe_action is not None
+                else f"a{int(self.action[v])}"
+            )
+            text = f"{act}  {text} MDE={self.mde[v]:.3g}"
+            if self.terminal[v]:
+                text += f" terminal r={self.reward[v]:.3g}"
+            return text
+
+        lines: list[str] = []
+
+        def rec(v: int, prefix: str, last: bool, top: bool) -> None:
+            if top:
+                lines.append(label(v))
+                child_prefix = ""
+            else:
+                lines.append(prefix + ("└── " if last else "├── ") + label(v))
+                child_prefix = prefix + ("    " if last else "│   ")
+            if max_depth is not None and self.depth[v] >= max_depth:
+                return
+            kids = [int(c) for c in self.children(v) if self.N[c] >= min_visits]
+            kids.sort(key=lambda c: (-self.N[c], c))
+            for i, c in enumerate(kids):
+                rec(c, child_prefix, i == len(kids) - 1, False)
+
+        rec(0, "", True, True)
+        return "\n".join(lines)
