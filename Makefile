@@ -1,35 +1,10 @@
-# The two commands a newcomer needs: `make reproduce` and `make test`.
-# Each creates its own virtual environment in .venv on first use.
-PYTHON ?= python3
-VENV   ?= .venv
-BIN    := $(VENV)/bin
-STAMP  := $(VENV)/.installed
-
-.PHONY: reproduce test lint typecheck unit demo clean
-
-$(STAMP): pyproject.toml
-	$(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e ".[dev]"
-	touch $(STAMP)
-
-reproduce: $(STAMP)
-	$(BIN)/uamcts reproduce
-
-demo: $(STAMP)
-	$(BIN)/uamcts demo
-
-lint: $(STAMP)
-	$(BIN)/ruff check src tests
-	$(BIN)/ruff format --check src tests
-
-typecheck: $(STAMP)
-	$(BIN)/mypy
-
-unit: $(STAMP)
-	$(BIN)/pytest -q
-
-test: lint typecheck unit
-
+# Convenience wrappers; the scripts need nothing but Python and bash.
+.PHONY: reproduce test demo clean
+reproduce:
+	bash scripts/reproduce
+test:
+	bash scripts/test
+demo:
+	bash scripts/setup-env && .venv/bin/uamcts demo
 clean:
-	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache .hypothesis
+	rm -rf .venv .pytest_cache .mypy_cache .ruff_cache .hypothesis
