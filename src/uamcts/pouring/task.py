@@ -1,0 +1,157 @@
+"""The pouring task of Sec. V-A as a problem for the search engine.
+
+State: the level ``x`` of the receiving container, in % of its maximum fill.
+Action: ``u = (alpha, d)``, the tool's tilt in rad and the hold time in s, from
+a grid with steps of 0.25 rad and 0.1 s. Model: ``x_{k+1} = f_hat(x_k, u_k)``,
+the mean of a model with uncertainty (a GP) on features ``(x, alpha, d)``; the
+MDE is a named transform of its prediction (the GP variance by default).
+
+Reward (eq. 7-9): a transition at depth ``k`` is terminal when the predicted
+level reaches ``x_ref - c`` or ``k > N_max``; a terminal transition earns
+``rho = 1 + 1/(k+1)`` if the predicted level is at most ``x_ref + c``, else 0;
+other transitions earn 0.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from uamcts._validation import check_array, check_int, check_real
+from uamcts.engine.problem import Problem
+from uamcts.models.base import UncertainRegressor
+
+__all__ = ["MDE_KINDS", "REWARDS", "PouringTask", "PouringTaskConfig", "action_grid"]
+
+REWARDS = ("paper", "goal-only")
+MDE_KINDS = ("variance", "std", "normalized")
+
+
+def action_grid(alphas: Sequence[float], durations: Sequence[float]) -> np.ndarray:
+    """All pairs ``(alpha, d)`` of two 1-d grids, alpha-major, shape ``(A, 2)``."""
+    a = check_array("alphas", alphas, ndim=1)
+    d = check_array("durations", durations, ndim=1)
+    if a.size == 0 or d.size == 0:
+        raise ValueError("alphas and durations must each hold at least one value")
+    aa, dd = np.meshgrid(a, d, indexing="ij")
+    return np.column_stack([aa.ravel(), dd.ravel()])
+
+
+@dataclass(frozen=True)
+class PouringTaskConfig:
+    """Settings of the pouring task (Sec. V-A); see ``docs/defaults.md``.
+
+    Attributes:
+        x_ref: target level in %, in ``(0, 100)``.
+        c: tolerance in % level, ``> 0`` (paper: 2.5); ``X_goal = [x_ref - c, x_ref + c]``.
+        n_max: ``N_max``, the depth after which every transition is terminal
+            (an integer ``>= 0``).
+        alphas: tilt grid in rad (steps of 0.25 rad in the paper).
+        durations: hold-time grid in s (steps of 0.1 s in the paper).
+        reward: ``"paper"`` (eq. 8: positive at any terminal transition at or below
+            ``x_ref + c``, including the ``k > N_max`` cut-off) or ``"goal-only"``
+            (positive only when the predicted level lies inside ``X_goal``).
+        mde: ``"variance"`` (the paper's, (% level)^2), ``"std"`` (% level) or
+            ``"normalized"`` (variance / prior variance, in [0, 1]).
+        monotone: clip the predicted level at the current one (liquid cannot flow
+            back); off by default, keeping the model's raw output.
+    """
+
+    x_ref: float
+    c: float = 2.5
+    n_max: int = 8
+    alphas: tuple[float, ...] = field(default=())
+    durations: tuple[float, ...] = field(default=())
+    reward: str = "paper"
+    mde: str = "variance"
+    monotone: bool = False
+
+    def __post_init__(self) -> None:
+        check_real("x_ref", self.x_ref, low=0.0, high=100.0, low_open=True, high_open=True)
+        check_real("c", self.c, low=0.0, high=50.0, low_open=True)
+        check_int("n_max", self.n_max, low=0)
+        if not self.alphas or not self.durations:
+            raise ValueError("alphas and durations must each hold at least one value")
+        for name, grid in (("alphas", self.alphas), ("durations", self.durations)):
+            arr = check_array(name, grid, ndim=1)
+            if np.unique(arr).size != arr.size:
+                raise ValueError(f"{name} must hold distinct values, got {list(grid)}")
+        if self.reward not in REWARDS:
+            raise ValueError(f"reward must be one of {', '.join(REWARDS)}; got {self.reward!r}")
+        if self.mde not in MDE_KINDS:
+            raise ValueError(f"mde must be one of {', '.join(MDE_KINDS)}; got {self.mde!r}")
+        if not isinstance(self.monotone, bool):
+            raise TypeError(f"monotone must be True or False, got {self.monotone!r}")
+
+
+class PouringTask(Problem):
+    """The pouring MDP on a fitted model of ``x_{k+1}`` from ``(x_k, alpha_k, d_k)``."""
+
+    state_dim = 1
+    state_names = ("level",)
+    action_names = ("alpha", "d")
+
+    def __init__(self, model: UncertainRegressor, config: PouringTaskConfig) -> None:
+        if not isinstance(model, UncertainRegressor):
+            raise TypeError("model must provide n_features and predict_mean_var(Z) -> (mean, var)")
+        if model.n_features != 3:
+            raise ValueError(
+                f"model must take 3 features (level, alpha, d), it takes {model.n_features}"
+            )
+        self.model = model
+        self.config = config
+        self.actions = action_grid(config.alphas, config.durations)
+        self.lower = config.x_ref - config.c
+        self.upper = config.x_ref + config.c
+        self._has_mde = hasattr(model, "predict_mean_mde")
+
+    def predict(self, states: np.ndarray, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Raw model mean (% level) and MDE for a batch of transitions."""
+        Z = np.empty((states.shape[0], 3))
+        Z[:, 0] = states[:, 0]
+        Z[:, 1:] = actions
+        if self._has_mde:
+            mean, mde = self.model.predict_mean_mde(  # type: ignore[attr-defined]
+                Z, self.config.mde, check_input=False
+            )
+        else:
+            if self.config.mde != "variance":
+                raise ValueError(
+                    f"mde={self.config.mde!r} needs a model with predict_mean_mde; "
+                    "this model only offers the variance"
+                )
+            mean, mde = self.model.predict_mean_var(Z)
+        return np.asarray(mean, dtype=np.float64), np.asarray(mde, dtype=np.float64)
+
+    def step(self, states: np.ndarray, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        mean, mde = self.predict(states, actions)
+        if self.config.monotone:
+            mean = np.maximum(mean, states[:, 0])
+        return mean[:, None], mde
+
+    def is_terminal(
+        self, states: np.ndarray, actions: np.ndarray, next_states: np.ndarray, k: int
+    ) -> np.ndarray:
+        """eq. (9): ``f_hat(x_k, u_k) >= x_ref - c`` or ``k > N_max``."""
+        if k > self.config.n_max:
+            return np.ones(next_states.shape[0], dtype=bool)
+        return next_states[:, 0] >= self.lower
+
+    def reward(
+        self, states: np.ndarray, actions: np.ndarray, next_states: np.ndarray, k: int
+    ) -> np.ndarray:
+        """eq. (7)-(8): ``1 + 1/(k+1)`` at a terminal transition at or below ``x_ref + c``
+        (``"goal-only"``: inside ``[x_ref - c, x_ref + c]``), else 0."""
+        x = next_states[:, 0]
+        ok = self.is_terminal(states, actions, next_states, k) & (x <= self.upper)
+        if self.config.reward == "goal-only":
+            ok &= x >= self.lower
+        return np.where(ok, 1.0 + 1.0 / (k + 1.0), 0.0)
+
+    def with_target(self, x_ref: float) -> PouringTask:
+        """The same task and model with another target level."""
+        from dataclasses import replace
+
+        return PouringTask(self.model, replace(self.config, x_ref=x_ref))

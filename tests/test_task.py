@@ -1,0 +1,117 @@
+"""The pouring task's reward, terminal check, grid and validation (Sec. V-A)."""
+
+import numpy as np
+import pytest
+
+import uamcts
+from uamcts.pouring.task import PouringTask, PouringTaskConfig, action_grid
+
+ALPHAS = (1.0, 1.25, 1.5)
+DURATIONS = (0.1, 0.2)
+
+
+class LinearModel:
+    """x_next = x + 10 alpha d, variance = alpha (a stand-in for a GP)."""
+
+    n_features = 3
+
+    def predict_mean_var(self, Z):
+        Z = np.asarray(Z)
+        return Z[:, 0] + 10.0 * Z[:, 1] * Z[:, 2], Z[:, 1].copy()
+
+
+def _task(**kw):
+    cfg = dict(x_ref=50.0, alphas=ALPHAS, durations=DURATIONS)
+    cfg.update(kw)
+    return PouringTask(LinearModel(), PouringTaskConfig(**cfg))
+
+
+def test_action_grid_alpha_major():
+    g = action_grid([1.0, 2.0], [0.1, 0.2, 0.3])
+    assert g.shape == (6, 2)
+    np.testing.assert_array_equal(g[:3, 0], [1.0, 1.0, 1.0])
+    np.testing.assert_array_equal(g[:3, 1], [0.1, 0.2, 0.3])
+
+
+def test_reward_and_terminal_hand_computed():
+    task = _task(n_max=8)
+    s = np.zeros((4, 1))
+    a = task.actions[:4]
+    nxt = np.array([[48.0], [53.0], [40.0], [52.5]])
+    np.testing.assert_array_equal(task.is_terminal(s, a, nxt, 0), [True, True, False, True])
+    np.testing.assert_allclose(task.reward(s, a, nxt, 0), [2.0, 0.0, 0.0, 2.0])
+    np.testing.assert_allclose(task.reward(s, a, nxt, 2), [4 / 3, 0.0, 0.0, 4 / 3])
+    # k > N_max: every transition is terminal; the paper's reward pays below the goal too.
+    np.testing.assert_array_equal(task.is_terminal(s, a, nxt, 9), [True] * 4)
+    np.testing.assert_allclose(task.reward(s, a, nxt, 9), [1.1, 0.0, 1.1, 1.1])
+    np.testing.assert_array_equal(task.is_terminal(s, a, nxt, 8), [True, True, False, True])
+    goal_only = _task(n_max=8, reward="goal-only")
+    np.testing.assert_allclose(goal_only.reward(s, a, nxt, 9), [1.1, 0.0, 0.0, 1.1])
+
+
+def test_step_uses_model_and_monotone_option():
+    task = _task()
+    s = np.array([[30.0], [30.0]])
+    a = np.array([[1.0, 0.1], [1.5, 0.2]])
+    nxt, mde = task.step(s, a)
+    np.testing.assert_allclose(nxt[:, 0], [31.0, 33.0])
+    np.testing.assert_allclose(mde, [1.0, 1.5])
+
+    class Backflow(LinearModel):
+        def predict_mean_var(self, Z):
+            m, v = super().predict_mean_var(Z)
+            return m - 5.0, v
+
+    raw = PouringTask(Backflow(), PouringTaskConfig(x_ref=50.0, alphas=ALPHAS, durations=DURATIONS))
+    clip = PouringTask(
+        Backflow(),
+        PouringTaskConfig(x_ref=50.0, alphas=ALPHAS, durations=DURATIONS, monotone=True),
+    )
+    assert raw.step(s, a)[0][0, 0] == pytest.approx(26.0)
+    assert clip.step(s, a)[0][0, 0] == pytest.approx(30.0)
+
+
+def test_mde_kind_needs_capable_model():
+    task = _task(mde="std")
+    with pytest.raises(ValueError, match="needs a model with predict_mean_mde"):
+        task.step(np.zeros((1, 1)), task.actions[:1])
+
+
+@pytest.mark.parametrize(
+    ("kw", "match"),
+    [
+        ({"x_ref": 0.0}, r"x_ref must be in \(0, 100\)"),
+        ({"x_ref": 100.0}, r"x_ref must be in \(0, 100\)"),
+        ({"c": 0.0}, r"c must be in \(0, 50\]"),
+        ({"n_max": -1}, r"n_max must be an integer >= 0"),
+        ({"reward": "dense"}, r"reward must be one of paper, goal-only"),
+        ({"mde": "var"}, r"mde must be one of variance, std, normalized"),
+        ({"alphas": ()}, r"alphas and durations must each hold"),
+        ({"alphas": (1.0, 1.0)}, r"alphas must hold distinct values"),
+        ({"durations": (0.1, float("nan"))}, r"durations must contain only finite"),
+    ],
+)
+def test_config_validation(kw, match):
+    with pytest.raises(ValueError, match=match):
+        _task(**kw)
+
+
+def test_model_validation():
+    with pytest.raises(TypeError, match="model must provide"):
+        PouringTask(object(), PouringTaskConfig(x_ref=50, alphas=ALPHAS, durations=DURATIONS))
+
+    class TwoFeatures(LinearModel):
+        n_features = 2
+
+    with pytest.raises(ValueError, match="model must take 3 features"):
+        PouringTask(TwoFeatures(), PouringTaskConfig(x_ref=50, alphas=ALPHAS, durations=DURATIONS))
+
+
+@pytest.mark.parametrize("name", uamcts.PLANNERS)
+def test_planners_run_on_the_task(name):
+    task = _task(x_ref=40.0)
+    planner = uamcts.make_planner(name, task, iterations=200, seconds=None, rng=1)
+    action, info = planner.plan([30.0])
+    assert any(np.array_equal(action, row) for row in task.actions)
+    assert info.iterations == 200
+    assert "alpha=" in task.describe_action(info.action_index)
