@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -43,6 +44,97 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_table1(args: argparse.Namespace) -> int:
+    import logging
+
+    from uamcts.experiments.table1 import (
+        fit_models,
+        format_table1,
+        load_datasets,
+        save_datasets,
+        table1,
+        table1_over_seeds,
+    )
+    from uamcts.pouring.data import make_paper_datasets
+
+    logging.getLogger("uamcts").setLevel(logging.ERROR)  # warnings are listed below
+    if args.data:
+        train, test = load_datasets(args.data)
+        source = f"pours from {args.data}"
+    else:
+        data = make_paper_datasets(args.seed)
+        train, test = data.train, data.test
+        source = f"pours from the simulated plant, data seed {args.seed}"
+        if args.out:
+            for path in save_datasets(data, args.out):
+                print(f"wrote {path}")
+    models = fit_models(train)
+    rows = table1(models, test)
+    spread = None
+    if args.seeds > 1 and not args.data:
+        spread = table1_over_seeds(range(args.seed, args.seed + args.seeds))
+    print(f"Table I: GP test MSE on {rows[0].n_test} test pours, (% level)^2 ({source})\n")
+    print(format_table1(rows, spread))
+    warned = [(r.dataset_size, w) for r in rows for w in r.fit_warnings]
+    if warned:
+        print("\nGP fit warnings:")
+        for n, w in warned:
+            print(f"  {n}-point GP: {w}")
+    if args.out:
+        from pathlib import Path
+
+        for size, model in models.items():
+            path = model.save(Path(args.out) / f"gp_{size}.json")
+            print(f"wrote {path}")
+    return 0
+
+
+def _cmd_reproduce(args: argparse.Namespace) -> int:
+    import logging
+
+    from uamcts.experiments.reproduce import (
+        ReproduceSettings,
+        format_table2,
+        run_reproduction,
+    )
+    from uamcts.experiments.table1 import format_table1
+
+    logging.getLogger("uamcts").setLevel(logging.ERROR)  # fit warnings go to the report
+    seconds = args.seconds
+    if args.iterations is not None and seconds == _DEFAULT_SECONDS and not args.seconds_given:
+        seconds = None
+    settings = ReproduceSettings(
+        trials=args.trials,
+        seconds=seconds,
+        iterations=args.iterations,
+        seed=args.seed,
+        data_seed=args.data_seed,
+        planners=tuple(args.planners),
+        sizes=tuple(args.sizes),
+        h=args.h,
+        tau=args.tau,
+        w=args.w,
+        mde=args.mde,
+        reward=args.reward,
+        measure=args.measure,
+    )
+    outcome = run_reproduction(settings, args.out, jobs=args.jobs, progress=not args.quiet)
+    print(f"\nTable I: GP test MSE, (% level)^2\n{format_table1(outcome.table1)}")
+    print(f"\nTable II\n{format_table2(outcome.table2)}")
+    print(f"\nran {outcome.ran} episodes ({outcome.skipped} resumed) with {outcome.jobs} job(s)")
+    print(f"results in {outcome.out}: results.jsonl, summary.json, summary.csv, report.md")
+    return 130 if outcome.interrupted else 0
+
+
+_DEFAULT_SECONDS = 0.5
+
+
+class _SecondsAction(argparse.Action):
+    def __call__(self, parser: Any, namespace: Any, values: Any, option_string: Any = None) -> None:
+        setattr(namespace, self.dest, values)
+        namespace.seconds_given = True
+
+
 def _build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="uamcts", description="Uncertainty-aware MCTS for planning with inaccurate models."
@@ -57,6 +149,50 @@ def _build_parser() -> argparse.ArgumentParser:
     )
     demo.add_argument("--depth", type=int, default=2, help="depth of the printed tree (0: none)")
     demo.set_defaults(func=_cmd_demo)
+
+    t1 = sub.add_parser("table1", help="fit the four GPs and print Table I beside the paper's")
+    t1.add_argument("--seed", type=int, default=0, help="data seed of the simulated pours")
+    t1.add_argument(
+        "--seeds", type=int, default=1, help="also show the spread over this many data seeds"
+    )
+    t1.add_argument(
+        "--data", help="folder with train_40/20/10/5.csv and test.csv instead of the plant"
+    )
+    t1.add_argument("--out", help="write the data sets and fitted models (JSON) to this folder")
+    t1.set_defaults(func=_cmd_table1)
+
+    rep = sub.add_parser(
+        "reproduce", help="the paper's experiment: planners x models x trials (Tables I, II)"
+    )
+    rep.add_argument("--trials", type=int, default=30, help="trials per planner and model")
+    rep.add_argument(
+        "--seconds",
+        type=float,
+        default=_DEFAULT_SECONDS,
+        action=_SecondsAction,
+        help="planning time per decision (default 0.5 s, the paper's)",
+    )
+    rep.add_argument(
+        "--iterations",
+        type=int,
+        default=None,
+        help="iterations per decision (alone: a machine-independent budget; with --seconds: "
+        "whichever ends first)",
+    )
+    rep.add_argument("--seed", type=int, default=0, help="seed of targets, plant and planners")
+    rep.add_argument("--data-seed", type=int, default=0, help="seed of the GP training data")
+    rep.add_argument("--jobs", type=int, default=1, help="worker processes (-1: all cores)")
+    rep.add_argument("--out", default="runs/reproduce", help="output folder (resumable)")
+    rep.add_argument("--planners", nargs="+", choices=PLANNERS, default=list(PLANNERS))
+    rep.add_argument("--sizes", nargs="+", type=int, default=[40, 20, 10, 5])
+    rep.add_argument("--h", type=float, default=10.0, help="sigmoid steepness (Alg. 3)")
+    rep.add_argument("--tau", type=float, default=0.1, help="softmax temperature (eq. 4)")
+    rep.add_argument("--w", type=float, default=2.0, help="MCTS-inflated factor")
+    rep.add_argument("--mde", choices=["variance", "std", "normalized"], default="variance")
+    rep.add_argument("--reward", choices=["paper", "goal-only"], default="paper")
+    rep.add_argument("--measure", choices=["direct", "camera"], default="direct")
+    rep.add_argument("--quiet", action="store_true", help="no progress line")
+    rep.set_defaults(func=_cmd_reproduce, seconds_given=False)
     return parser
 
 

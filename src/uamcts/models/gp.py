@@ -858,6 +858,12 @@ class GPModel(RegressorMixin, BaseEstimator):
         return target
 
     @classmethod
+    def from_dict(cls, doc: Any, source: str = "<dict>") -> GPModel:
+        """Rebuild a model from a :meth:`to_dict` document, with the checks of :meth:`load`
+        (``source`` names the document in error messages)."""
+        return cls._from_document(doc, source)
+
+    @classmethod
     def load(cls, path: str | os.PathLike[str]) -> GPModel:
         """Read a model written by :meth:`save`; the predictor is rebuilt without optimising.
 

@@ -1,0 +1,1 @@
+"""Experiments and reports: Table I, closed-loop episodes, the reproduction."""

@@ -1,0 +1,134 @@
+"""One closed-loop pouring episode: plan, pour, measure, repeat (Sec. V-B, VI-A).
+
+From a full bottle and an empty container with target ``x_ref``: plan from the
+measured level, execute the action, measure, and repeat until the measured level
+is at least ``x_ref - c`` or ``max_actions`` actions were taken. Success: the
+final level lies within ``x_ref +- c``. Every step is recorded.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+
+from uamcts._validation import check_int, check_real
+from uamcts.engine.planner import Planner
+from uamcts.pouring.task import PouringTask
+
+__all__ = ["EpisodeResult", "PourExecutor", "StepRecord", "run_episode"]
+
+
+class _PourOutcome(Protocol):
+    @property
+    def measured_level_pct(self) -> float: ...
+    @property
+    def true_level_pct(self) -> float: ...
+
+
+class PourExecutor(Protocol):
+    """What the episode runner drives: the simulated plant, or a robot."""
+
+    def reset(self, seed: Any = None) -> float:
+        """Bring a full bottle and an empty container; return the measured level."""
+        ...
+
+    def pour(self, alpha: float, d: float) -> _PourOutcome:
+        """Execute one pour and report the levels."""
+        ...
+
+
+@dataclass(frozen=True)
+class StepRecord:
+    """One executed action of an episode."""
+
+    step: int
+    level_before: float
+    alpha: float
+    d: float
+    predicted_level: float
+    mde: float
+    true_level: float
+    measured_level: float
+    iterations: int
+    elapsed_s: float
+
+
+@dataclass(frozen=True)
+class EpisodeResult:
+    """The record of one episode. ``success`` judges the true final level (the
+    experimenter's ground truth); ``success_measured`` the last measurement."""
+
+    x_ref: float
+    c: float
+    success: bool
+    success_measured: bool
+    n_actions: int
+    final_true_level: float
+    final_measured_level: float
+    hit_action_limit: bool
+    steps: tuple[StepRecord, ...] = field(default=())
+
+    def to_dict(self) -> dict[str, Any]:
+        d = asdict(self)
+        d["steps"] = [asdict(s) for s in self.steps]
+        return d
+
+
+def run_episode(
+    planner: Planner,
+    task: PouringTask,
+    plant: PourExecutor,
+    *,
+    max_actions: int = 10,
+    plant_seed: Any = None,
+    measure: Callable[[float], float] | None = None,
+) -> EpisodeResult:
+    """Run one episode with ``planner`` on ``task`` (which fixes ``x_ref`` and ``c``).
+
+    ``measure``, when given, replaces the plant's level measurement: it receives the
+    true level and returns the measured one (for example a camera in the loop).
+    """
+    check_int("max_actions", max_actions, low=1)
+    x_ref, c = task.config.x_ref, task.config.c
+    check_real("x_ref", x_ref, low=0.0, high=100.0)
+    level = float(plant.reset(seed=plant_seed))
+    true_level = 0.0
+    if measure is not None:
+        level = float(measure(true_level))
+    steps: list[StepRecord] = []
+    while level < x_ref - c and len(steps) < max_actions:
+        action, info = planner.plan(np.array([level]))
+        alpha, d = float(action[0]), float(action[1])
+        pred, mde = task.predict(np.array([[level]]), action[None, :])
+        out = plant.pour(alpha, d)
+        true_level = float(out.true_level_pct)
+        new_level = float(out.measured_level_pct) if measure is None else measure(true_level)
+        steps.append(
+            StepRecord(
+                step=len(steps),
+                level_before=level,
+                alpha=alpha,
+                d=d,
+                predicted_level=float(pred[0]),
+                mde=float(mde[0]),
+                true_level=true_level,
+                measured_level=float(new_level),
+                iterations=info.iterations,
+                elapsed_s=info.elapsed_s,
+            )
+        )
+        level = float(new_level)
+    return EpisodeResult(
+        x_ref=x_ref,
+        c=c,
+        success=abs(true_level - x_ref) <= c,
+        success_measured=abs(level - x_ref) <= c,
+        n_actions=len(steps),
+        final_true_level=true_level,
+        final_measured_level=level,
+        hit_action_limit=len(steps) >= max_actions and level < x_ref - c,
+        steps=tuple(steps),
+    )

@@ -1,0 +1,152 @@
+"""Table I: the GP models of the pouring data and their test MSE (Sec. V-C)."""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from uamcts.experiments.paper import DATASET_SIZES, TABLE1_MSE
+from uamcts.models.gp import GPModel
+from uamcts.pouring.data import (
+    PaperDatasets,
+    PourDataset,
+    load_csv,
+    make_paper_datasets,
+    write_csv,
+)
+from uamcts.pouring.plant import PlantConfig
+
+__all__ = [
+    "ModelRow",
+    "fit_models",
+    "format_table1",
+    "load_datasets",
+    "save_datasets",
+    "table1",
+    "table1_over_seeds",
+]
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class ModelRow:
+    """One column of Table I."""
+
+    dataset_size: int
+    mse: float
+    paper_mse: float | None
+    n_test: int
+    fit_warnings: tuple[str, ...] = field(default=())
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "dataset_size": self.dataset_size,
+            "mse": self.mse,
+            "paper_mse": self.paper_mse,
+            "n_test": self.n_test,
+            "fit_warnings": list(self.fit_warnings),
+        }
+
+
+def fit_models(
+    train: Mapping[int, PourDataset], gp_params: Mapping[str, Any] | None = None
+) -> dict[int, GPModel]:
+    """Fit one GP per training set (features ``(x, alpha, d)``, target ``x_{k+1}``)."""
+    params = dict(gp_params or {})
+    return {size: GPModel(**params).fit(ds.features(), ds.targets()) for size, ds in train.items()}
+
+
+def table1(models: Mapping[int, GPModel], test: PourDataset) -> list[ModelRow]:
+    """Test MSE of each model, in (% level)^2, beside the paper's."""
+    rows = []
+    X, y = test.features(), test.targets()
+    for size in sorted(models, reverse=True):
+        mean, _ = models[size].predict_mean_var(X)
+        rows.append(
+            ModelRow(
+                dataset_size=size,
+                mse=float(np.mean((mean - y) ** 2)),
+                paper_mse=TABLE1_MSE.get(size),
+                n_test=len(test),
+                fit_warnings=tuple(models[size].fit_warnings_),
+            )
+        )
+    return rows
+
+
+def table1_over_seeds(
+    seeds: Sequence[int],
+    plant_config: PlantConfig | None = None,
+    gp_params: Mapping[str, Any] | None = None,
+    sizes: Sequence[int] = DATASET_SIZES,
+) -> dict[int, np.ndarray]:
+    """Test MSE per size for each data seed: how much Table I depends on which pours
+    happened to be collected."""
+    out: dict[int, list[float]] = {s: [] for s in sizes}
+    for seed in seeds:
+        data = make_paper_datasets(seed, plant_config, sizes=sizes)
+        for row in table1(fit_models(data.train, gp_params), data.test):
+            out[row.dataset_size].append(row.mse)
+    return {s: np.asarray(v) for s, v in out.items()}
+
+
+def format_table1(rows: Sequence[ModelRow], spread: Mapping[int, np.ndarray] | None = None) -> str:
+    """Plain-text Table I beside the paper's."""
+    sizes = [r.dataset_size for r in rows]
+    head = f"{'dataset size':<22}" + "".join(f"{s:>10d}" for s in sizes)
+    lines = [head, "-" * len(head)]
+    lines.append(
+        f"{'paper MSE':<22}"
+        + "".join(
+            f"{r.paper_mse:>10.1f}" if r.paper_mse is not None else f"{'-':>10}" for r in rows
+        )
+    )
+    lines.append(f"{'uamcts MSE':<22}" + "".join(f"{r.mse:>10.1f}" for r in rows))
+    if spread:
+        n = len(next(iter(spread.values())))
+        lines.append(
+            f"{f'median over {n} seeds':<22}"
+            + "".join(f"{np.median(spread[s]):>10.1f}" for s in sizes)
+        )
+        lines.append(
+            f"{'interquartile range':<22}"
+            + "".join(
+                f"{np.percentile(spread[s], 25):.0f}-{np.percentile(spread[s], 75):.0f}".rjust(10)
+                for s in sizes
+            )
+        )
+    return "\n".join(lines)
+
+
+def save_datasets(data: PaperDatasets, folder: str | Path) -> list[Path]:
+    """Write ``train_<n>.csv`` for each size and ``test.csv``."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    paths = [write_csv(ds, folder / f"train_{n}.csv") for n, ds in sorted(data.train.items())]
+    paths.append(write_csv(data.test, folder / "test.csv"))
+    return paths
+
+
+def load_datasets(
+    folder: str | Path, sizes: Sequence[int] = DATASET_SIZES
+) -> tuple[dict[int, PourDataset], PourDataset]:
+    """Read ``train_<n>.csv`` and ``test.csv`` (for example pours of a real robot)."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise FileNotFoundError(f"data folder {folder} does not exist")
+    train = {}
+    for n in sizes:
+        path = folder / f"train_{n}.csv"
+        if not path.exists():
+            raise FileNotFoundError(f"data folder {folder} has no {path.name}")
+        train[n] = load_csv(path)
+    test_path = folder / "test.csv"
+    if not test_path.exists():
+        raise FileNotFoundError(f"data folder {folder} has no test.csv")
+    return train, load_csv(test_path)
