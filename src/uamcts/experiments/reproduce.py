@@ -399,8 +399,8 @@ class Progress:
 
 
 def _fmt_s(s: float) -> str:
-    s = int(round(s))
-    h, rem = divmod(s, 3600)
+    whole = round(s)
+    h, rem = divmod(whole, 3600)
     m, sec = divmod(rem, 60)
     return f"{h}h{m:02d}m{sec:02d}s" if h else f"{m}m{sec:02d}s"
 
