@@ -34,7 +34,7 @@ from uamcts.experiments.paper import DATASET_SIZES, TABLE1_MSE, TABLE2
 from uamcts.experiments.table1 import ModelRow, fit_models, save_datasets, table1
 from uamcts.models.gp import GPModel
 from uamcts.pouring.data import make_paper_datasets
-from uamcts.pouring.plant import PouringPlant, default_alpha_grid, default_d_grid
+from uamcts.pouring.plant import PouringPlant
 from uamcts.pouring.task import MDE_KINDS, REWARDS, PouringTask, PouringTaskConfig
 
 __all__ = [
@@ -194,8 +194,6 @@ def run_one(
             x_ref=x_ref,
             c=settings.c,
             n_max=settings.n_max,
-            alphas=tuple(float(a) for a in default_alpha_grid()),
-            durations=tuple(float(d) for d in default_d_grid()),
             reward=settings.reward,
             mde=settings.mde,
         ),
@@ -318,7 +316,9 @@ def wilson_interval(successes: int, n: int, z: float = 1.959963984540054) -> tup
     denom = 1.0 + z * z / n
     centre = (p + z * z / (2 * n)) / denom
     half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
-    return (max(0.0, centre - half), min(1.0, centre + half))
+    lo = 0.0 if successes == 0 else max(0.0, centre - half)
+    hi = 1.0 if successes == n else min(1.0, centre + half)
+    return (lo, hi)
 
 
 def summarize(

@@ -198,3 +198,6 @@ def register_envs() -> None:
     if ENV_ID in gym.registry:
         return
     gym.register(id=ENV_ID, entry_point="uamcts.pouring.env:PouringEnv")
+
+
+register_envs()  # importing this module registers the id, so "uamcts.pouring.env:..." works

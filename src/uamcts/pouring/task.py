@@ -15,13 +15,14 @@ other transitions earn 0.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 from uamcts._validation import check_array, check_int, check_real
 from uamcts.engine.problem import Problem
 from uamcts.models.base import UncertainRegressor
+from uamcts.pouring.plant import DEFAULT_ALPHA_GRID, DEFAULT_D_GRID
 
 __all__ = ["MDE_KINDS", "REWARDS", "PouringTask", "PouringTaskConfig", "action_grid"]
 
@@ -48,8 +49,9 @@ class PouringTaskConfig:
         c: tolerance in % level, ``> 0`` (paper: 2.5); ``X_goal = [x_ref - c, x_ref + c]``.
         n_max: ``N_max``, the depth after which every transition is terminal
             (an integer ``>= 0``).
-        alphas: tilt grid in rad (steps of 0.25 rad in the paper).
-        durations: hold-time grid in s (steps of 0.1 s in the paper).
+        alphas: tilt grid in rad (steps of 0.25 rad in the paper); default the simulated
+            plant's grid, 1.5 to 2.25 rad (``docs/plant.md``).
+        durations: hold-time grid in s (steps of 0.1 s in the paper); default 0.1 to 1.5 s.
         reward: ``"paper"`` (eq. 8: positive at any terminal transition at or below
             ``x_ref + c``, including the ``k > N_max`` cut-off) or ``"goal-only"``
             (positive only when the predicted level lies inside ``X_goal``).
@@ -62,8 +64,8 @@ class PouringTaskConfig:
     x_ref: float
     c: float = 2.5
     n_max: int = 8
-    alphas: tuple[float, ...] = field(default=())
-    durations: tuple[float, ...] = field(default=())
+    alphas: tuple[float, ...] = DEFAULT_ALPHA_GRID
+    durations: tuple[float, ...] = DEFAULT_D_GRID
     reward: str = "paper"
     mde: str = "variance"
     monotone: bool = False

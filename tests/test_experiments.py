@@ -1,0 +1,241 @@
+"""Episode runner, reproduction bookkeeping (resume, settings, jobs) and statistics."""
+
+import json
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+
+import uamcts
+from uamcts.experiments.episode import run_episode
+from uamcts.experiments.reproduce import (
+    ReproduceSettings,
+    SettingsMismatchError,
+    effective_jobs,
+    load_results,
+    run_reproduction,
+    summarize,
+    trial_x_ref,
+    wilson_interval,
+)
+from uamcts.pouring.task import PouringTask, PouringTaskConfig
+
+
+def test_wilson_interval_hand_computed():
+    assert wilson_interval(24, 30) == pytest.approx((0.62694, 0.90495), abs=1e-5)
+    assert wilson_interval(15, 30) == pytest.approx((0.33154, 0.66846), abs=1e-5)
+    assert wilson_interval(0, 30) == (0.0, pytest.approx(0.11351, abs=1e-5))
+    assert wilson_interval(30, 30) == (pytest.approx(0.88649, abs=1e-5), 1.0)
+
+
+class StepModel:
+    """x_next = x + 10 d (alpha ignored), variance 1."""
+
+    n_features = 3
+
+    def predict_mean_var(self, Z):
+        Z = np.asarray(Z)
+        return Z[:, 0] + 10.0 * Z[:, 2], np.ones(len(Z))
+
+
+@dataclass
+class _Out:
+    measured_level_pct: float
+    true_level_pct: float
+
+
+class FakePlant:
+    """Pours exactly 10 d per action, with a fixed measurement offset."""
+
+    def __init__(self, offset=0.0, gain=10.0):
+        self.offset = offset
+        self.gain = gain
+        self.level = 0.0
+
+    def reset(self, seed=None):
+        self.level = 0.0
+        return self.level + self.offset
+
+    def pour(self, alpha, d):
+        self.level += self.gain * d
+        return _Out(self.level + self.offset, self.level)
+
+
+def _task(x_ref):
+    return PouringTask(
+        StepModel(),
+        PouringTaskConfig(x_ref=x_ref, alphas=(1.5,), durations=(1.0, 2.0)),
+    )
+
+
+def test_episode_reaches_goal_and_records_steps():
+    task = _task(40.0)
+    planner = uamcts.make_planner("mcts", task, iterations=300, seconds=None, rng=0)
+    res = run_episode(planner, task, FakePlant())
+    assert res.success and res.success_measured
+    assert res.n_actions == 2 and not res.hit_action_limit
+    assert res.final_true_level == pytest.approx(40.0)
+    s0 = res.steps[0]
+    assert s0.level_before == 0.0 and s0.predicted_level == pytest.approx(10.0 * s0.d)
+    assert s0.mde == 1.0 and s0.iterations == 300
+
+
+def test_episode_action_limit_and_failure():
+    task = _task(60.0)
+    planner = uamcts.make_planner("mcts", task, iterations=50, seconds=None, rng=0)
+    res = run_episode(planner, task, FakePlant(gain=1.0), max_actions=3)
+    assert res.n_actions == 3 and res.hit_action_limit and not res.success
+
+
+def test_episode_success_is_judged_on_true_level():
+    task = _task(33.0)
+    planner = uamcts.make_planner("mcts", task, iterations=300, seconds=None, rng=0)
+    # The sensor reads 5 % high: the measured level ends in the goal, the true one does not.
+    res = run_episode(planner, task, FakePlant(offset=5.0))
+    assert res.final_measured_level == pytest.approx(35.0)
+    assert res.final_true_level == pytest.approx(30.0)
+    assert res.success_measured and not res.success
+
+
+def test_episode_measure_hook_replaces_plant_measurement():
+    task = _task(40.0)
+    planner = uamcts.make_planner("mcts", task, iterations=300, seconds=None, rng=0)
+    seen = []
+
+    def measure(true_level):
+        seen.append(true_level)
+        return true_level
+
+    res = run_episode(planner, task, FakePlant(offset=50.0), measure=measure)
+    assert res.success and seen[0] == 0.0 and len(seen) == res.n_actions + 1
+
+
+def test_settings_validation():
+    with pytest.raises(ValueError, match="trials must be an integer >= 1"):
+        ReproduceSettings(trials=0)
+    with pytest.raises(ValueError, match="a budget is required"):
+        ReproduceSettings(seconds=None, iterations=None)
+    with pytest.raises(ValueError, match="planners must be among"):
+        ReproduceSettings(planners=("uct",))
+    with pytest.raises(ValueError, match="sizes must be an integer in"):
+        ReproduceSettings(sizes=(400,))
+    with pytest.raises(ValueError, match="measure must be one of direct, camera"):
+        ReproduceSettings(measure="lidar")
+    with pytest.raises(ValueError, match="x_ref_high must be in"):
+        ReproduceSettings(x_ref_low=50.0, x_ref_high=40.0)
+
+
+def test_effective_jobs_caps_time_budgeted_runs(monkeypatch):
+    monkeypatch.setattr("os.cpu_count", lambda: 2)
+    n, msg = effective_jobs(8, ReproduceSettings(seconds=0.5))
+    assert n == 2 and "cores" in msg
+    n, msg = effective_jobs(8, ReproduceSettings(seconds=None, iterations=100))
+    assert n == 8 and msg is None
+    assert effective_jobs(-1, ReproduceSettings())[0] == 2
+    with pytest.raises(ValueError, match="jobs must be an integer >= 1"):
+        effective_jobs(0, ReproduceSettings())
+
+
+def test_targets_are_shared_across_planners_and_differ_across_trials():
+    s = ReproduceSettings()
+    xs = [trial_x_ref(s, t) for t in range(20)]
+    assert all(s.x_ref_low <= x <= s.x_ref_high for x in xs)
+    assert len(set(xs)) == 20
+    assert trial_x_ref(s, 3) == trial_x_ref(ReproduceSettings(planners=("mcts",)), 3)
+
+
+def _strip(records):
+    out = []
+    for r in records:
+        r = dict(r)
+        r.pop("wall_s")
+        for s in r["steps"]:
+            s.pop("elapsed_s")
+        out.append(r)
+    return sorted(out, key=lambda r: (r["planner"], r["dataset_size"], r["trial"]))
+
+
+SMALL = dict(iterations=40, seconds=None, planners=("mcts", "ua-mcts-1"), sizes=(5,))
+
+
+def test_reproduction_writes_outputs_resumes_and_extends(tmp_path, capsys):
+    out = tmp_path / "run"
+    res = run_reproduction(ReproduceSettings(trials=2, **SMALL), out, progress=False)
+    assert res.ran == 4 and res.skipped == 0
+    lines = (out / "results.jsonl").read_text().splitlines()
+    assert len(lines) == 4
+    summary = json.loads((out / "summary.json").read_text())
+    assert set(summary) >= {"settings", "table1", "table2"}
+    row = summary["table2"][0]
+    assert set(row) >= {
+        "planner",
+        "dataset_size",
+        "trials",
+        "success_rate",
+        "success_ci95",
+        "actions_mean",
+        "actions_std",
+    }
+    assert 0.0 <= row["success_rate"] <= 1.0 and row["trials"] == 2
+    assert summary["table1"][0]["dataset_size"] == 5 and summary["table1"][0]["mse"] > 0
+    report = (out / "report.md").read_text()
+    assert "Table II" in report and "uamcts reproduce --trials 2" in report
+    assert (out / "fig4_actions.png").exists() and (out / "summary.csv").exists()
+
+    again = run_reproduction(ReproduceSettings(trials=2, **SMALL), out, progress=False)
+    assert again.ran == 0 and again.skipped == 4
+    more = run_reproduction(ReproduceSettings(trials=3, **SMALL), out, progress=False)
+    assert more.ran == 2 and more.skipped == 4
+    assert len((out / "results.jsonl").read_text().splitlines()) == 6
+
+    with pytest.raises(SettingsMismatchError, match=r"tau: was 0\.1, now 0\.5"):
+        run_reproduction(ReproduceSettings(trials=2, tau=0.5, **SMALL), out, progress=False)
+
+
+def test_half_written_last_line_is_dropped_and_rerun(tmp_path):
+    out = tmp_path / "run"
+    run_reproduction(ReproduceSettings(trials=1, **SMALL), out, progress=False, report=False)
+    path = out / "results.jsonl"
+    full = path.read_text()
+    lines = full.splitlines()
+    path.write_text(lines[0] + "\n" + lines[1][: len(lines[1]) // 2])
+    with pytest.warns(RuntimeWarning, match="half-written last line"):
+        res = run_reproduction(
+            ReproduceSettings(trials=1, **SMALL), out, progress=False, report=False
+        )
+    assert res.ran == 1 and res.skipped == 1
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        recs = load_results(path)
+    assert _strip(recs) == _strip([json.loads(x) for x in lines])
+
+
+def test_corrupt_line_in_the_middle_is_an_error(tmp_path):
+    path = tmp_path / "results.jsonl"
+    path.write_text('{"a": 1}\nnot json\n{"b": 2}\n')
+    with pytest.raises(ValueError, match="line 2: not a JSON record"):
+        load_results(path)
+
+
+def test_results_independent_of_jobs(tmp_path):
+    s = ReproduceSettings(trials=2, **SMALL)
+    one = run_reproduction(s, tmp_path / "one", jobs=1, progress=False, report=False)
+    two = run_reproduction(s, tmp_path / "two", jobs=2, progress=False, report=False)
+    assert one.ran == two.ran == 4
+    a = load_results(tmp_path / "one" / "results.jsonl")
+    b = load_results(tmp_path / "two" / "results.jsonl")
+    assert _strip(a) == _strip(b)
+
+
+def test_summarize_counts():
+    recs = [
+        {"planner": "mcts", "dataset_size": 5, "success": s, "success_measured": s,
+         "n_actions": n, "hit_action_limit": False}
+        for s, n in [(True, 1), (False, 3), (True, 2)]
+    ]  # fmt: skip
+    (row,) = summarize(recs, ["mcts"], [5])
+    assert row["success_rate"] == pytest.approx(2 / 3)
+    assert row["actions_mean"] == pytest.approx(2.0)
+    assert row["actions_std"] == pytest.approx(np.std([1, 3, 2]))
+    assert row["paper_success_rate"] == 0.64
