@@ -117,6 +117,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         mde=args.mde,
         reward=args.reward,
         measure=args.measure,
+        model=args.model,
     )
     outcome = run_reproduction(settings, args.out, jobs=args.jobs, progress=not args.quiet)
     print(f"\nTable I: GP test MSE, (% level)^2\n{format_table1(outcome.table1)}")
@@ -191,6 +192,13 @@ def _build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--mde", choices=["variance", "std", "normalized"], default="variance")
     rep.add_argument("--reward", choices=["paper", "goal-only"], default="paper")
     rep.add_argument("--measure", choices=["direct", "camera"], default="direct")
+    rep.add_argument(
+        "--model",
+        choices=["gp", "oracle"],
+        default="gp",
+        help="gp: the fitted GPs (the paper); oracle: the noise-free plant with MDE 0, "
+        "the ceiling of any model",
+    )
     rep.add_argument("--quiet", action="store_true", help="no progress line")
     rep.set_defaults(func=_cmd_reproduce, seconds_given=False)
     return parser

@@ -36,6 +36,7 @@ def command_line(settings: Any) -> str:
         ("--mde", "mde", "variance"),
         ("--reward", "reward", "paper"),
         ("--measure", "measure", "direct"),
+        ("--model", "model", "gp"),
     ):
         value = getattr(s, name)
         if value != default:

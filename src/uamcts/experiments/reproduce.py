@@ -49,6 +49,7 @@ __all__ = [
 log = logging.getLogger(__name__)
 
 MEASURES = ("direct", "camera")
+MODELS = ("gp", "oracle")
 RESULTS = "results.jsonl"
 SETTINGS = "settings.json"
 
@@ -84,6 +85,7 @@ class ReproduceSettings:
     mde: str = "variance"
     reward: str = "paper"
     measure: str = "direct"
+    model: str = "gp"
 
     def __post_init__(self) -> None:
         check_int("trials", self.trials, low=1)
@@ -121,6 +123,8 @@ class ReproduceSettings:
             raise ValueError(f"mde must be one of {', '.join(MDE_KINDS)}; got {self.mde!r}")
         if self.reward not in REWARDS:
             raise ValueError(f"reward must be one of {', '.join(REWARDS)}; got {self.reward!r}")
+        if self.model not in MODELS:
+            raise ValueError(f"model must be one of {', '.join(MODELS)}; got {self.model!r}")
         if self.measure not in MEASURES:
             raise ValueError(f"measure must be one of {', '.join(MEASURES)}; got {self.measure!r}")
 
@@ -172,6 +176,18 @@ def _model_from_doc(doc: dict[str, Any]) -> GPModel:
     return _MODEL_CACHE[key]
 
 
+_ORACLE: list[Any] = []
+
+
+def _oracle() -> Any:
+    """The noise-free plant as a model (built once per process)."""
+    if not _ORACLE:
+        from uamcts.pouring.oracle import NominalPlantModel
+
+        _ORACLE.append(NominalPlantModel())
+    return _ORACLE[0]
+
+
 def _make_measure(settings: ReproduceSettings, seed: np.random.SeedSequence) -> Any:
     if settings.measure == "direct":
         return None
@@ -186,7 +202,7 @@ def run_one(
     """Run one episode and return its record (a JSON-serializable dict)."""
     logging.getLogger("uamcts").setLevel(logging.ERROR)
     settings = _settings_from_dict(settings_dict)
-    model = _model_from_doc(model_doc)
+    model: Any = _oracle() if settings.model == "oracle" else _model_from_doc(model_doc)
     x_ref = trial_x_ref(settings, trial)
     task = PouringTask(
         model,

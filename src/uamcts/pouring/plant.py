@@ -430,6 +430,21 @@ class PouringPlant:
         """The plant's random generator."""
         return self._rng
 
+    def restore(self, bottle_ml: float, received_ml: float, spilled_ml: float = 0.0) -> None:
+        """Put the plant into a given hidden state (for models built on the plant and for
+        tests). The volumes must be non-negative and the total must not exceed the initial
+        volume."""
+        b = check_real("bottle_ml", bottle_ml, low=0.0)
+        r = check_real("received_ml", received_ml, low=0.0)
+        sp = check_real("spilled_ml", spilled_ml, low=0.0)
+        total = self._config.initial_volume_ml
+        if b + r + sp > total + 1e-6:
+            raise ValueError(
+                f"bottle_ml + received_ml + spilled_ml must be <= the initial volume "
+                f"{total:g} ml, got {b + r + sp:g} ml"
+            )
+        self._bottle_ml, self._received_ml, self._spilled_ml = b, r, sp
+
     def reset(self, seed: SeedLike = None) -> float:
         """Full bottle, empty receiving container; returns the measured level.
 
