@@ -127,6 +127,23 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     return 130 if outcome.interrupted else 0
 
 
+def _cmd_analyze(args: argparse.Namespace) -> int:
+    from uamcts.experiments.analysis import compare_runs, diagnose, format_diagnosis, read_run
+
+    if args.compare:
+        print(compare_runs(args.folders))
+        return 0
+    for folder in args.folders:
+        settings, records = read_run(folder)
+        print(
+            f"{folder}: {len(records)} episodes, mde={settings.get('mde')}, "
+            f"model={settings.get('model', 'gp')}"
+        )
+        print(format_diagnosis(diagnose(records), str(settings.get("mde"))))
+        print()
+    return 0
+
+
 _DEFAULT_SECONDS = 0.5
 
 
@@ -201,6 +218,13 @@ def _build_parser() -> argparse.ArgumentParser:
     )
     rep.add_argument("--quiet", action="store_true", help="no progress line")
     rep.set_defaults(func=_cmd_reproduce, seconds_given=False)
+
+    ana = sub.add_parser("analyze", help="diagnose reproduction folders: failures and MDE quality")
+    ana.add_argument("folders", nargs="+", help="output folders of `uamcts reproduce`")
+    ana.add_argument(
+        "--compare", action="store_true", help="success rates of the folders side by side"
+    )
+    ana.set_defaults(func=_cmd_analyze)
     return parser
 
 

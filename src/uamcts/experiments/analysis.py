@@ -1,0 +1,129 @@
+"""Diagnostics of a reproduction: why planners succeed or fail.
+
+For each (planner, dataset size) of a ``results.jsonl``: how episodes fail
+(overshoot, undershoot, action limit), the search effort per decision, and how
+well the model's uncertainty predicted its actual error on the executed
+actions: the correlation between the predicted standard deviation and the
+absolute error, and the share of errors within two standard deviations.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = ["compare_runs", "diagnose", "format_diagnosis", "read_run"]
+
+
+def read_run(folder: str | Path) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+    """Settings and episode records of a reproduction folder."""
+    folder = Path(folder)
+    settings = json.loads((folder / "settings.json").read_text())
+    from uamcts.experiments.reproduce import load_results
+
+    return settings, load_results(folder / "results.jsonl")
+
+
+def diagnose(records: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
+    """One row of diagnostics per (planner, dataset size)."""
+    groups: dict[tuple[str, int], list[dict[str, Any]]] = {}
+    for r in records:
+        groups.setdefault((r["planner"], int(r["dataset_size"])), []).append(r)
+    rows = []
+    order = {"mcts": 0, "ua-mcts-0": 1, "mcts-inflated": 2, "ua-mcts-1": 3}
+    for (planner, size), recs in sorted(
+        groups.items(), key=lambda kv: (-kv[0][1], order.get(kv[0][0], 9))
+    ):
+        steps = [s for r in recs for s in r["steps"]]
+        err = np.array([s["true_level"] - s["predicted_level"] for s in steps])
+        var = np.array([s["mde"] for s in steps])
+        final = [r["steps"][-1] for r in recs if r["steps"]]
+        std = np.sqrt(np.maximum(var, 0.0))
+        corr = (
+            float(np.corrcoef(std, np.abs(err))[0, 1])
+            if len(steps) > 2 and std.std() > 0 and np.abs(err).std() > 0
+            else float("nan")
+        )
+        rows.append(
+            {
+                "planner": planner,
+                "dataset_size": size,
+                "episodes": len(recs),
+                "success_rate": float(np.mean([r["success"] for r in recs])),
+                "overshoot": sum(r["final_true_level"] > r["x_ref"] + r["c"] for r in recs),
+                "undershoot": sum(r["final_true_level"] < r["x_ref"] - r["c"] for r in recs),
+                "action_limit": sum(bool(r["hit_action_limit"]) for r in recs),
+                "iterations_per_decision": float(np.mean([s["iterations"] for s in steps])),
+                "abs_error_mean": float(np.abs(err).mean()),
+                "abs_error_final": float(
+                    np.mean([abs(s["true_level"] - s["predicted_level"]) for s in final])
+                ),
+                "mde_mean": float(var.mean()),
+                "corr_mde_error": corr,
+            }
+        )
+    return rows
+
+
+def format_diagnosis(rows: Sequence[dict[str, Any]], mde_name: str = "variance") -> str:
+    """Plain-text table of :func:`diagnose` rows."""
+    head = (
+        f"{'size':>4} {'planner':<14} {'success':>7} {'over':>5} {'under':>5} {'limit':>5} "
+        f"{'iter/dec':>9} {'|err|':>6} {'|err| last':>10} {'mean MDE':>9} "
+        f"{'corr(sqrt MDE, |err|)':>21}"
+    )
+    lines = [head, "-" * len(head)]
+    for r in rows:
+        lines.append(
+            f"{r['dataset_size']:>4} {r['planner']:<14} {100 * r['success_rate']:>6.0f}% "
+            f"{r['overshoot']:>5} {r['undershoot']:>5} {r['action_limit']:>5} "
+            f"{r['iterations_per_decision']:>9.0f} {r['abs_error_mean']:>6.2f} "
+            f"{r['abs_error_final']:>10.2f} {r['mde_mean']:>9.3g} {r['corr_mde_error']:>21.2f}"
+        )
+    lines.append(
+        f"|err|: |true level - predicted level| of the executed actions, % level; MDE: {mde_name}"
+    )
+    return "\n".join(lines)
+
+
+def compare_runs(folders: Sequence[str | Path]) -> str:
+    """Success rate (and mean actions) per planner and size, one column per run folder."""
+    from uamcts.experiments.reproduce import summarize
+
+    cols = []
+    keys: list[tuple[int, str]] = []
+    for f in folders:
+        _, records = read_run(f)
+        planners = [p for p in ("mcts", "ua-mcts-0", "mcts-inflated", "ua-mcts-1")
+                    if any(r["planner"] == p for r in records)]  # fmt: skip
+        sizes = sorted({int(r["dataset_size"]) for r in records}, reverse=True)
+        rows = summarize(records, planners, sizes)
+        cols.append({(r["dataset_size"], r["planner"]): r for r in rows})
+        for r in rows:
+            k = (r["dataset_size"], r["planner"])
+            if k not in keys:
+                keys.append(k)
+    keys.sort(
+        key=lambda k: (-k[0], ("mcts", "ua-mcts-0", "mcts-inflated", "ua-mcts-1").index(k[1]))
+    )
+    names = [Path(f).name for f in folders]
+    width = max(18, *(len(n) + 2 for n in names))
+    head = f"{'size':>4} {'planner':<14}" + "".join(f"{n:>{width}}" for n in names)
+    lines = [head, "-" * len(head)]
+    for k in keys:
+        cells = []
+        for c in cols:
+            r = c.get(k)
+            if r is None or not r["trials"]:
+                cells.append(f"{'-':>{width}}")
+            else:
+                cells.append(
+                    f"{100 * r['success_rate']:.0f}% ({r['actions_mean']:.2f})".rjust(width)
+                )
+        lines.append(f"{k[0]:>4} {k[1]:<14}" + "".join(cells))
+    lines.append("cells: success rate (mean number of actions)")
+    return "\n".join(lines)
