@@ -117,12 +117,12 @@ def compare_runs(folders: Sequence[str | Path]) -> str:
     for k in keys:
         cells = []
         for c in cols:
-            r = c.get(k)
-            if r is None or not r["trials"]:
+            cell = c.get(k)
+            if cell is None or not cell["trials"]:
                 cells.append(f"{'-':>{width}}")
             else:
                 cells.append(
-                    f"{100 * r['success_rate']:.0f}% ({r['actions_mean']:.2f})".rjust(width)
+                    f"{100 * cell['success_rate']:.0f}% ({cell['actions_mean']:.2f})".rjust(width)
                 )
         lines.append(f"{k[0]:>4} {k[1]:<14}" + "".join(cells))
     lines.append("cells: success rate (mean number of actions)")
