@@ -144,6 +144,54 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
     return 0
 
 
+def _triple(text: str) -> tuple[int, ...]:
+    parts = text.replace(",", " ").split()
+    try:
+        return tuple(int(p) for p in parts)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"expected integers like 0,100,40, got {text!r}") from exc
+
+
+def _cmd_perceive(args: argparse.Namespace) -> int:
+    from uamcts.pouring.perception import NoLiquidFound, perceive_image, write_stage_panel
+
+    try:
+        level, debug = perceive_image(
+            args.image,
+            args.roi,
+            args.hsv_low,
+            args.hsv_high,
+            full_path=args.full,
+            ar_full=args.ar_full,
+            blur_ksize=args.blur,
+            ar_empty=args.ar_empty,
+            min_area=args.min_area,
+        )
+    except NoLiquidFound as exc:
+        print(f"uamcts: no liquid found: {exc}", file=sys.stderr)
+        return 3
+    print(f"level: {level:.2f} %  (bounding box aspect ratio {debug.aspect_ratio:.4f})")
+    if args.panel:
+        write_stage_panel(debug, args.panel)
+        print(f"wrote {args.panel}")
+    return 0
+
+
+def _cmd_camera(args: argparse.Namespace) -> int:
+    from uamcts.pouring import camera
+
+    if args.examples:
+        for path in camera.render_example_images(args.examples, seed=args.seed).values():
+            print(f"wrote {path}")
+    if args.robustness:
+        rows = camera.robustness_study(args.n_per_level, args.seed)
+        print(camera.format_robustness_table(rows))
+    if not (args.examples or args.robustness):
+        print("nothing to do: give --examples DIR and/or --robustness", file=sys.stderr)
+        return 2
+    return 0
+
+
 _DEFAULT_SECONDS = 0.5
 
 
@@ -218,6 +266,35 @@ def _build_parser() -> argparse.ArgumentParser:
     )
     rep.add_argument("--quiet", action="store_true", help="no progress line")
     rep.set_defaults(func=_cmd_reproduce, seconds_given=False)
+
+    per = sub.add_parser(
+        "perceive", help="measure the liquid level in an image (the paper's Sec. V-B pipeline)"
+    )
+    per.add_argument("image", help="BGR image file (PNG, JPEG)")
+    per.add_argument("--roi", type=_triple, required=True, help="x,y,w,h of the container")
+    per.add_argument("--hsv-low", type=_triple, required=True, help="H,S,V (hue 0-179)")
+    per.add_argument(
+        "--hsv-high", type=_triple, required=True, help="H,S,V; a lower hue than --hsv-low wraps"
+    )
+    per.add_argument("--full", help="image of the container filled to 100 % (calibration)")
+    per.add_argument("--ar-full", type=float, help="aspect ratio of the full container")
+    per.add_argument(
+        "--ar-empty",
+        type=float,
+        default=0.0,
+        help="two-point correction (0: the paper's l = 100 ar / ar_full); see docs/perception.md",
+    )
+    per.add_argument("--min-area", type=float, default=0.0, help="smallest blob area, pixels")
+    per.add_argument("--blur", type=int, default=5, help="Gaussian blur kernel size (odd)")
+    per.add_argument("--panel", help="write a PNG panel of the pipeline's stages (Fig. 2)")
+    per.set_defaults(func=_cmd_perceive)
+
+    cam = sub.add_parser("camera", help="the camera simulator: example images, robustness study")
+    cam.add_argument("--examples", metavar="DIR", help="write rendered images and params.txt")
+    cam.add_argument("--robustness", action="store_true", help="print the robustness table")
+    cam.add_argument("--n-per-level", type=int, default=5, help="images per level and condition")
+    cam.add_argument("--seed", type=int, default=0)
+    cam.set_defaults(func=_cmd_camera)
 
     ana = sub.add_parser("analyze", help="diagnose reproduction folders: failures and MDE quality")
     ana.add_argument("folders", nargs="+", help="output folders of `uamcts reproduce`")

@@ -45,7 +45,7 @@ import numpy as np
 
 from uamcts._validation import check_int, check_real
 from uamcts.pouring.containers import ReceivingContainer, default_receiver
-from uamcts.pouring.perception import LevelMeter, NoLiquidFound, require_cv2
+from uamcts.pouring.perception import LevelMeter, NoLiquidFound, imwrite, require_cv2
 from uamcts.pouring.plant import SeedLike, make_rng
 
 __all__ = [
@@ -55,6 +55,8 @@ __all__ = [
     "CameraSimulator",
     "FrameInfo",
     "RobustnessRow",
+    "accuracy_by_level",
+    "camera_sensor",
     "format_robustness_table",
     "nominal_meter",
     "render_example_images",
@@ -92,7 +94,8 @@ class CameraConfig:
 
     Lighting, per image: ``light_level`` mean gain in [0.05, 2]; ``gain_std`` (log-normal
     spread of the gain), ``offset_std`` (DN), ``color_temp_std`` (relative red/blue shift);
-    ``highlights`` specular stripes on the glass on/off.
+    ``highlight_strength`` peak brightness (DN, [0, 255], 0 = none) of the vertical specular
+    stripes on the glass, times a factor in [0.8, 1.2] per image.
 
     Sensor: ``noise_std`` Gaussian noise std in DN, [0, 60].
 
@@ -105,8 +108,8 @@ class CameraConfig:
     container's outer width, in [0.05, 1].
     """
 
-    width_px: int = 640
-    height_px: int = 480
+    width_px: int = 480
+    height_px: int = 640
     radius_mm: float = 40.0
     max_fill_height_mm: float = 100.0
     brim_height_mm: float = 115.0
@@ -124,12 +127,12 @@ class CameraConfig:
     gain_std: float = 0.05
     offset_std: float = 3.0
     color_temp_std: float = 0.03
-    highlights: bool = True
+    highlight_strength: float = 60.0
     noise_std: float = 2.5
     clutter: bool = True
     clutter_count: int = 14
     clutter_near_fraction: float = 0.3
-    clutter_hue_gap: int = 15
+    clutter_hue_gap: int = 25
     occlusion_prob: float = 0.0
     occlusion_size: float = 0.3
 
@@ -187,6 +190,10 @@ class CameraConfig:
             "color_temp_std",
             check_real("color_temp_std", self.color_temp_std, low=0.0, high=0.3),
         )
+        put(
+            "highlight_strength",
+            check_real("highlight_strength", self.highlight_strength, low=0.0, high=255.0),
+        )
         put("noise_std", check_real("noise_std", self.noise_std, low=0.0, high=60.0))
         put("clutter_count", check_int("clutter_count", self.clutter_count, low=0, high=500))
         put(
@@ -205,7 +212,7 @@ class CameraConfig:
             "occlusion_size",
             check_real("occlusion_size", self.occlusion_size, low=0.05, high=1.0),
         )
-        for name in ("highlights", "clutter"):
+        for name in ("clutter",):
             if not isinstance(getattr(self, name), bool):
                 raise TypeError(f"{name} must be a bool, got {getattr(self, name)!r}")
 
@@ -309,9 +316,9 @@ class CameraGeometry:
 
 def _liquid_top_mm(cfg: CameraConfig, level_pct: float) -> float:
     """Height of the liquid's top edge at the wall: surface + meniscus (which cannot be
-    higher than the liquid is deep)."""
+    higher than the liquid is deep, nor above the brim)."""
     z = level_pct / 100.0 * cfg.max_fill_height_mm
-    return z + min(cfg.meniscus_mm, z)
+    return min(z + min(cfg.meniscus_mm, z), cfg.brim_height_mm)
 
 
 @dataclass(frozen=True)
@@ -331,6 +338,11 @@ def _pts(points: np.ndarray, x0: int, y0: int) -> np.ndarray:
     """Points in a sub-image with origin ``(x0, y0)``, fixed-point for cv2's ``shift``."""
     p = np.round((points - np.array([x0, y0], dtype=np.float64)) * _SCALE).astype(np.int32)
     return p.reshape(-1, 1, 2)
+
+
+def _u8(values: np.ndarray) -> np.ndarray:
+    """Round and clip to a contiguous uint8 array."""
+    return np.ascontiguousarray(np.clip(np.round(values), 0.0, 255.0).astype(np.uint8))
 
 
 class CameraSimulator:
@@ -358,13 +370,13 @@ class CameraSimulator:
         self._build_static()
         n = cfg.height_px * cfg.width_px * 3
         self._noise_len = n
+        self._noise_pos: np.ndarray | None = None
+        self._noise_neg: np.ndarray | None = None
         if cfg.noise_std > 0.0:
             bank = self._rng.standard_normal(n + (1 << 18), dtype=np.float32) * cfg.noise_std
-            self._noise_bank: np.ndarray | None = np.clip(np.round(bank), -255, 255).astype(
-                np.int16
-            )
-        else:
-            self._noise_bank = None
+            bank = np.clip(np.round(bank), -255.0, 255.0)
+            self._noise_pos = np.maximum(bank, 0.0).astype(np.uint8)
+            self._noise_neg = np.maximum(-bank, 0.0).astype(np.uint8)
 
     # -- properties ----------------------------------------------------------------------------
     @property
@@ -449,31 +461,39 @@ class CameraSimulator:
         mult = 1.0 - 0.10 * glass - 0.30 * wall - 0.45 * edge
         tint = np.array([200.0, 212.0, 196.0], dtype=np.float32)
         add = (0.10 * glass + 0.30 * wall)[..., None] * tint + 90.0 * rim[..., None]
-        self._glass_mult = mult[..., None].astype(np.float32)
-        self._glass_add = add.astype(np.float32)
+        self._glass_mult = _u8(np.repeat(mult[..., None], 3, axis=2) * 255.0)
+        self._glass_add = _u8(add)
         # specular stripes (intensity drawn per image)
         half = 0.5 * (u_right - u_left)
         uc = 0.5 * (u_right + u_left)
         stripes = 1.0 * np.exp(-0.5 * ((cols - (uc - 0.58 * half)) / 2.5) ** 2) + 0.6 * np.exp(
             -0.5 * ((cols - (uc + 0.38 * half)) / 5.0) ** 2
         )
-        self._highlight = (glass * stripes[None, :].astype(np.float32))[..., None]
+        hl = (glass * stripes[None, :].astype(np.float32))[..., None]
+        self._highlight = _u8(np.repeat(hl, 3, axis=2) * 255.0)
         # liquid: shading across the cylinder (darker at the sides)
         liq = geo.circle(r, 0.0)
         lu0, lu1 = float(liq[:, 0].min()), float(liq[:, 0].max())
         rel = (cols - 0.5 * (lu0 + lu1)) / (0.5 * (lu1 - lu0))
         shade = 0.78 + 0.27 * np.sqrt(np.clip(1.0 - rel * rel, 0.0, 1.0))
-        self._shade = shade.astype(np.float32)
-        self._dye = np.array(cfg.dye_bgr, dtype=np.float32)
+        dye = np.array(cfg.dye_bgr, dtype=np.float64)
+        op = cfg.dye_opacity
+        base = (dye * op)[None, None, :] * shade[None, :, None]
+        self._liq_base = _u8(np.broadcast_to(base, (sh, sw, 3)))
+        filt = (1.0 - op) / 255.0 * dye
+        self._liq_filter = (float(filt[0]), float(filt[1]), float(filt[2]), 0.0)
         hsv = cv2.cvtColor(np.array([[cfg.dye_bgr]], dtype=np.uint8), cv2.COLOR_BGR2HSV)
         self._dye_hue = int(hsv[0, 0, 0])
         # background: a wall above the far edge of the table, the table below
-        v_table = float(geo.project(np.array([0.0]), np.array([350.0]), np.array([-cfg.base_mm]))[0, 1])
+        v_table = float(
+            geo.project(np.array([0.0]), np.array([350.0]), np.array([-cfg.base_mm]))[0, 1]
+        )
         rows = np.arange(h_img, dtype=np.float32)[:, None]
         t = np.clip(rows / max(v_table, 1.0), 0.0, 1.0)
-        wall_col = np.array([205.0, 208.0, 212.0]) * (1 - t[..., None]) + np.array(
-            [172.0, 176.0, 182.0]
-        ) * t[..., None]
+        wall_col = (
+            np.array([205.0, 208.0, 212.0]) * (1 - t[..., None])
+            + np.array([172.0, 176.0, 182.0]) * t[..., None]
+        )
         table = np.array([118.0, 122.0, 126.0]) + 10.0 * (rows[..., None] - v_table) / h_img
         bg = np.where((rows >= v_table)[..., None], table, wall_col)
         self._v_table = v_table
@@ -524,6 +544,7 @@ class CameraSimulator:
         return n
 
     def _draw_liquid(self, sub: np.ndarray, level_pct: float) -> None:
+        """Composite the liquid into the uint8 sub-image ``sub`` (in place)."""
         cv2, cfg, geo = self._cv2, self._cfg, self._geo
         z = level_pct / 100.0 * cfg.max_fill_height_mm
         if z <= 0.0:
@@ -533,31 +554,32 @@ class CameraSimulator:
         body_pts = np.concatenate(
             [geo.circle(r, 0.0), geo.circle(r, _liquid_top_mm(cfg, level_pct))], axis=0
         )
-        # work inside the liquid's bounding box only
-        bx0 = max(0, math.floor(body_pts[:, 0].min()) - x0 - 2)
-        by0 = max(0, math.floor(body_pts[:, 1].min()) - y0 - 2)
-        bx1 = min(sub.shape[1], math.ceil(body_pts[:, 0].max()) - x0 + 3)
-        by1 = min(sub.shape[0], math.ceil(body_pts[:, 1].max()) - y0 + 3)
-        if bx1 <= bx0 or by1 <= by0:
+        # only the rows the liquid covers (full rows keep the arrays contiguous)
+        r0 = max(0, math.floor(body_pts[:, 1].min()) - y0 - 2)
+        r1 = min(sub.shape[0], math.ceil(body_pts[:, 1].max()) - y0 + 3)
+        if r1 <= r0:
             return
-        shape = (by1 - by0, bx1 - bx0)
-        ox, oy = x0 + bx0, y0 + by0
+        oy = y0 + r0
+        rows = sub[r0:r1]
+        shape = rows.shape[:2]
         body = np.zeros(shape, dtype=np.uint8)
-        cv2.fillConvexPoly(body, cv2.convexHull(_pts(body_pts, ox, oy)), 255, cv2.LINE_AA, _SHIFT)
-        surf = np.zeros(shape, dtype=np.uint8)
-        cv2.fillConvexPoly(surf, _pts(geo.circle(r * 0.985, z), ox, oy), 255, cv2.LINE_AA, _SHIFT)
-        men = np.zeros(shape, dtype=np.uint8)
-        z_men = z + 0.5 * min(cfg.meniscus_mm, z)
-        cv2.polylines(men, [_pts(geo.circle(r, z_men), ox, oy)], True, 255, 1, cv2.LINE_AA, _SHIFT)
-        a_b = body.astype(np.float32)[..., None] * np.float32(1.0 / 255.0)
-        a_s = surf.astype(np.float32)[..., None] * np.float32(0.20 / 255.0)
-        a_m = men.astype(np.float32)[..., None] * np.float32(0.35 / 255.0)
-        bg = sub[by0:by1, bx0:bx1]
-        op = np.float32(cfg.dye_opacity)
-        shade = self._shade[bx0:bx1][None, :, None]
-        col = (self._dye * op) * shade + bg * ((1.0 - op) / 255.0 * self._dye)
-        col += (a_s + a_m) * (255.0 - col)
-        bg += a_b * (col - bg)
+        cv2.fillConvexPoly(body, cv2.convexHull(_pts(body_pts, x0, oy)), 255, cv2.LINE_AA, _SHIFT)
+        # whitening: the surface reflects the room (20 %), the meniscus line glints (35 %)
+        white = np.zeros(shape, dtype=np.uint8)
+        cv2.fillConvexPoly(white, _pts(geo.circle(r * 0.985, z), x0, oy), 51, cv2.LINE_AA, _SHIFT)
+        z_men = min(z + 0.5 * min(cfg.meniscus_mm, z), cfg.brim_height_mm)
+        cv2.polylines(white, [_pts(geo.circle(r, z_men), x0, oy)], True, 89, 1, cv2.LINE_AA, _SHIFT)
+        # dye colour (shaded towards the sides) + the background filtered by the dye
+        col = cv2.multiply(rows, self._liq_filter)
+        cv2.add(col, self._liq_base[r0:r1], dst=col)
+        w3 = cv2.cvtColor(white, cv2.COLOR_GRAY2BGR)
+        cv2.add(col, cv2.multiply(cv2.bitwise_not(col), w3, scale=1.0 / 255.0), dst=col)
+        b3 = cv2.cvtColor(body, cv2.COLOR_GRAY2BGR)
+        out = cv2.add(
+            cv2.multiply(rows, cv2.bitwise_not(b3), scale=1.0 / 255.0),
+            cv2.multiply(col, b3, scale=1.0 / 255.0),
+        )
+        rows[...] = out
 
     def _draw_occluder(self, img: np.ndarray, rng: np.random.Generator) -> None:
         cv2, cfg, geo = self._cv2, self._cfg, self._geo
@@ -601,27 +623,30 @@ class CameraSimulator:
     ) -> tuple[np.ndarray, FrameInfo]:
         """Render one image at the true level ``level_pct`` in [0, brim level] %.
 
-        ``occlusion``: ``None`` draws it with ``occlusion_prob``; ``True``/``False`` force it
-        (no random draw). Level 0 draws no liquid at all (an empty container).
+        ``occlusion``: ``None`` draws it with ``occlusion_prob`` (one random number, only if
+        ``occlusion_prob > 0``); ``True``/``False`` force it. Level 0 draws no liquid at all
+        (an empty container). Invalid arguments raise before any random draw.
         """
         cv2, cfg, rng = self._cv2, self._cfg, self._rng
         lv = check_real("level_pct", level_pct, low=0.0, high=cfg.brim_level_pct)
+        if occlusion is not None and not isinstance(occlusion, bool):
+            raise TypeError(f"occlusion must be None or a bool, got {occlusion!r}")
         img = self._background.copy()
         n_clutter = self._draw_clutter(img, rng)
         x0, y0, x1, y1 = self._sub
-        sub = img[y0:y1, x0:x1].astype(np.float32)
+        sub = np.ascontiguousarray(img[y0:y1, x0:x1])
         self._draw_liquid(sub, lv)
-        sub *= self._glass_mult
-        sub += self._glass_add
-        if cfg.highlights:
-            sub += self._highlight * np.float32(90.0 * rng.uniform(0.6, 1.2))
-        np.clip(sub, 0.0, 255.0, out=sub)
-        img[y0:y1, x0:x1] = sub.astype(np.uint8)
+        # the front glass wall: tint, dark wall bands, rim, specular stripes (uint8 arithmetic
+        # of OpenCV: rounded and saturated)
+        sub = cv2.multiply(sub, self._glass_mult, scale=1.0 / 255.0)
+        cv2.add(sub, self._glass_add, dst=sub)
+        if cfg.highlight_strength > 0.0:
+            k = cfg.highlight_strength * float(rng.uniform(0.8, 1.2)) / 255.0
+            sub = cv2.addWeighted(sub, 1.0, self._highlight, k, 0.0)
+        img[y0:y1, x0:x1] = sub
         if occlusion is None:
             occluded = bool(cfg.occlusion_prob > 0.0 and rng.random() < cfg.occlusion_prob)
         else:
-            if not isinstance(occlusion, bool):
-                raise TypeError(f"occlusion must be None or a bool, got {occlusion!r}")
             occluded = occlusion
         if occluded:
             self._draw_occluder(img, rng)
@@ -633,10 +658,13 @@ class CameraSimulator:
         lut = np.arange(256.0)[:, None] * (gain * chan)[None, :] + offset
         lut8 = np.clip(np.round(lut), 0, 255).astype(np.uint8).reshape(256, 1, 3)
         img = np.asarray(cv2.LUT(img, lut8))
-        if self._noise_bank is not None:
-            start = int(rng.integers(0, self._noise_bank.size - self._noise_len + 1))
-            noise = self._noise_bank[start : start + self._noise_len].reshape(img.shape)
-            img = np.asarray(cv2.add(img, noise, dtype=cv2.CV_8U))
+        if self._noise_pos is not None and self._noise_neg is not None:
+            # img + noise, clipped to [0, 255]: exactly one of pos/neg is non-zero per element
+            start = int(rng.integers(0, self._noise_pos.size - self._noise_len + 1))
+            pos = self._noise_pos[start : start + self._noise_len].reshape(img.shape)
+            neg = self._noise_neg[start : start + self._noise_len].reshape(img.shape)
+            cv2.add(img, pos, dst=img)
+            cv2.subtract(img, neg, dst=img)
         info = FrameInfo(lv, gain, offset, temp, n_clutter, occluded)
         return img, info
 
@@ -657,8 +685,8 @@ def nominal_meter(
     formula: Formula = "affine",
     n_calib: int = 3,
     reference_level_pct: float = 50.0,
-    hue_half_width: int = 10,
-    s_min: int = 70,
+    hue_half_width: int = 8,
+    s_min: int = 100,
     v_min: int = 40,
     blur_ksize: int = 5,
     seed: SeedLike = 12345,
@@ -741,6 +769,10 @@ class CameraLevelSensor:
         sim = CameraSimulator(config, seed)
         return cls(sim, nominal_meter(sim), **kwargs)
 
+    def __call__(self, true_level_pct: float) -> float:
+        """Same as :meth:`read` (a sensor is a ``Callable[[float], float]``)."""
+        return self.read(true_level_pct)
+
     def read(self, true_level_pct: float) -> float:
         """Render at ``true_level_pct`` and measure the level (%)."""
         img = self.sim.render(true_level_pct)
@@ -755,6 +787,56 @@ class CameraLevelSensor:
         return float(level)
 
 
+_METER_CACHE: dict[tuple[CameraConfig, str], LevelMeter] = {}
+
+
+def _cached_meter(cfg: CameraConfig, formula: Formula) -> LevelMeter:
+    """A fresh copy of :func:`nominal_meter` (default arguments) for ``cfg``; the calibration
+    is deterministic, so it is done once per process and configuration."""
+    key = (cfg, formula)
+    if key not in _METER_CACHE:
+        _METER_CACHE[key] = nominal_meter(cfg, formula=formula)
+    m = _METER_CACHE[key]
+    return LevelMeter(
+        m.roi,
+        m.hsv_low,
+        m.hsv_high,
+        m.blur_ksize,
+        m.ar_full,
+        ar_empty=m.ar_empty,
+        min_area=m.min_area,
+    )
+
+
+def camera_sensor(
+    rng: SeedLike = None,
+    config: CameraConfig | None = None,
+    *,
+    formula: Formula = "affine",
+    empty_reads_zero: bool = True,
+    clip: bool = True,
+) -> CameraLevelSensor:
+    """The camera-in-the-loop sensor of the experiments (``--measure camera``).
+
+    A :class:`CameraSimulator` of ``config`` (default: the nominal camera) driven by ``rng``
+    and its :func:`nominal_meter` (calibrated once per process and configuration, with its
+    own fixed seed). Unlike a bare :class:`CameraLevelSensor`, it reads an empty container
+    (level 0, nothing visible) as 0.0 by default, because the episode runner measures the
+    empty container after every reset; ``empty_reads_zero=False`` raises
+    :class:`~uamcts.pouring.perception.NoLiquidFound` instead. Readings are clipped to
+    ``[0, brim level]`` unless ``clip=False``.
+    """
+    cfg = CameraConfig() if config is None else config
+    if formula not in ("affine", "paper"):
+        raise ValueError(f"formula must be 'affine' or 'paper', got {formula!r}")
+    return CameraLevelSensor(
+        CameraSimulator(cfg, rng),
+        _cached_meter(cfg, formula),
+        clip=clip,
+        empty_reads_zero=empty_reads_zero,
+    )
+
+
 # -- examples ----------------------------------------------------------------------------------
 def render_example_images(
     out_dir: str | os.PathLike[str],
@@ -764,21 +846,19 @@ def render_example_images(
 ) -> dict[str, str]:
     """Write rendered images to ``out_dir`` (created if missing) so that ``uamcts perceive``
     can be tried on them: ``full.png`` (100 %), ``level_<L>.png`` per level and
-    ``params.txt`` with the ROI, HSV range and ``ar_empty`` of :func:`nominal_meter`.
-    Returns ``{name: path}``."""
-    cv2 = require_cv2()
-    lv = [check_real(f"levels[{i}]", v, low=0.0, high=115.0) for i, v in enumerate(levels)]
+    ``params.txt`` with the ROI, HSV range, ``ar_full``, ``ar_empty`` and ``min_area`` of
+    :func:`nominal_meter` (whose calibration images are not written). Returns
+    ``{name: path}``."""
+    sim = CameraSimulator(config, seed)
+    top = sim.config.brim_level_pct
+    lv = [check_real(f"levels[{i}]", v, low=0.0, high=top) for i, v in enumerate(levels)]
     out = os.fspath(out_dir)
     os.makedirs(out, exist_ok=True)
-    sim = CameraSimulator(config, seed)
     meter = nominal_meter(sim)
     paths: dict[str, str] = {}
 
     def write(name: str, img: np.ndarray) -> None:
-        p = os.path.join(out, name)
-        if not cv2.imwrite(p, img):
-            raise OSError(f"cv2.imwrite could not write {p!r}")
-        paths[name] = p
+        paths[name] = imwrite(os.path.join(out, name), img)
 
     write("full.png", sim.render(100.0, occlusion=False))
     for v in lv:
@@ -791,8 +871,11 @@ def render_example_images(
         "hsv_high = {},{},{}".format(*meter.hsv_high),
         f"blur_ksize = {meter.blur_ksize}",
         f"ar_full = {meter.ar_full:.6f}",
-        f"ar_empty = {meter.ar_empty:.6f}  # two-point correction; 0 = the paper's formula",
-        "true levels: " + ", ".join(f"level_{v:05.1f}.png = {v:g} %" for v in lv),
+        "# ar_empty: the two-point correction; 0 gives the paper's l = 100 ar / ar_full",
+        f"ar_empty = {meter.ar_empty:.6f}",
+        f"min_area = {meter.min_area:.1f}",
+        "# true levels (%) of the images",
+        *(f"level_{v:05.1f}.png = {v:g}" for v in lv),
     ]
     p = os.path.join(out, "params.txt")
     with open(p, "w", encoding="utf-8") as fh:
@@ -805,17 +888,29 @@ def render_example_images(
 def robustness_conditions() -> dict[str, CameraConfig]:
     """The conditions of :func:`robustness_study`, each a change of the nominal camera."""
     nominal = CameraConfig()
-    dim = {"light_level": 0.35}
-    noisy = {"noise_std": 12.0}
-    clutter = {"clutter_count": 45, "clutter_near_fraction": 0.7}
-    occl = {"occlusion_prob": 1.0, "occlusion_size": 0.3}
+    dim: dict[str, Any] = {"light_level": 0.35}
+    noisy: dict[str, Any] = {"noise_std": 12.0}
+    clutter: dict[str, Any] = {
+        "clutter_count": 45,
+        "clutter_near_fraction": 0.7,
+        "clutter_hue_gap": 12,
+    }
+    occl: dict[str, Any] = {"occlusion_prob": 1.0, "occlusion_size": 0.3}
     return {
         "nominal": nominal,
         "dim light (gain 0.35)": replace(nominal, **dim),
+        "very dim light (gain 0.2)": replace(nominal, light_level=0.2),
         "strong noise (std 12 DN)": replace(nominal, **noisy),
-        "heavy clutter (45 shapes, 70 % near hue)": replace(nominal, **clutter),
-        "occlusion (every image)": replace(nominal, **occl),
-        "combined (all four)": replace(nominal, **dim, **noisy, **clutter, **occl),
+        "very strong noise (std 30 DN)": replace(nominal, noise_std=30.0),
+        "heavy clutter (45 shapes, 70 % near hue, gap 12)": replace(nominal, **clutter),
+        "occlusion (neck 0.3 wide, every image)": replace(nominal, **occl),
+        "large occlusion (neck 0.8 wide, every image)": replace(
+            nominal, occlusion_prob=1.0, occlusion_size=0.8
+        ),
+        "strong highlights (160 DN)": replace(nominal, highlight_strength=160.0),
+        "combined (dim 0.35, noise 12, heavy clutter, occlusion 0.3)": replace(
+            nominal, **dim, **noisy, **clutter, **occl
+        ),
     }
 
 
@@ -848,8 +943,10 @@ def robustness_study(
     The meter is :func:`nominal_meter` of the *nominal* camera (calibrated once, as in a lab),
     then applied unchanged to every condition. For each condition a simulator seeded from
     ``(seed, condition index)`` renders ``n_per_level`` images per level (default levels
-    5, 10, ..., 95 %). With ``include_paper_formula`` a first row gives the nominal camera
-    measured with the paper's uncorrected ``l = 100 ar / ar_full``.
+    5, 10, ..., 95 %), read through :class:`CameraLevelSensor` (so clipped to
+    ``[0, brim level]``, as the experiments see it). With ``include_paper_formula`` a first
+    row gives the nominal camera measured with the paper's uncorrected
+    ``l = 100 ar / ar_full``.
     """
     n_per_level = check_int("n_per_level", n_per_level, low=1, high=10_000)
     seed = check_int("seed", seed, low=0)
@@ -864,14 +961,15 @@ def robustness_study(
         jobs.append((name, "affine", cfg, i))
     rows: list[RobustnessRow] = []
     for name, formula, cfg, idx in jobs:
-        sim = CameraSimulator(cfg, np.random.SeedSequence([seed, idx]))
-        meter = meters[formula]
+        sensor = CameraLevelSensor(
+            CameraSimulator(cfg, np.random.SeedSequence([seed, idx])), meters[formula]
+        )
         errors: list[float] = []
         n_none = 0
         for level in lv:
             for _ in range(n_per_level):
                 try:
-                    errors.append(meter.measure(sim.render(float(level))) - float(level))
+                    errors.append(sensor.read(float(level)) - float(level))
                 except NoLiquidFound:
                     n_none += 1
         err = np.asarray(errors)
@@ -894,6 +992,54 @@ def robustness_study(
     return rows
 
 
+def accuracy_by_level(
+    levels: Sequence[float] = (
+        0.5,
+        1.0,
+        2.0,
+        5.0,
+        25.0,
+        50.0,
+        75.0,
+        95.0,
+        100.0,
+        105.0,
+        110.0,
+        115.0,
+    ),
+    n_per_level: int = 10,
+    seed: int = 0,
+    formula: Formula = "affine",
+    config: CameraConfig | None = None,
+) -> list[tuple[float, float, float, int]]:
+    """Per true level: ``(level, mean error, max abs error, images without a blob)`` of the
+    raw (unclipped) :func:`nominal_meter` reading, ``n_per_level`` images each."""
+    n_per_level = check_int("n_per_level", n_per_level, low=1, high=10_000)
+    sim = CameraSimulator(config, check_int("seed", seed, low=0))
+    meter = nominal_meter(sim, formula=formula)
+    out: list[tuple[float, float, float, int]] = []
+    for level in levels:
+        lv = check_real("level", level, low=0.0, high=sim.config.brim_level_pct)
+        errs: list[float] = []
+        n_none = 0
+        for _ in range(n_per_level):
+            try:
+                errs.append(meter.measure(sim.render(lv)) - lv)
+            except NoLiquidFound:
+                n_none += 1
+        e = np.asarray(errs)
+        nan = float("nan")
+        out.append(
+            (
+                lv,
+                float(e.mean()) if e.size else nan,
+                float(np.abs(e).max()) if e.size else nan,
+                n_none,
+            )
+        )
+    return out
+
+
 def format_robustness_table(rows: Sequence[RobustnessRow]) -> str:
     """The rows as a Markdown table."""
     head = [
@@ -913,18 +1059,22 @@ def _main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--robustness", action="store_true", help="print the robustness table")
     parser.add_argument("--n-per-level", type=int, default=5)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--by-level", action="store_true", help="print accuracy by level")
     parser.add_argument("--examples", metavar="DIR", help="write example images to DIR")
     args = parser.parse_args(argv)
+    if args.by_level:
+        print("| true level | mean error | max abs error | no blob |\n|---|---|---|---|")
+        for lv, mean, mx, none in accuracy_by_level(n_per_level=args.n_per_level, seed=args.seed):
+            print(f"| {lv:g} | {mean:+.2f} | {mx:.2f} | {none} |")
     if args.examples:
         for p in render_example_images(args.examples, seed=args.seed).values():
             print(p)
     if args.robustness:
         print(format_robustness_table(robustness_study(args.n_per_level, args.seed)))
-    if not (args.examples or args.robustness):
+    if not (args.examples or args.robustness or args.by_level):
         parser.print_help()
     return 0
 
 
 if __name__ == "__main__":
     raise SystemExit(_main())
-

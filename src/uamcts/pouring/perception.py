@@ -52,8 +52,10 @@ __all__ = [
     "NotCalibratedError",
     "PerceptionError",
     "PipelineDebug",
+    "imwrite",
     "perceive_image",
     "require_cv2",
+    "stage_panel",
     "write_stage_panel",
 ]
 
@@ -386,13 +388,9 @@ class LevelMeter:
     def level_from_aspect_ratio(self, ar: float) -> float:
         """Step (v): ``l = 100 (ar - ar_empty) / (ar_full - ar_empty)`` in %, which is the
         paper's ``100 ar / ar_full`` for ``ar_empty = 0``. Not clipped."""
-        if self._ar_full is None:
-            raise NotCalibratedError(
-                "LevelMeter is not calibrated: ar_full is unknown; call "
-                "calibrate(full_image) or pass ar_full= to the constructor"
-            )
+        ar_full = self._require_calibrated()
         a = check_real("ar", ar)
-        return 100.0 * (a - self._ar_empty) / (self._ar_full - self._ar_empty)
+        return 100.0 * (a - self._ar_empty) / (ar_full - self._ar_empty)
 
     def measure(self, image: Any) -> float:
         """The level in % of the maximum fill (steps (i)-(v)), not clipped.
@@ -406,7 +404,7 @@ class LevelMeter:
 
     def measure_debug(self, image: Any) -> PipelineDebug:
         """Like :meth:`measure`, and also return the images of every stage."""
-        self._require_calibrated()
+        ar_full = self._require_calibrated()
         cv2 = self._cv2
         blob = self._blob(image)
         level = self.level_from_aspect_ratio(blob.aspect_ratio)
@@ -414,11 +412,10 @@ class LevelMeter:
         cv2.drawContours(overlay, [blob.contour], -1, (0, 200, 0), 2)
         x, y, w, h = blob.bbox
         cv2.rectangle(overlay, (x, y), (x + w - 1, y + h - 1), (0, 0, 255), 1)
-        assert self._ar_full is not None
         return PipelineDebug(
             level_pct=level,
             aspect_ratio=blob.aspect_ratio,
-            ar_full=self._ar_full,
+            ar_full=ar_full,
             ar_empty=self._ar_empty,
             roi=self._roi,
             bbox=blob.bbox,
@@ -431,12 +428,13 @@ class LevelMeter:
             overlay=overlay,
         )
 
-    def _require_calibrated(self) -> None:
+    def _require_calibrated(self) -> float:
         if self._ar_full is None:
             raise NotCalibratedError(
                 "LevelMeter is not calibrated: ar_full is unknown; call "
                 "calibrate(full_image) or pass ar_full= to the constructor"
             )
+        return self._ar_full
 
     # -- calibration ---------------------------------------------------------------------------
     def _mean_ar(self, images: Any, name: str) -> float:
@@ -465,16 +463,15 @@ class LevelMeter:
         From ``ar = ar_empty + (ar_full - ar_empty) l / 100``:
         ``ar_empty = (ar - ar_full l / 100) / (1 - l / 100)``.
         """
-        self._require_calibrated()
-        assert self._ar_full is not None
+        ar_full = self._require_calibrated()
         lv = check_real("level_pct", level_pct, low=1.0, high=90.0)
         ar = self._mean_ar(image, "image")
         frac = lv / 100.0
-        ar_empty = (ar - self._ar_full * frac) / (1.0 - frac)
-        if ar_empty >= self._ar_full:
+        ar_empty = (ar - ar_full * frac) / (1.0 - frac)
+        if ar_empty >= ar_full:
             raise PerceptionError(
                 f"calibrate_offset: the image at {lv:g} % gives aspect ratio {ar:.4g}, not "
-                f"below ar_full {self._ar_full:.4g}; is the level right?"
+                f"below ar_full {ar_full:.4g}; is the level right?"
             )
         self._ar_empty = float(ar_empty)
         return self._ar_empty
@@ -574,13 +571,23 @@ def stage_panel(debug: PipelineDebug, height: int = 240) -> np.ndarray:
     return np.concatenate(parts[:-1], axis=1)
 
 
+def imwrite(path: str | os.PathLike[str], image: np.ndarray) -> str:
+    """``cv2.imwrite`` that raises :class:`OSError` (instead of returning False or raising
+    ``cv2.error``) when the file cannot be written; returns the path."""
+    cv2 = require_cv2()
+    p = os.fspath(path)
+    try:
+        ok = bool(cv2.imwrite(p, image))
+    except cv2.error as exc:
+        raise OSError(f"cv2.imwrite could not write {p!r}: {exc}") from exc
+    if not ok:
+        raise OSError(f"cv2.imwrite could not write {p!r} (does the directory exist?)")
+    return p
+
+
 def write_stage_panel(debug: PipelineDebug, path: str | os.PathLike[str], height: int = 240) -> str:
     """Write :func:`stage_panel` of ``debug`` as an image file (PNG by the file name) with
     ``cv2.imwrite``; return the path. Raises :class:`OSError` if the file cannot be written."""
-    cv2 = require_cv2()
-    p = os.fspath(path)
-    panel = stage_panel(debug, height)
-    ok = cv2.imwrite(p, panel)
-    if not ok:
-        raise OSError(f"cv2.imwrite could not write the stage panel to {p!r}")
-    return p
+    if not isinstance(debug, PipelineDebug):
+        raise TypeError(f"debug must be a PipelineDebug, got {type(debug).__name__}")
+    return imwrite(path, stage_panel(debug, height))
