@@ -45,9 +45,15 @@ def test_alg1_first_iteration_simulates_from_root_then_expands():
     planner = uamcts.make_planner("mcts", problem, iterations=1, seconds=None, rng=0)
     _, info = planner.plan([0.0])
     # The single iteration simulated from the unvisited root; the decision then had to
-    # expand it, so every child has N = 0 and the lowest MDE wins the tie-break.
+    # expand it, so every child has N = 0 and the random keys pick the action.
     assert all(c.N == 0 for c in info.children)
-    assert info.action_index == 0
+    picks = {
+        uamcts.make_planner("mcts", problem, iterations=1, seconds=None, rng=s)
+        .plan([0.0])[1]
+        .action_index
+        for s in range(40)
+    }
+    assert picks == {0, 1, 2}
     planner2 = uamcts.make_planner("mcts", problem, iterations=2, seconds=None, rng=0)
     _, info2 = planner2.plan([0.0])
     assert sum(c.N for c in info2.children) == 1

@@ -165,7 +165,9 @@ class Planner:
     the depth limit, moving to the child the expansion names; simulate from that
     node's state (a terminal node contributes no further reward); back up. After the
     budget, the action of the most visited root child is returned; ties go to the
-    higher mean value, then the lower MDE, then the lower action index.
+    higher mean value, then to the child's random key (drawn from the planner's generator
+    when the child was created). The decision never looks at the MDE, so plain MCTS stays
+    blind to it.
     """
 
     def __init__(
@@ -260,12 +262,12 @@ class Planner:
         if kids.size == 0:
             # The budget ended before the root was expanded (a single iteration): expand
             # it now so that the decision is still a legal action; with no visits the
-            # tie-break picks the lowest MDE.
+            # random keys make it a uniformly random one.
             FullExpansion().expand(tree, 0, ctx, gen)
             kids = tree.children(0)
         n = tree.N[kids]
         mean = np.divide(tree.W[kids], n, out=np.zeros(kids.size), where=n > 0)
-        order = np.lexsort((tree.action[kids], tree.mde[kids], -mean, -n))
+        order = np.lexsort((-tree.tiebreak[kids], -mean, -n))
         best = int(kids[order[0]])
         a_idx = int(tree.action[best])
         children = tuple(
