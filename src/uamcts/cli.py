@@ -58,11 +58,16 @@ def _cmd_table1(args: argparse.Namespace) -> int:
     from uamcts.pouring.data import make_paper_datasets
 
     logging.getLogger("uamcts").setLevel(logging.ERROR)  # warnings are listed below
+    plant_config = None
+    if args.pour_std is not None:
+        from uamcts.pouring.plant import PlantConfig
+
+        plant_config = PlantConfig(discharge_rel_std=args.pour_std, glug_cap_rel_std=args.pour_std)
     if args.data:
         train, test = load_datasets(args.data)
         source = f"pours from {args.data}"
     else:
-        data = make_paper_datasets(args.seed)
+        data = make_paper_datasets(args.seed, plant_config)
         train, test = data.train, data.test
         source = f"pours from the simulated plant, data seed {args.seed}"
         if args.out:
@@ -72,7 +77,7 @@ def _cmd_table1(args: argparse.Namespace) -> int:
     rows = table1(models, test)
     spread = None
     if args.seeds > 1 and not args.data:
-        spread = table1_over_seeds(range(args.seed, args.seed + args.seeds))
+        spread = table1_over_seeds(range(args.seed, args.seed + args.seeds), plant_config)
     print(f"Table I: GP test MSE on {rows[0].n_test} test pours, (% level)^2 ({source})\n")
     print(format_table1(rows, spread))
     warned = [(r.dataset_size, w) for r in rows for w in r.fit_warnings]
@@ -225,6 +230,12 @@ def _build_parser() -> argparse.ArgumentParser:
         "--data", help="folder with train_40/20/10/5.csv and test.csv instead of the plant"
     )
     t1.add_argument("--out", help="write the data sets and fitted models (JSON) to this folder")
+    t1.add_argument(
+        "--pour-std",
+        type=float,
+        help="pour-to-pour variability of the plant (relative std of the discharge "
+        "coefficient and the glug cap; default 0.10), for the calibration study",
+    )
     t1.set_defaults(func=_cmd_table1)
 
     rep = sub.add_parser(
