@@ -1,17 +1,26 @@
-"""The README's example runs as written and prints what it says."""
+"""The README's examples run as written and print what they say."""
 
 import re
 from pathlib import Path
 
 import numpy as np
 
+README = (Path(__file__).parents[1] / "README.md").read_text()
+BLOCKS = re.findall(r"```python\n(.*?)```", README, re.S)
 
-def test_readme_example_runs(capsys):
-    text = (Path(__file__).parents[1] / "README.md").read_text()
-    code = re.findall(r"```python\n(.*?)```", text, re.S)[0]
+
+def test_readme_engine_example_runs(capsys):
     namespace: dict = {}
-    exec(compile(code, "README.md", "exec"), namespace)
+    exec(compile(BLOCKS[0], "README.md", "exec"), namespace)
     np.testing.assert_array_equal(namespace["action"], [5.0])
     out = capsys.readouterr().out
     assert out.startswith("[5.] 400")
     assert "root N=400" in out
+
+
+def test_readme_pouring_example_runs(capsys):
+    namespace: dict = {}
+    exec(compile(BLOCKS[1], "README.md", "exec"), namespace)
+    measured, true = (float(x) for x in capsys.readouterr().out.split())
+    assert measured >= 60.0 - 2.5
+    assert abs(measured - true) < 5.0  # 1 % measurement noise
