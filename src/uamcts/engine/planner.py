@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from uamcts._validation import check_array, check_int, check_real
+from uamcts.engine import _kernels
 from uamcts.engine.problem import Problem
 from uamcts.engine.strategies import (
     Backup,
@@ -49,6 +50,9 @@ __all__ = [
 ]
 
 PLANNERS = ("mcts", "ua-mcts-0", "mcts-inflated", "ua-mcts-1")
+
+#: Model-free iterations the compiled loop runs between two looks at the clock.
+_CHUNK = 64
 
 
 @dataclass(frozen=True)
@@ -194,6 +198,11 @@ class Planner:
         self.expand_root_first = expand_root_first
         self.rng = _as_generator(rng)
         self._transform = mde_transform(config.mde_transform)
+        self._kind, self._c, self._sel_tau, self._backup_tau, self._gamma = _kernel_kind(
+            selection, backup
+        )
+        if self._kind >= 0 and _kernels.enabled():
+            _kernels.warm_up()
 
     def __repr__(self) -> str:
         return f"Planner({self.config!r})"
@@ -228,11 +237,30 @@ class Planner:
         t0 = time.perf_counter()
         if self.expand_root_first:
             self.expansion.expand(tree, 0, ctx, gen)
+        if self._kind >= 0 and _kernels.enabled():
+            _kernels.warm_up()  # a no-op after the first time (the kernels may be switched on late)
+            done = self._search_compiled(tree, ctx, gen, max_iter, deadline, t0)
+        else:
+            done = self._search(tree, ctx, gen, max_iter, deadline, t0)
+        elapsed = time.perf_counter() - t0
+        return self._decide(tree, ctx, done, elapsed, gen)
+
+    def _search(
+        self,
+        tree: Tree,
+        ctx: SearchContext,
+        gen: np.random.Generator,
+        max_iter: int,
+        deadline: float | None,
+        t0: float,
+    ) -> int:
+        """The loop of Alg. 1 with the phase strategies (numpy); returns the iterations."""
         done = 0
         sel, exp, sim, bak = self.selection, self.expansion, self.simulation, self.backup
         max_depth = self.config.max_depth
+        clock = time.perf_counter
         while done < max_iter:
-            if deadline is not None and time.perf_counter() - t0 >= deadline:
+            if deadline is not None and clock() - t0 >= deadline:
                 break
             v = 0
             path = [0]
@@ -252,8 +280,68 @@ class Planner:
                 value = sim.simulate(ctx, tree.states[v], int(tree.depth[v]), gen)
             bak.backup(tree, path, value)
             done += 1
-        elapsed = time.perf_counter() - t0
-        return self._decide(tree, ctx, done, elapsed, gen)
+        return done
+
+    def _fill_caches(self, tree: Tree, node: int) -> None:
+        """Cache the sibling factors and weights of a new child block for the kernels."""
+        if self._kind == _kernels.KIND_UA1:
+            tree.fill_factor(node, self._sel_tau)
+        elif self._kind == _kernels.KIND_UA0:
+            tree.fill_factor(node, self._sel_tau)
+            tree.fill_weight(node, self._backup_tau)
+
+    def _search_compiled(
+        self,
+        tree: Tree,
+        ctx: SearchContext,
+        gen: np.random.Generator,
+        max_iter: int,
+        deadline: float | None,
+        t0: float,
+    ) -> int:
+        """The same loop with selection and backup in compiled kernels
+        (:mod:`uamcts.engine._kernels`): iterations that need no model call run in
+        chunks of at most ``_CHUNK`` between two looks at the clock; expansion and
+        simulation stay with the strategies. Builds the same tree as :meth:`_search`."""
+        exp, sim = self.expansion, self.simulation
+        max_depth = self.config.max_depth
+        kind, c, gamma = self._kind, float(self._c), float(self._gamma)
+        descend, backup = _kernels.descend, _kernels.backup
+        path = np.zeros(max_depth + 2, dtype=np.int64)
+        if tree.n_children[0] > 0:
+            self._fill_caches(tree, 0)
+        clock = time.perf_counter
+        done = 0
+        while done < max_iter:
+            if deadline is not None and clock() - t0 >= deadline:
+                break
+            limit = min(max_iter - done, _CHUNK)
+            logtab = _kernels.log_table(done + limit + 2)
+            k, plen = descend(
+                tree.ints, tree.floats, tree.terminal, logtab, path, kind, c, gamma,
+                max_depth, limit,
+            )  # fmt: skip
+            done += k
+            if plen == 0:
+                continue
+            # The selected leaf is neither terminal nor at the depth limit.
+            v = int(path[plen - 1])
+            if tree.N[v] > 0:
+                child = exp.expand(tree, v, ctx, gen)
+                if child < 0:
+                    tree.terminal[v] = True  # no legal action: a dead end
+                else:
+                    self._fill_caches(tree, v)
+                    v = child
+                    path[plen] = v
+                    plen += 1
+            if tree.terminal[v] or tree.depth[v] >= max_depth:
+                value = 0.0
+            else:
+                value = sim.simulate(ctx, tree.states[v], int(tree.depth[v]), gen)
+            backup(tree.ints, tree.floats, path, plen, value, kind, gamma)
+            done += 1
+        return done
 
     def _decide(
         self, tree: Tree, ctx: SearchContext, done: int, elapsed: float, gen: np.random.Generator
@@ -304,6 +392,20 @@ class Planner:
             describe_state=self.problem.describe_state,
             min_visits=min_visits,
         )
+
+
+def _kernel_kind(selection: Selection, backup: Backup) -> tuple[int, float, float, float, float]:
+    """Which compiled kernel reproduces this pair of strategies (``-1``: none), with the
+    constants it needs: ``(kind, c, selection tau, backup tau, gamma)``. Only the
+    built-in classes themselves qualify (a subclass may change their behaviour)."""
+    if type(backup) is SumBackup:
+        if type(selection) is UCTSelection:
+            return _kernels.KIND_UCT, selection.c, 0.0, 0.0, 1.0
+        if type(selection) is UncertaintyAwareSelection:
+            return _kernels.KIND_UA1, selection.c, selection.tau, 0.0, 1.0
+    if type(backup) is UA0Backup and type(selection) is UA0Selection:
+        return _kernels.KIND_UA0, selection.c, selection.tau, backup.tau, backup.gamma
+    return -1, 0.0, 0.0, 0.0, 1.0
 
 
 def _as_generator(rng: np.random.Generator | int | None) -> np.random.Generator:

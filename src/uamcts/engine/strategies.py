@@ -14,6 +14,7 @@ A planner is the loop of Alg. 1 plus one strategy per phase:
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -100,6 +101,10 @@ class SearchContext:
         self.all_actions = np.arange(self.n_actions)
         self.model_calls = 0
         self.model_rows = 0
+        # Optional fused hook of a problem: (reward, terminal) of a batch in one call,
+        # equal to (problem.reward(...), problem.is_terminal(...)).
+        fused = getattr(problem, "reward_and_terminal", None)
+        self._fused_outcome = fused if callable(fused) else None
 
     def step(self, states: np.ndarray, action_idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """One batched, checked model call: next states (after the model-step strategy)
@@ -122,9 +127,15 @@ class SearchContext:
             raise ModelOutputError(
                 f"problem.step returned mde of shape {mde.shape}; expected ({b},)"
             )
-        if not np.isfinite(nxt).all():
+        # A finite sum means every value is finite; only an infinite or NaN sum (or an
+        # overflow) needs the element-wise check.
+        if not math.isfinite(float(nxt.sum())) and not np.isfinite(nxt).all():
             raise ModelOutputError("problem.step returned non-finite next_states (NaN or inf)")
-        if not (np.isfinite(mde).all() and (mde >= 0.0).all()):
+        if (
+            b
+            and not (float(mde.min()) >= 0.0 and math.isfinite(float(mde.sum())))
+            and not (np.isfinite(mde).all() and (mde >= 0.0).all())
+        ):
             raise ModelOutputError(
                 "problem.step returned an mde outside [0, inf) (negative, NaN or inf)"
             )
@@ -137,9 +148,14 @@ class SearchContext:
         """Checked reward and terminal flags of a batch of transitions at depth ``k``."""
         acts = self.actions[action_idx]
         b = states.shape[0]
-        r = np.asarray(self.problem.reward(states, acts, next_states, k), dtype=np.float64)
-        t = np.asarray(self.problem.is_terminal(states, acts, next_states, k), dtype=bool)
-        if r.shape != (b,) or not np.isfinite(r).all():
+        if self._fused_outcome is not None:
+            r_raw, t_raw = self._fused_outcome(states, acts, next_states, k)
+        else:
+            r_raw = self.problem.reward(states, acts, next_states, k)
+            t_raw = self.problem.is_terminal(states, acts, next_states, k)
+        r = np.asarray(r_raw, dtype=np.float64)
+        t = np.asarray(t_raw, dtype=bool)
+        if r.shape != (b,) or (not math.isfinite(float(r.sum())) and not np.isfinite(r).all()):
             raise ModelOutputError(
                 f"problem.reward must return {b} finite values, got shape {r.shape}"
             )
@@ -166,6 +182,8 @@ class SearchContext:
         b = states.shape[0]
         mask = self.problem.legal_mask(states)
         if mask is None:
+            if b == 1:  # the same draw as size=1, without the array-size overhead
+                return np.array([rng.integers(self.n_actions)])
             return np.asarray(rng.integers(self.n_actions, size=b))
         mask = np.asarray(mask, dtype=bool)
         if mask.shape != (b, self.n_actions):
@@ -204,8 +222,23 @@ class UCTSelection(Selection):
     def select_child(self, tree: Tree, node: int) -> int:
         s = int(tree.first_child[node])
         e = s + int(tree.n_children[node])
-        sc = scores.uct_scores(tree.W[s:e], tree.N[s:e], tree.N[node], self.c)
+        n = tree.N[s:e]
+        unvisited = n == 0
+        k = int(np.count_nonzero(unvisited))
+        if k:
+            # Every unvisited child scores +inf (scores.uct_scores): the tie among them
+            # goes to the largest key.
+            if k == 1:
+                return s + int(unvisited.argmax())
+            return s + int(np.where(unvisited, tree.tiebreak[s:e], -np.inf).argmax())
+        # All visited: the finite branch of scores.uct_scores, the same operations.
+        sc = tree.W[s:e] / n + self.c * np.sqrt(_log_visits(tree.N[node]) / n)
         return s + _argmax_tiebreak(sc, tree.tiebreak[s:e])
+
+
+def _log_visits(n_parent: float) -> float:
+    """``ln N(v)`` as :func:`scores.uct_scores` takes it (0 for an unvisited parent)."""
+    return float(np.log(n_parent)) if n_parent > 0 else 0.0
 
 
 @dataclass(frozen=True)
@@ -213,7 +246,9 @@ class UncertaintyAwareSelection(Selection):
     """UA-MCTS-1 selection, eq. (4) and Alg. 2: ``UCT_i (1 - softmax(MDE/tau)_i)``.
 
     Unvisited children come first, the least uncertain of them first; remaining
-    exact ties go to the largest random key."""
+    exact ties go to the largest random key. The factor ``1 - softmax(MDE/tau)``
+    depends only on the children's MDEs, so it is computed once per child block
+    (:meth:`Tree.fill_factor`)."""
 
     c: float
     tau: float
@@ -221,15 +256,25 @@ class UncertaintyAwareSelection(Selection):
     def select_child(self, tree: Tree, node: int) -> int:
         s = int(tree.first_child[node])
         e = s + int(tree.n_children[node])
+        tree.fill_factor(node, self.tau)
+        factor = tree.sel_factor[s:e]
         n = tree.N[s:e]
-        if (n == 0).any():
-            factor = 1.0 - scores.softmax(tree.mde[s:e], self.tau)
+        unvisited = n == 0
+        if unvisited.any():
             # An unvisited child with factor 0 scores 0 (see ua_uct_scores); it only
             # comes first when no other child is unvisited with factor > 0.
-            key = np.where((n == 0) & (factor > 0.0), factor, -np.inf)
+            key = np.where(unvisited & (factor > 0.0), factor, -np.inf)
             if np.isfinite(key).any():
                 return s + _argmax_tiebreak(key, tree.tiebreak[s:e])
-        sc = scores.ua_uct_scores(tree.W[s:e], n, tree.N[node], tree.mde[s:e], self.c, self.tau)
+            uct = scores.uct_scores(tree.W[s:e], n, tree.N[node], self.c)
+            sc = np.where(factor > 0.0, uct, 0.0)
+            finite = np.isfinite(sc)
+            sc[finite] = sc[finite] * factor[finite]
+        else:
+            # All visited: every UCT term is finite (scores.ua_uct_scores, same operations).
+            uct = tree.W[s:e] / n + self.c * np.sqrt(_log_visits(tree.N[node]) / n)
+            sc = np.where(factor > 0.0, uct, 0.0)
+            sc *= factor
         return s + _argmax_tiebreak(sc, tree.tiebreak[s:e])
 
 
@@ -237,7 +282,7 @@ class UncertaintyAwareSelection(Selection):
 class UA0Selection(Selection):
     """UA-MCTS-0 selection (``ua-mcts-0.md``): the first unvisited child at once;
     otherwise min-max normalised ``Vbar_i + r_i`` plus the UCT bonus, times
-    ``1 - softmax(u/tau)_i``."""
+    ``1 - softmax(u/tau)_i`` (computed once per child block, :meth:`Tree.fill_factor`)."""
 
     c: float
     tau: float
@@ -249,9 +294,13 @@ class UA0Selection(Selection):
         unvisited = n == 0
         if unvisited.any():
             return s + int(unvisited.argmax())
+        tree.fill_factor(node, self.tau)
         vbar = scores.ua0_weighted_value(tree.W[s:e], n, tree.wcv[s:e], tree.terminal[s:e])
         q = vbar + tree.reward[s:e]
-        sc = scores.ua0_selection_scores(q, n, tree.N[node], tree.mde[s:e], self.c, self.tau)
+        # scores.ua0_selection_scores with every child visited, the same operations.
+        lo, hi = q.min(), q.max()
+        q_norm = np.full(q.shape, 0.5) if hi == lo else (q - lo) / (hi - lo)
+        sc = (q_norm + self.c * np.sqrt(_log_visits(tree.N[node]) / n)) * tree.sel_factor[s:e]
         return s + _argmax_tiebreak(sc, tree.tiebreak[s:e])
 
 
@@ -360,6 +409,8 @@ def _rollouts(
     stepped together (one batched model call per step) until each hits a terminal
     transition, a state with no legal action, or the depth limit. Returns each rollout's
     return ``G_j = sum_t gamma^t r_t`` and uncertainty ``U_j = sum_t gamma^t u_t``."""
+    if n == 1:
+        return _rollout_one(ctx, state, depth, gamma, rng)
     states = np.repeat(state[None, :], n, axis=0)
     G = np.zeros(n)
     U = np.zeros(n)
@@ -383,6 +434,32 @@ def _rollouts(
         k += 1
         disc *= gamma
     return G, U
+
+
+def _rollout_one(
+    ctx: SearchContext, state: np.ndarray, depth: int, gamma: float, rng: np.random.Generator
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_rollouts` with ``n = 1``: the same draws, model calls and sums, without
+    the bookkeeping of a batch."""
+    cur = state[None, :].copy()
+    g = 0.0
+    u = 0.0
+    k = depth
+    disc = 1.0
+    while k < ctx.max_depth:
+        a = ctx.random_actions(cur, rng)
+        if a[0] < 0:
+            break
+        nxt, mde = ctx.step(cur, a)
+        r, t = ctx.outcome(cur, a, nxt, k)
+        g += disc * float(r[0])
+        u += disc * float(mde[0])
+        if t[0]:
+            break
+        cur = nxt
+        k += 1
+        disc *= gamma
+    return np.array([g]), np.array([u])
 
 
 class Simulation:
@@ -458,8 +535,7 @@ class UA0Backup(Backup):
             p = int(tree.parent[v])
             if p < 0:
                 break
-            s = int(tree.first_child[p])
-            e = s + int(tree.n_children[p])
-            w = float(scores.ua0_sibling_weights(tree.mde[s:e], self.tau)[v - s])
+            tree.fill_weight(p, self.tau)  # scores.ua0_sibling_weights, once per block
+            w = float(tree.sib_weight[v])
             tree.wcv[p] += w
             g = (self.gamma * g + float(tree.reward[v])) * w

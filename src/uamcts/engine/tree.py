@@ -10,9 +10,11 @@ from __future__ import annotations
 
 import json
 from collections.abc import Callable
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
+
+from uamcts.engine.scores import softmax as _softmax
 
 __all__ = ["Tree"]
 
@@ -25,13 +27,37 @@ class Tree:
     ``N``, value sum ``W`` (``Q`` in eq. 3), ``mde`` (of the transition that made
     the node), ``reward`` (of that transition), ``terminal``, ``wcv`` (the
     UA-MCTS-0 weighted child-visit sum), ``tiebreak`` (a random key drawn at
-    creation, used to break exact ties) and ``states``.
+    creation, used to break exact ties) and ``states``; and two caches per child block,
+    ``sel_factor`` (``1 - softmax(MDE/tau)`` over the siblings) and ``sib_weight``
+    (``softmax(-MDE/tau)``), filled by :meth:`fill_factor` and :meth:`fill_weight`.
+
+    The integer statistics are the rows of one block :attr:`ints`, the float ones the
+    rows of :attr:`floats` (``tree.N`` is a view of a row), so that a compiled kernel
+    receives the whole tree in a few arguments (:mod:`uamcts.engine._kernels`).
     """
+
+    #: Rows of the integer block (:attr:`ints`), each also an attribute of that name.
+    _INT_ROWS = ("parent", "action", "depth", "first_child", "n_children", "cache_flags")
+    #: Rows of the float block (:attr:`floats`), each also an attribute of that name.
+    _FLOAT_ROWS = (
+        "N",
+        "W",
+        "reward",
+        "wcv",
+        "tiebreak",
+        "mde",
+        "sel_factor",
+        "sib_weight",
+        "scratch",
+    )
+    _INT_FILL: ClassVar[dict[str, int]] = {"parent": -1, "action": -1, "first_child": -1}
 
     def __init__(self, root_state: np.ndarray, capacity: int = 1024) -> None:
         root_state = np.asarray(root_state, dtype=np.float64)
         self.state_dim = int(root_state.shape[0])
         self.size = 0
+        self._factor_tau: float | None = None
+        self._weight_tau: float | None = None
         self._alloc(max(int(capacity), 1))
         self._append(
             parent=np.array([-1]),
@@ -45,20 +71,53 @@ class Tree:
         )
 
     def _alloc(self, capacity: int) -> None:
+        """Allocate the blocks. The per-node statistics live in two 2-d blocks, one row
+        per statistic, so that a compiled kernel receives the whole tree in a few
+        arguments; each row is also bound to its own name (``tree.N`` is a view of
+        ``tree.floats[0]``)."""
         self.capacity = capacity
-        self.parent = np.full(capacity, -1, dtype=np.int64)
-        self.action = np.full(capacity, -1, dtype=np.int64)
-        self.depth = np.zeros(capacity, dtype=np.int64)
-        self.first_child = np.full(capacity, -1, dtype=np.int64)
-        self.n_children = np.zeros(capacity, dtype=np.int64)
-        self.N = np.zeros(capacity, dtype=np.float64)
-        self.W = np.zeros(capacity, dtype=np.float64)
-        self.mde = np.zeros(capacity, dtype=np.float64)
-        self.reward = np.zeros(capacity, dtype=np.float64)
-        self.terminal = np.zeros(capacity, dtype=bool)
-        self.wcv = np.zeros(capacity, dtype=np.float64)
-        self.tiebreak = np.zeros(capacity, dtype=np.float64)
-        self.states = np.zeros((capacity, self.state_dim), dtype=np.float64)
+        ints = np.zeros((len(self._INT_ROWS), capacity), dtype=np.int64)
+        for i, name in enumerate(self._INT_ROWS):
+            ints[i] = self._INT_FILL.get(name, 0)
+        self._bind(
+            ints,
+            np.zeros((len(self._FLOAT_ROWS), capacity), dtype=np.float64),
+            np.zeros(capacity, dtype=bool),
+            np.zeros((capacity, self.state_dim), dtype=np.float64),
+        )
+
+    def _bind(
+        self, ints: np.ndarray, floats: np.ndarray, terminal: np.ndarray, states: np.ndarray
+    ) -> None:
+        self.ints = ints
+        self.floats = floats
+        for i, name in enumerate(self._INT_ROWS):
+            setattr(self, name, ints[i])
+        for i, name in enumerate(self._FLOAT_ROWS):
+            setattr(self, name, floats[i])
+        self.terminal = terminal
+        self.states = states
+
+    # Views bound by _bind (declared for type checkers).
+    ints: np.ndarray
+    floats: np.ndarray
+    parent: np.ndarray
+    action: np.ndarray
+    depth: np.ndarray
+    first_child: np.ndarray
+    n_children: np.ndarray
+    cache_flags: np.ndarray
+    N: np.ndarray
+    W: np.ndarray
+    reward: np.ndarray
+    wcv: np.ndarray
+    tiebreak: np.ndarray
+    mde: np.ndarray
+    sel_factor: np.ndarray
+    sib_weight: np.ndarray
+    scratch: np.ndarray
+    terminal: np.ndarray
+    states: np.ndarray
 
     _FIELDS = (
         "parent",
@@ -80,14 +139,53 @@ class Tree:
         new_cap = self.capacity
         while new_cap < needed:
             new_cap *= 2
-        for name in self._FIELDS:
-            old = getattr(self, name)
-            shape = (new_cap, *old.shape[1:])
-            fill = -1 if name in ("parent", "action", "first_child") else 0
-            new = np.full(shape, fill, dtype=old.dtype)
-            new[: self.size] = old[: self.size]
-            setattr(self, name, new)
+        n = self.size
+        ints = np.zeros((len(self._INT_ROWS), new_cap), dtype=np.int64)
+        for i, name in enumerate(self._INT_ROWS):
+            ints[i, n:] = self._INT_FILL.get(name, 0)
+        ints[:, :n] = self.ints[:, :n]
+        floats = np.zeros((len(self._FLOAT_ROWS), new_cap), dtype=np.float64)
+        floats[:, :n] = self.floats[:, :n]
+        terminal = np.zeros(new_cap, dtype=bool)
+        terminal[:n] = self.terminal[:n]
+        states = np.zeros((new_cap, self.state_dim), dtype=np.float64)
+        states[:n] = self.states[:n]
         self.capacity = new_cap
+        self._bind(ints, floats, terminal, states)
+
+    # ------------------------------------------------------------ sibling caches
+    _FACTOR_BIT = 1
+    _WEIGHT_BIT = 2
+
+    def _reset_cache(self, bit: int) -> None:
+        self.cache_flags[: self.size] &= ~bit
+
+    def fill_factor(self, node: int, tau: float) -> None:
+        """Cache ``1 - softmax(MDE / tau)`` over the children of ``node`` in
+        :attr:`sel_factor` (the factor of eq. 4 and of the UA-MCTS-0 selection). The
+        MDEs of a child block never change, so the factor is computed once per block."""
+        if self._factor_tau != tau:
+            self._reset_cache(self._FACTOR_BIT)
+            self._factor_tau = tau
+        if self.cache_flags[node] & self._FACTOR_BIT:
+            return
+        s = int(self.first_child[node])
+        e = s + int(self.n_children[node])
+        self.sel_factor[s:e] = 1.0 - _softmax(self.mde[s:e], tau)
+        self.cache_flags[node] |= self._FACTOR_BIT
+
+    def fill_weight(self, node: int, tau: float) -> None:
+        """Cache the UA-MCTS-0 sibling weights ``softmax(-MDE / tau)`` of the children
+        of ``node`` in :attr:`sib_weight`."""
+        if self._weight_tau != tau:
+            self._reset_cache(self._WEIGHT_BIT)
+            self._weight_tau = tau
+        if self.cache_flags[node] & self._WEIGHT_BIT:
+            return
+        s = int(self.first_child[node])
+        e = s + int(self.n_children[node])
+        self.sib_weight[s:e] = _softmax(-self.mde[s:e], tau)
+        self.cache_flags[node] |= self._WEIGHT_BIT
 
     def _append(
         self,

@@ -74,6 +74,24 @@ from sklearn.gaussian_process.kernels import (
 
 from uamcts._validation import check_array, check_int, check_real
 
+# The predictor's hot path calls the compiled routines behind ``cdist(..., "sqeuclidean")``
+# and ``numpy.einsum`` directly when they are importable: the same arithmetic (they are
+# what the public functions call) without the per-call argument handling, which costs
+# more than the arithmetic for the few rows of a search step.
+try:  # pragma: no cover - depends on the scipy version
+    from scipy.spatial._distance_pybind import cdist_sqeuclidean as _sqdist
+except ImportError:  # pragma: no cover
+
+    def _sqdist(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        out: np.ndarray = cdist(a, b, "sqeuclidean")
+        return out
+
+
+try:  # pragma: no cover - depends on the numpy version
+    from numpy._core.multiarray import c_einsum as _einsum
+except ImportError:  # pragma: no cover
+    _einsum = np.einsum
+
 __all__ = [
     "FORMAT_NAME",
     "FORMAT_VERSION",
@@ -470,7 +488,7 @@ class _Predictor:
         # RationalQuadratic part: (1 + |z - x|^2 / (2 alpha l^2))^(-alpha). The squared
         # distances are taken directly (not as |z|^2 + |x|^2 - 2 z.x): the power -alpha
         # multiplies any relative error of the base by alpha, which may reach 1e5.
-        rq = cdist(zs, self._xs, "sqeuclidean")
+        rq = _sqdist(zs, self._xs)
         rq /= self._rq_denom
         rq += 1.0
         np.power(rq, self._neg_alpha, out=rq)
@@ -485,10 +503,10 @@ class _Predictor:
         mean = k_star @ self._alpha_y
         mean += self._y_mean
         v = k_star @ self._gain  # rows: y_scale L^{-1} k_*
-        prior = np.einsum("ij,ij->i", zs, zs)
+        prior = _einsum("ij,ij->i", zs, zs)
         prior *= self._dp_var
         prior += self._prior_const
-        var = prior - np.einsum("ij,ij->i", v, v)
+        var = prior - _einsum("ij,ij->i", v, v)
         np.maximum(var, 0.0, out=var)
         return mean, var, prior
 
@@ -773,8 +791,12 @@ class GPModel(RegressorMixin, BaseEstimator):
         ``"variance"`` (default, the paper's) in (% level)^2, ``"std"`` in % level,
         ``"normalized"`` = variance / prior variance, dimensionless in [0, 1].
         """
-        transform = mde_transform(mde)
-        mean, var, prior = self.predict_mean_var_prior(Z, check_input=check_input)
+        transform = _MDE_FUNCS.get(mde) if isinstance(mde, str) else None
+        if transform is None:
+            transform = mde_transform(mde)  # raises for an unknown name
+        predictor = self._fitted_predictor()
+        Z_arr = self._check_Z(Z, predictor) if check_input else Z
+        mean, var, prior = predictor(Z_arr)
         return mean, transform(var, prior)
 
     def predict(self, Z: Any, return_std: bool = False) -> Any:

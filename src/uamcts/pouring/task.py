@@ -152,6 +152,22 @@ class PouringTask(Problem):
             ok &= x >= self.lower
         return np.where(ok, 1.0 + 1.0 / (k + 1.0), 0.0)
 
+    def reward_and_terminal(
+        self, states: np.ndarray, actions: np.ndarray, next_states: np.ndarray, k: int
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """``(reward(...), is_terminal(...))`` of a batch in one pass (the search engine's
+        fused hook); the same values as the two methods."""
+        x = next_states[:, 0]
+        if k > self.config.n_max:
+            terminal = np.ones(x.shape[0], dtype=bool)
+            ok = x <= self.upper
+        else:
+            terminal = x >= self.lower
+            ok = terminal & (x <= self.upper)
+        if self.config.reward == "goal-only":
+            ok &= x >= self.lower
+        return np.where(ok, 1.0 + 1.0 / (k + 1.0), 0.0), terminal
+
     def with_target(self, x_ref: float) -> PouringTask:
         """The same task and model with another target level."""
         from dataclasses import replace
