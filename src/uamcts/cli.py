@@ -307,6 +307,12 @@ def _build_parser() -> argparse.ArgumentParser:
     cam.add_argument("--seed", type=int, default=0)
     cam.set_defaults(func=_cmd_camera)
 
+    from uamcts.bench import add_bench_parser
+    from uamcts.experiments.sweep import add_sweep_parser
+
+    add_bench_parser(sub)
+    add_sweep_parser(sub)
+
     ana = sub.add_parser("analyze", help="diagnose reproduction folders: failures and MDE quality")
     ana.add_argument("folders", nargs="+", help="output folders of `uamcts reproduce`")
     ana.add_argument(

@@ -1,0 +1,149 @@
+"""The benchmark, the naive reference and the budget sweep: structure, not speed.
+
+Nothing here times anything: speeds are what ``uamcts bench`` prints.
+"""
+
+import json
+
+import numpy as np
+import pytest
+
+from uamcts import bench
+from uamcts.bench import BenchSettings, format_bench, run_bench
+from uamcts.bench_naive import NaivePouringPlanner
+from uamcts.experiments.sweep import format_sweep, matching_budget, plot_sweep, summarize_sweep
+from uamcts.models.gp import GPModel
+from uamcts.pouring.task import PouringTaskConfig
+
+ROW_KEYS = {
+    "planner",
+    "dataset_size",
+    "iterations_per_s",
+    "model_share",
+    "ratio_vs_naive",
+    "ratio_vs_mcts_package",
+}
+
+
+@pytest.fixture(scope="module")
+def model():
+    rng = np.random.default_rng(1)
+    n = 8
+    level = rng.uniform(0.0, 60.0, n)
+    alpha = rng.choice([1.5, 1.75, 2.0, 2.25], n)
+    d = rng.choice(np.round(np.arange(1, 16) * 0.1, 1), n)
+    X = np.column_stack([level, alpha, d])
+    y = level + np.clip(alpha - 1.4, 0.0, None) * 25.0 * d + rng.normal(0.0, 0.5, n)
+    return GPModel(n_restarts_optimizer=0).fit(X, y)
+
+
+def test_run_bench_rows_and_json(model):
+    settings = BenchSettings(
+        seconds=0.02, targets=1, sizes=(5,), planners=("mcts", "ua-mcts-0"), mcts_package=False
+    )
+    result = run_bench(settings, models={5: model})
+    json.dumps(result)  # serialisable
+    assert {"seconds", "decisions", "compiled_kernels", "mcts_package"} <= set(result["settings"])
+    assert result["settings"]["mcts_package"] is None
+    assert [r["planner"] for r in result["rows"]] == ["mcts", "ua-mcts-0"]
+    for r in result["rows"]:
+        assert set(r) >= ROW_KEYS
+        assert r["dataset_size"] == 5 and r["iterations_per_s"] > 0
+        assert 0.0 <= r["model_share"] <= 1.0
+        assert r["ratio_vs_naive"] > 0 and r["ratio_vs_mcts_package"] is None
+    text = format_bench(result)
+    assert "x naive" in text and "ua-mcts-0" in text
+
+
+def test_bench_without_naive_has_null_ratio(model):
+    settings = BenchSettings(
+        seconds=0.01, targets=1, sizes=(5,), planners=("ua-mcts-1",), naive=False,
+        mcts_package=False, compiled=False,
+    )  # fmt: skip
+    result = run_bench(settings, models={5: model})
+    assert result["rows"][0]["ratio_vs_naive"] is None
+    assert result["settings"]["compiled_kernels"] is False
+
+
+def test_bench_main_prints_json(model, monkeypatch, capsys):
+    monkeypatch.setattr(bench, "fit_bench_models", lambda s: {5: model})
+    code = bench.bench_main(
+        ["--seconds", "0.01", "--targets", "1", "--sizes", "5", "--planners", "mcts",
+         "--no-naive", "--no-mcts-package", "--json", "--quiet"]
+    )  # fmt: skip
+    assert code == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert set(doc) == {"settings", "rows"} and set(doc["rows"][0]) >= ROW_KEYS
+
+
+def test_bench_settings_validate():
+    with pytest.raises(ValueError, match="seconds"):
+        BenchSettings(seconds=0.0)
+    with pytest.raises(ValueError, match="planners"):
+        BenchSettings(planners=("uct",))
+
+
+def test_mcts_package_search_runs(model):
+    pytest.importorskip("mcts")
+    it, elapsed, model_s, calls = bench.package_search(
+        model, 40.0, 0.0, 0.02, np.random.default_rng(0)
+    )
+    assert it > 0 and elapsed > 0 and calls > 0 and 0 <= model_s <= elapsed
+
+
+def test_naive_planner_budget_and_decision(model):
+    cfg = PouringTaskConfig(x_ref=40.0)
+    planner = NaivePouringPlanner("ua-mcts-1", model, cfg, rng=0)
+    info = planner.plan(0.0, iterations=30)
+    assert info.iterations == 30 and 0 <= info.action_index < 60
+    assert info.model_calls > 0 and info.n_nodes > 1
+    with pytest.raises(ValueError, match="budget"):
+        planner.plan(0.0)
+    with pytest.raises(ValueError, match="name"):
+        NaivePouringPlanner("uct", model, cfg)
+
+
+def _records(planner, size, successes, trials, n_actions=2):
+    return [
+        {
+            "planner": planner,
+            "dataset_size": size,
+            "trial": t,
+            "success": t < successes,
+            "n_actions": n_actions,
+            "steps": [{"iterations": 100}] * n_actions,
+        }
+        for t in range(trials)
+    ]
+
+
+def test_sweep_summary_and_matching_budget(tmp_path):
+    by_budget = {
+        0.01: _records("ua-mcts-1", 40, 10, 30),  # 33 %: outside the reference interval
+        0.05: _records("ua-mcts-1", 40, 26, 30),  # 87 %
+        0.1: _records("ua-mcts-1", 40, 27, 30),
+        0.5: _records("ua-mcts-1", 40, 28, 30),  # the reference, 93 %
+        2.0: _records("ua-mcts-1", 40, 29, 30),
+    }
+    rows = summarize_sweep(by_budget, ["ua-mcts-1"], [40])
+    assert len(rows) == 5
+    ref = next(r for r in rows if r["seconds"] == 0.5)
+    assert ref["successes"] == 28 and ref["trials"] == 30
+    assert ref["success_ci95"][0] < ref["success_rate"] < ref["success_ci95"][1]
+    assert ref["actions_mean"] == 2.0 and ref["iterations_per_decision"] == 100.0
+    assert matching_budget(rows, "ua-mcts-1", 40) == 0.05
+    # a lucky small budget below a non-matching one does not count
+    by_budget[0.01] = _records("ua-mcts-1", 40, 28, 30)
+    by_budget[0.05] = _records("ua-mcts-1", 40, 10, 30)
+    rows = summarize_sweep(by_budget, ["ua-mcts-1"], [40])
+    assert matching_budget(rows, "ua-mcts-1", 40) == 0.1
+    assert matching_budget(rows, "mcts", 40) is None
+    doc = {
+        "settings": {"sizes": [40], "planners": ["ua-mcts-1"]},
+        "rows": rows,
+        "smallest_matching_budget": {"ua-mcts-1/40": 0.1},
+    }
+    pytest.importorskip("matplotlib")
+    path = plot_sweep(doc, tmp_path / "sweep.png")
+    assert path.stat().st_size > 1000
+    assert "0.1 s" in format_sweep(doc)

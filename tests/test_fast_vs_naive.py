@@ -1,0 +1,103 @@
+"""The engine's fast path builds the same tree as the straightforward reference.
+
+Three implementations of each planner on the pouring task, for the same seed and
+iteration budget:
+
+* the naive reference (:mod:`uamcts.bench_naive`): node objects, scores with
+  ``math``, one scikit-learn ``predict`` per child and per rollout step;
+* the engine with its numpy strategies (``_kernels.set_enabled(False)``);
+* the engine with its compiled kernels (when numba is installed).
+
+The two engine paths must agree bit for bit; the naive tree must have the same
+nodes, actions, visit counts and terminal flags, with values equal to the last bits
+of the two GP implementations.
+"""
+
+import numpy as np
+import pytest
+
+import uamcts
+from uamcts.bench_naive import NaivePouringPlanner, naive_tree_arrays
+from uamcts.engine import _kernels
+from uamcts.engine.planner import PLANNERS
+from uamcts.models.gp import GPModel
+from uamcts.pouring.task import PouringTask, PouringTaskConfig
+
+FIELDS = ("parent", "action", "depth", "N", "W", "mde", "reward", "terminal", "wcv", "tiebreak")
+
+
+@pytest.fixture(scope="module")
+def model():
+    rng = np.random.default_rng(4)
+    n = 12
+    level = rng.uniform(0.0, 60.0, n)
+    alpha = rng.choice([1.5, 1.75, 2.0, 2.25], n)
+    d = rng.choice(np.round(np.arange(1, 16) * 0.1, 1), n)
+    gain = np.clip(alpha - 1.4, 0.0, None) * 25.0 * d
+    X = np.column_stack([level, alpha, d])
+    y = level + gain + rng.normal(0.0, 0.5, n)
+    return GPModel(n_restarts_optimizer=0).fit(X, y)
+
+
+def _engine_tree(model, cfg, name, seed, level, iterations, compiled):
+    task = PouringTask(model, cfg)
+    previous = _kernels.set_enabled(compiled)
+    try:
+        planner = uamcts.make_planner(
+            name, task, rng=seed, iterations=iterations, seconds=None, keep_tree=True
+        )
+        _, info = planner.plan(np.array([level]))
+    finally:
+        _kernels.set_enabled(previous)
+    return info
+
+
+@pytest.mark.parametrize("name", PLANNERS)
+@pytest.mark.parametrize(
+    ("seed", "level", "x_ref", "mde"),
+    [(0, 0.0, 45.0, "variance"), (1, 20.0, 70.0, "std"), (2, 5.0, 30.0, "variance")],
+)
+def test_fast_tree_equals_naive_tree(model, name, seed, level, x_ref, mde):
+    cfg = PouringTaskConfig(x_ref=x_ref, mde=mde)
+    iterations = 60 if name == "ua-mcts-0" else 150
+    info = _engine_tree(model, cfg, name, seed, level, iterations, compiled=False)
+    tree = info.tree
+    naive = NaivePouringPlanner(name, model, cfg, rng=seed)
+    ninfo = naive.plan(level, iterations=iterations)
+    ref = naive_tree_arrays(ninfo.root)
+    n = tree.size
+    assert ninfo.n_nodes == n and ninfo.iterations == info.iterations
+    for field in ("parent", "action", "depth", "N", "terminal"):
+        np.testing.assert_array_equal(getattr(tree, field)[:n], ref[field], err_msg=field)
+    np.testing.assert_allclose(tree.states[:n, 0], ref["state"], rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(tree.mde[:n], ref["mde"], rtol=1e-6, atol=1e-9)
+    np.testing.assert_allclose(tree.W[:n], ref["W"], rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(tree.reward[:n], ref["reward"], rtol=0, atol=0)
+    assert ninfo.action_index == info.action_index
+
+
+@pytest.mark.skipif(not _kernels.HAVE_NUMBA, reason="numba is not installed")
+@pytest.mark.parametrize("name", PLANNERS)
+@pytest.mark.parametrize("seed", [0, 1])
+def test_compiled_tree_is_bit_identical_to_numpy_tree(model, name, seed):
+    cfg = PouringTaskConfig(x_ref=40.0 + 10 * seed)
+    a = _engine_tree(model, cfg, name, seed, 2.0, 3000, compiled=False)
+    b = _engine_tree(model, cfg, name, seed, 2.0, 3000, compiled=True)
+    assert a.tree.size == b.tree.size
+    n = a.tree.size
+    for field in FIELDS:
+        x, y = getattr(a.tree, field)[:n], getattr(b.tree, field)[:n]
+        assert x.tobytes() == y.tobytes(), field
+    assert a.tree.states[:n].tobytes() == b.tree.states[:n].tobytes()
+    assert (a.action_index, a.model_calls, a.model_rows) == (
+        b.action_index,
+        b.model_calls,
+        b.model_rows,
+    )
+
+
+def test_log_table_matches_numpy_scalar_log():
+    table = _kernels.log_table(70000)
+    ks = np.concatenate([np.arange(1, 5000), np.arange(5000, 70000, 7)])
+    assert all(table[k] == np.log(np.float64(k)) for k in ks)
+    assert table[0] == 0.0
