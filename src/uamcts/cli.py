@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Sequence
-from typing import Any
 
 import numpy as np
 
@@ -105,9 +104,10 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     from uamcts.experiments.table1 import format_table1
 
     logging.getLogger("uamcts").setLevel(logging.ERROR)  # fit warnings go to the report
+    # --iterations alone is a pure iteration budget; with neither, the paper's 0.5 s.
     seconds = args.seconds
-    if args.iterations is not None and seconds == _DEFAULT_SECONDS and not args.seconds_given:
-        seconds = None
+    if seconds is None and args.iterations is None:
+        seconds = 0.5
     settings = ReproduceSettings(
         trials=args.trials,
         seconds=seconds,
@@ -197,15 +197,6 @@ def _cmd_camera(args: argparse.Namespace) -> int:
     return 0
 
 
-_DEFAULT_SECONDS = 0.5
-
-
-class _SecondsAction(argparse.Action):
-    def __call__(self, parser: Any, namespace: Any, values: Any, option_string: Any = None) -> None:
-        setattr(namespace, self.dest, values)
-        namespace.seconds_given = True
-
-
 def _build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="uamcts", description="Uncertainty-aware MCTS for planning with inaccurate models."
@@ -245,9 +236,9 @@ def _build_parser() -> argparse.ArgumentParser:
     rep.add_argument(
         "--seconds",
         type=float,
-        default=_DEFAULT_SECONDS,
-        action=_SecondsAction,
-        help="planning time per decision (default 0.5 s, the paper's)",
+        default=None,
+        help="planning time per decision (default 0.5 s, the paper's, unless --iterations "
+        "is given alone)",
     )
     rep.add_argument(
         "--iterations",
@@ -276,7 +267,7 @@ def _build_parser() -> argparse.ArgumentParser:
         "the ceiling of any model",
     )
     rep.add_argument("--quiet", action="store_true", help="no progress line")
-    rep.set_defaults(func=_cmd_reproduce, seconds_given=False)
+    rep.set_defaults(func=_cmd_reproduce)
 
     per = sub.add_parser(
         "perceive", help="measure the liquid level in an image (the paper's Sec. V-B pipeline)"

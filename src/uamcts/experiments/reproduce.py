@@ -30,7 +30,7 @@ import numpy as np
 from uamcts._validation import check_int, check_real
 from uamcts.engine.planner import PLANNERS, make_planner
 from uamcts.experiments.episode import run_episode
-from uamcts.experiments.paper import DATASET_SIZES, TABLE1_MSE, TABLE2
+from uamcts.experiments.paper import DATASET_SIZES, TABLE2
 from uamcts.experiments.table1 import ModelRow, fit_models, save_datasets, table1
 from uamcts.models.gp import GPModel
 from uamcts.pouring.data import make_paper_datasets
@@ -38,9 +38,14 @@ from uamcts.pouring.plant import PouringPlant
 from uamcts.pouring.task import MDE_KINDS, REWARDS, PouringTask, PouringTaskConfig
 
 __all__ = [
+    "Progress",
     "ReproduceSettings",
+    "ReproductionOutcome",
     "SettingsMismatchError",
+    "effective_jobs",
+    "format_table2",
     "load_results",
+    "run_one",
     "run_reproduction",
     "summarize",
     "wilson_interval",
@@ -603,6 +608,3 @@ def format_table2(rows: Sequence[dict[str, Any]]) -> str:
             f"{acts:<13} {paper:<16}"
         )
     return "\n".join(lines)
-
-
-__all__ += ["TABLE1_MSE", "Progress", "ReproductionOutcome", "format_table2"]
