@@ -310,6 +310,7 @@ def _build_parser() -> argparse.ArgumentParser:
         "--compare", action="store_true", help="success rates of the folders side by side"
     )
     ana.set_defaults(func=_cmd_analyze)
+    __import__("uamcts.ros.episode", fromlist=["add_ros_parser"]).add_ros_parser(sub)
     return parser
 
 

@@ -1,0 +1,165 @@
+"""The perception node: camera images -> measured levels, with the paper's LevelMeter.
+
+Run: ``python -m uamcts.ros.perception_node [__name:=perception] [_meter:=simulated ...]``.
+
+Subscribes ``camera/image_raw`` (``sensor_msgs/Image``, ``bgr8`` or ``rgb8``) and
+``pour_status`` (the robot's report); publishes ``level`` (``geometry_msgs/PointStamped``:
+``point.z`` = level in %, ``header`` = the image's, so the stamp is the capture time) and its
+status on ``diagnostics``. A broken image or one without liquid gives no level and an ERROR
+status with the reason: the loop pauses (the planner waits for a measurement) instead of
+guessing. Right after a reset the container is known to be empty, and an image without
+liquid reads 0 % (``~empty_after_reset``).
+
+The meter: ``~meter: simulated`` (default) is :func:`~uamcts.pouring.camera.nominal_meter`,
+set up and calibrated for the simulated camera; ``~meter: manual`` builds a
+:class:`~uamcts.pouring.perception.LevelMeter` from ``~roi`` ``[x, y, w, h]``, ``~hsv_low``,
+``~hsv_high`` ``[H, S, V]``, ``~ar_full``, ``~ar_empty``, ``~blur_ksize`` and ``~min_area``
+(a real camera, calibrated with ``uamcts perceive``).
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Sequence
+from typing import Any
+
+from uamcts.ros._node import (
+    LogThrottle,
+    diagnostic_array,
+    private_getter,
+    report_from_msg,
+    ros_or_exit,
+    stamp_of,
+)
+from uamcts.ros.core import (
+    DIAGNOSTICS_TOPIC,
+    ERROR,
+    IMAGE_TOPIC,
+    LEVEL_TOPIC,
+    OK,
+    STATUS_TOPIC,
+    WARN,
+    Event,
+    InputRefused,
+    PerceptionCore,
+)
+
+__all__ = ["build_meter", "main"]
+
+
+def build_meter(get: Any) -> Any:
+    """The LevelMeter the parameters describe (see the module docstring)."""
+    from uamcts.pouring.perception import LevelMeter
+
+    kind = str(get("meter", "simulated"))
+    if kind == "simulated":
+        from uamcts.pouring.camera import nominal_meter
+
+        return nominal_meter()
+    if kind != "manual":
+        raise ValueError(f"meter must be 'simulated' or 'manual', got {kind!r}")
+    ar_full = get("ar_full", None)
+    if ar_full is None:
+        raise ValueError("meter 'manual' needs ~ar_full (the full container's aspect ratio)")
+    return LevelMeter(
+        get("roi", None),
+        get("hsv_low", None),
+        get("hsv_high", None),
+        get("blur_ksize", 5),
+        ar_full,
+        ar_empty=get("ar_empty", 0.0),
+        min_area=get("min_area", 0.0),
+    )
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    ros = ros_or_exit()
+    rospy = ros.rospy
+    rospy.init_node("perception", argv=None if argv is None else list(argv))
+    get = private_getter(ros)
+    try:
+        meter = build_meter(get)
+        core = PerceptionCore(
+            meter,
+            level_max=float(get("level_max", 115.0)),
+            empty_after_reset=bool(get("empty_after_reset", True)),
+        )
+    except (ImportError, TypeError, ValueError) as exc:
+        rospy.logfatal(f"cannot set up the level meter: {exc}")
+        return 2
+    rospy.loginfo(f"level meter ready: {meter!r}")
+    lock = threading.Lock()
+    log = LogThrottle(ros)
+    name = rospy.get_name()
+    gm = ros.geometry_msgs
+    level_pub = rospy.Publisher(LEVEL_TOPIC, gm.PointStamped, queue_size=5)
+    diag_pub = rospy.Publisher(
+        DIAGNOSTICS_TOPIC, ros.diagnostic_msgs.DiagnosticArray, queue_size=20
+    )
+    state: dict[str, Any] = {
+        "level": OK,
+        "message": "waiting for images",
+        "count": 0,
+        "failures": 0,
+        "at": 0.0,
+    }
+
+    def publish_diag() -> None:
+        values = {
+            "images": state["count"],
+            "failures": state["failures"],
+            "last_level": state.get("last_level", ""),
+        }
+        diag_pub.publish(
+            diagnostic_array(ros, name, int(state["level"]), str(state["message"]), values)
+        )
+        state["at"] = time.monotonic()
+
+    def on_status(msg: Any) -> None:
+        try:
+            report = report_from_msg(msg)
+        except InputRefused as exc:
+            log(Event(WARN, f"ignoring a malformed robot report: {exc}"))
+            return
+        with lock:
+            core.on_report(report)
+
+    def on_image(msg: Any) -> None:
+        with lock:
+            result = core.process(
+                msg.height, msg.width, msg.encoding, msg.step, msg.data, stamp_of(msg)
+            )
+            state["count"] = int(state["count"]) + 1
+        changed = (result.diag_level, result.level is None) != (
+            state["level"],
+            state.get("paused", False),
+        ) or (result.level is None and result.message != state["message"])
+        if result.level is None:
+            state["failures"] = int(state["failures"]) + 1
+            log(Event(ERROR, f"loop paused, no level published: {result.message}"))
+        else:
+            out = gm.PointStamped()
+            out.header = msg.header
+            out.point.x, out.point.y, out.point.z = 0.0, 0.0, result.level
+            level_pub.publish(out)
+            state["last_level"] = f"{result.level:.4f}"
+            if state.get("paused"):
+                log(Event(OK, "images usable again: publishing levels"))
+        state["level"], state["message"] = result.diag_level, result.message
+        state["paused"] = result.level is None
+        if changed or time.monotonic() - float(state["at"]) >= 1.0:
+            publish_diag()
+
+    rospy.Subscriber(STATUS_TOPIC, ros.actionlib_msgs.GoalStatusArray, on_status, queue_size=10)
+    rospy.Subscriber(IMAGE_TOPIC, ros.sensor_msgs.Image, on_image, queue_size=1, buff_size=1 << 24)
+    publish_diag()
+    while not rospy.is_shutdown():
+        if time.monotonic() - float(state["at"]) >= 1.0:
+            publish_diag()
+        time.sleep(0.1)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

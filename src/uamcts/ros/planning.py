@@ -1,0 +1,117 @@
+"""The planner node's model and decision function (no ROS needed).
+
+:func:`load_model` reads the model that ``PlannerSettings.model_file`` names (cached per file
+and modification time); :func:`make_plan_fn` builds, for one episode and target, the pouring
+task on the limited action grid and the planner, and returns ``level -> PlanOutcome``. The
+``ros-episode --local`` command uses the same functions, so a local episode plans exactly as
+the planner node would.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+from typing import Any
+
+import numpy as np
+
+from uamcts.engine.planner import Planner, make_planner
+from uamcts.pouring.task import PouringTask, PouringTaskConfig
+from uamcts.ros.core import PlanFn, PlannerSettings, PlanOutcome
+
+__all__ = ["build_planner", "build_task", "load_model", "make_plan_fn"]
+
+log = logging.getLogger(__name__)
+
+_MODELS: dict[tuple[Any, ...], Any] = {}
+
+
+def load_model(settings: PlannerSettings) -> Any:
+    """The model of ``settings.model_file``: a :class:`~uamcts.models.gp.GPModel` file,
+    ``"oracle"`` (:class:`~uamcts.pouring.oracle.NominalPlantModel`), or ``""`` (a GP
+    fitted on ``train_size`` simulated pours of data seed ``data_seed``)."""
+    path = settings.model_file.strip()
+    if path == "oracle":
+        key: tuple[Any, ...] = ("oracle",)
+    elif path:
+        try:
+            mtime = os.stat(path).st_mtime_ns
+        except OSError as exc:
+            raise ValueError(f"model_file {path!r} cannot be read: {exc}") from exc
+        key = ("file", os.path.abspath(path), mtime)
+    else:
+        key = ("fit", settings.data_seed, settings.train_size)
+    if key not in _MODELS:
+        _MODELS.clear()
+        if key[0] == "oracle":
+            from uamcts.pouring.oracle import NominalPlantModel
+
+            _MODELS[key] = NominalPlantModel()
+        elif key[0] == "file":
+            from uamcts.models.gp import GPModel
+
+            _MODELS[key] = GPModel.load(path)
+        else:
+            from uamcts.models.gp import GPModel
+            from uamcts.pouring.data import make_paper_datasets
+
+            log.info(
+                "no model_file: fitting a GP on %d simulated pours (data seed %d)",
+                settings.train_size,
+                settings.data_seed,
+            )
+            data = make_paper_datasets(
+                settings.data_seed, sizes=(settings.train_size,), n_test=1
+            ).train[settings.train_size]
+            _MODELS[key] = GPModel().fit(data.features(), data.targets())
+    return _MODELS[key]
+
+
+def build_task(settings: PlannerSettings, x_ref: float, model: Any = None) -> PouringTask:
+    """The pouring task for target ``x_ref`` on the grid inside the configured limits."""
+    return PouringTask(
+        load_model(settings) if model is None else model,
+        PouringTaskConfig(
+            x_ref=x_ref,
+            c=settings.c,
+            n_max=settings.n_max,
+            alphas=settings.alphas,
+            durations=settings.durations,
+            mde=settings.mde,
+        ),
+    )
+
+
+def build_planner(settings: PlannerSettings, task: PouringTask, episode: int) -> Planner:
+    """The configured planner on ``task``; its generator is seeded by ``(seed, episode)``."""
+    return make_planner(
+        settings.planner,
+        task,
+        rng=np.random.default_rng(np.random.SeedSequence([settings.seed, episode])),
+        c=settings.c_uct,
+        tau=settings.tau,
+        h=settings.h,
+        w=settings.w,
+        iterations=settings.iterations or None,
+        seconds=settings.seconds or None,
+    )
+
+
+def make_plan_fn(settings: PlannerSettings, x_ref: float, episode: int) -> PlanFn:
+    """``level -> PlanOutcome`` for one episode and target (the planner node's factory)."""
+    task = build_task(settings, x_ref)
+    planner = build_planner(settings, task, episode)
+
+    def plan(level: float) -> PlanOutcome:
+        action, info = planner.plan(np.array([level]))
+        pred, mde = task.predict(np.array([[level]]), action[None, :])
+        return PlanOutcome(
+            alpha=float(action[0]),
+            d=float(action[1]),
+            predicted_level=float(pred[0]),
+            mde=float(mde[0]),
+            iterations=int(info.iterations),
+            elapsed_s=float(info.elapsed_s),
+        )
+
+    return plan
