@@ -523,6 +523,12 @@ def run_reproduction(
             f"\ninterrupted: {ran} episodes recorded in {results_path}; "
             "run the same command again to resume"
         )
+    except _worker_death_errors() as exc:
+        interrupted = True
+        say(
+            f"\na worker process died ({type(exc).__name__}: {exc}); {ran} episodes recorded "
+            f"in {results_path}; run the same command again to resume"
+        )
     records = [r for r in load_results(results_path, sid) if int(r["trial"]) < settings.trials]
     t2 = summarize(records, settings.planners, settings.sizes)
     outcome = ReproductionOutcome(
@@ -534,6 +540,20 @@ def run_reproduction(
 
         write_report(outcome, records, models)
     return outcome
+
+
+def _worker_death_errors() -> tuple[type[BaseException], ...]:
+    """Exceptions by which joblib/loky report a worker that was killed."""
+    from concurrent.futures.process import BrokenProcessPool
+
+    errors: list[type[BaseException]] = [BrokenProcessPool]
+    try:
+        from joblib.externals.loky.process_executor import TerminatedWorkerError
+
+        errors.append(TerminatedWorkerError)
+    except ImportError:  # pragma: no cover - older joblib
+        pass
+    return tuple(errors)
 
 
 def _execute(
