@@ -8,7 +8,7 @@ final level lies within ``x_ref +- c``. Every step is recorded.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
 from typing import Any, Protocol
 
@@ -71,6 +71,31 @@ class EpisodeResult:
     hit_action_limit: bool
     steps: tuple[StepRecord, ...] = field(default=())
 
+    @classmethod
+    def judge(
+        cls,
+        x_ref: float,
+        c: float,
+        steps: Sequence[StepRecord],
+        final_true_level: float,
+        final_measured_level: float,
+        max_actions: int,
+    ) -> EpisodeResult:
+        """The verdict of an episode from its steps and final levels: success when the
+        level ends within ``x_ref +- c``; the action limit was hit when ``max_actions``
+        actions left the measured level below ``x_ref - c``."""
+        return cls(
+            x_ref=x_ref,
+            c=c,
+            success=abs(final_true_level - x_ref) <= c,
+            success_measured=abs(final_measured_level - x_ref) <= c,
+            n_actions=len(steps),
+            final_true_level=final_true_level,
+            final_measured_level=final_measured_level,
+            hit_action_limit=len(steps) >= max_actions and final_measured_level < x_ref - c,
+            steps=tuple(steps),
+        )
+
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
         d["steps"] = [asdict(s) for s in self.steps]
@@ -121,14 +146,4 @@ def run_episode(
             )
         )
         level = float(new_level)
-    return EpisodeResult(
-        x_ref=x_ref,
-        c=c,
-        success=abs(true_level - x_ref) <= c,
-        success_measured=abs(level - x_ref) <= c,
-        n_actions=len(steps),
-        final_true_level=true_level,
-        final_measured_level=level,
-        hit_action_limit=len(steps) >= max_actions and level < x_ref - c,
-        steps=tuple(steps),
-    )
+    return EpisodeResult.judge(x_ref, c, steps, true_level, level, max_actions)

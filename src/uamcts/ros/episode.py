@@ -540,17 +540,7 @@ def _collect(
         steps[-1] = replace(last, measured_level=final_measured)
     final_true = _f(truth.get("true_level_pct")) if truth.get("episode") == episode else math.nan
     max_actions = int(args.max_actions) if args.max_actions is not None else 10
-    return EpisodeResult(
-        x_ref=x_ref,
-        c=c,
-        success=abs(final_true - x_ref) <= c,
-        success_measured=abs(final_measured - x_ref) <= c,
-        n_actions=len(steps),
-        final_true_level=final_true,
-        final_measured_level=final_measured,
-        hit_action_limit=len(steps) >= max_actions and final_measured < x_ref - c,
-        steps=tuple(steps),
-    )
+    return EpisodeResult.judge(x_ref, c, steps, final_true, final_measured, max_actions)
 
 
 def _local_episode(ros: RosModules, args: argparse.Namespace, t0: float) -> Outcome:
