@@ -87,124 +87,124 @@ _PARENT, _DEPTH, _FIRST, _NCH = 0, 2, 3, 4
 _N, _W, _REWARD, _WCV, _TB, _FACTOR, _SIBW, _SCRATCH = 0, 1, 2, 3, 4, 6, 7, 8
 
 
-def _argmax_tiebreak(score: np.ndarray, key: np.ndarray, s: int, e: int) -> int:
-    """``strategies._argmax_tiebreak`` on ``score[s:e]``: the first largest score; exact
-    ties go to the first largest key."""
-    best = score[s]
-    for i in range(s + 1, e):
-        if score[i] > best:
-            best = score[i]
-    count = 0
-    first = -1
-    for i in range(s, e):
-        if score[i] == best:
-            count += 1
-            if first < 0:
-                first = i
-    if count == 1:
-        return first
-    pick = -1
-    best_key = -np.inf
-    for i in range(s, e):
-        if score[i] == best and (pick < 0 or key[i] > best_key):
-            pick = i
-            best_key = key[i]
-    return pick
-
-
 def _select_uct(ints: np.ndarray, floats: np.ndarray, node: int, c: float, lg: float) -> int:
-    """``UCTSelection.select_child``."""
+    """``UCTSelection.select_child`` in one pass: the first unvisited child with the
+    largest key if any child is unvisited, else the first largest UCT score with exact
+    ties to the first largest key (``_argmax_tiebreak``)."""
     s = ints[_FIRST, node]
     e = s + ints[_NCH, node]
     n = floats[_N]
-    key = floats[_TB]
-    count = 0
-    first = -1
-    for i in range(s, e):
-        if n[i] == 0.0:
-            count += 1
-            if first < 0:
-                first = i
-    if count == 1:
-        return first
-    if count > 1:
-        pick = -1
-        best_key = -np.inf
-        for i in range(s, e):
-            if n[i] == 0.0 and (pick < 0 or key[i] > best_key):
-                pick = i
-                best_key = key[i]
-        return pick
     w = floats[_W]
-    sc = floats[_SCRATCH]  # a row for the scores of one child block
+    key = floats[_TB]
+    upick = -1
+    ukey = -np.inf
+    pick = -1
+    best = -np.inf
+    pkey = -np.inf
     for i in range(s, e):
-        sc[i] = w[i] / n[i] + c * np.sqrt(lg / n[i])
-    return _argmax_tiebreak(sc, key, s, e)
+        ni = n[i]
+        if ni == 0.0:
+            if upick < 0 or key[i] > ukey:
+                upick = i
+                ukey = key[i]
+        elif upick < 0:
+            x = w[i] / ni + c * np.sqrt(lg / ni)
+            if pick < 0 or x > best:
+                best = x
+                pick = i
+                pkey = key[i]
+            elif x == best and key[i] > pkey:
+                pick = i
+                pkey = key[i]
+    return upick if upick >= 0 else pick
 
 
 def _select_ua1(ints: np.ndarray, floats: np.ndarray, node: int, c: float, lg: float) -> int:
-    """``UncertaintyAwareSelection.select_child``."""
+    """``UncertaintyAwareSelection.select_child`` in one pass: among the unvisited
+    children with factor > 0 the largest factor, if there is one; else the largest
+    score ``UCT_i * factor_i`` (0 where the factor is 0). Exact ties go to the first
+    largest key."""
     s = ints[_FIRST, node]
     e = s + ints[_NCH, node]
     n = floats[_N]
     w = floats[_W]
     key = floats[_TB]
     factor = floats[_FACTOR]
-    sc = floats[_SCRATCH]
-    any_unvisited = False
-    any_key = False
+    upick = -1
+    ubest = -np.inf
+    ukey = -np.inf
+    pick = -1
+    best = -np.inf
+    pkey = -np.inf
     for i in range(s, e):
-        if n[i] == 0.0:
-            any_unvisited = True
-            if factor[i] > 0.0:
-                any_key = True
-                sc[i] = factor[i]
-            else:
-                sc[i] = -np.inf
-        else:
-            sc[i] = -np.inf
-    if any_unvisited and any_key:
-        return _argmax_tiebreak(sc, key, s, e)
-    for i in range(s, e):
-        uct = np.inf if n[i] == 0.0 else w[i] / n[i] + c * np.sqrt(lg / n[i])
-        out = uct if factor[i] > 0.0 else 0.0
-        if np.isfinite(out):
-            out = out * factor[i]
-        sc[i] = out
-    return _argmax_tiebreak(sc, key, s, e)
+        ni = n[i]
+        fi = factor[i]
+        if ni == 0.0 and fi > 0.0:
+            if upick < 0 or fi > ubest:
+                ubest = fi
+                upick = i
+                ukey = key[i]
+            elif fi == ubest and key[i] > ukey:
+                upick = i
+                ukey = key[i]
+        elif upick < 0:
+            # An unvisited child here has factor 0 and scores 0; a visited one with
+            # factor 0 too. A visited child's UCT term is finite.
+            x = (w[i] / ni + c * np.sqrt(lg / ni)) * fi if fi > 0.0 else 0.0 * fi
+            if pick < 0 or x > best:
+                best = x
+                pick = i
+                pkey = key[i]
+            elif x == best and key[i] > pkey:
+                pick = i
+                pkey = key[i]
+    return upick if upick >= 0 else pick
 
 
 def _select_ua0(
     ints: np.ndarray, floats: np.ndarray, terminal: np.ndarray, node: int, c: float, lg: float
 ) -> int:
-    """``UA0Selection.select_child``."""
+    """``UA0Selection.select_child`` in two passes: the first unvisited child if any;
+    else ``q = Vbar + r`` and its range, then the largest score with exact ties to the
+    first largest key."""
     s = ints[_FIRST, node]
     e = s + ints[_NCH, node]
     n = floats[_N]
-    for i in range(s, e):
-        if n[i] == 0.0:
-            return i
     w = floats[_W]
     wcv = floats[_WCV]
     reward = floats[_REWARD]
     factor = floats[_FACTOR]
+    key = floats[_TB]
     sc = floats[_SCRATCH]
+    lo = np.inf
+    hi = -np.inf
     for i in range(s, e):
-        vbar = w[i] if n[i] <= 1.0 else w[i] / (wcv[i] + 1.0)
+        ni = n[i]
+        if ni == 0.0:
+            return i
+        vbar = w[i] if ni <= 1.0 else w[i] / (wcv[i] + 1.0)
         if terminal[i]:
             vbar = 0.0
-        sc[i] = vbar + reward[i]
-    lo = sc[s]
-    hi = sc[s]
-    for i in range(s + 1, e):
-        if sc[i] < lo:
-            lo = sc[i]
-        if sc[i] > hi:
-            hi = sc[i]
+        q = vbar + reward[i]
+        sc[i] = q
+        if q < lo:
+            lo = q
+        if q > hi:
+            hi = q
+    pick = -1
+    best = -np.inf
+    pkey = -np.inf
     for i in range(s, e):
         q_norm = 0.5 if hi == lo else (sc[i] - lo) / (hi - lo)
-        sc[i] = (q_norm + c * np.sqrt(lg / n[i])) * factor[i]
-    return _argmax_tiebreak(sc, floats[_TB], s, e)
+        x = (q_norm + c * np.sqrt(lg / n[i])) * factor[i]
+        if pick < 0 or x > best:
+            best = x
+            pick = i
+            pkey = key[i]
+        elif x == best and key[i] > pkey:
+            pick = i
+            pkey = key[i]
+    return pick
 
 
 def _backup(
@@ -300,7 +300,7 @@ _warm = False
 def warm_up() -> None:
     """Compile (or load from numba's cache) every kernel specialisation the planners
     use, once per process, so that no search pays for it inside its time budget."""
-    global _warm, descend, backup, _argmax_tiebreak, _select_uct, _select_ua1, _select_ua0
+    global _warm, descend, backup, _select_uct, _select_ua1, _select_ua0
     global _backup, _descend
     if _warm or not _enabled:
         return
@@ -309,7 +309,6 @@ def warm_up() -> None:
     jit: Any = numba.njit(cache=True, nogil=True)
     # The kernels call each other through these module globals: compile the callees
     # first so that the callers see compiled functions.
-    _argmax_tiebreak = jit(_argmax_tiebreak)
     _select_uct = jit(_select_uct)
     _select_ua1 = jit(_select_ua1)
     _select_ua0 = jit(_select_ua0)
