@@ -15,6 +15,8 @@ of the two GP implementations.
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import uamcts
 from uamcts.bench_naive import NaivePouringPlanner, naive_tree_arrays
@@ -101,3 +103,57 @@ def test_log_table_matches_numpy_scalar_log():
     ks = np.concatenate([np.arange(1, 5000), np.arange(5000, 70000, 7)])
     assert all(table[k] == np.log(np.float64(k)) for k in ks)
     assert table[0] == 0.0
+
+
+@pytest.mark.skipif(not _kernels.HAVE_NUMBA, reason="numba is not installed")
+@settings(max_examples=1000, deadline=None)
+@given(
+    kind=st.sampled_from(["uct", "ua1", "ua0"]),
+    m=st.integers(1, 12),
+    data=st.data(),
+)
+def test_compiled_selection_equals_numpy_selection_with_ties(kind, m, data):
+    """Each selection kernel picks the child its numpy strategy picks, on child blocks
+    drawn from a few values so that exact ties of scores, keys and visit counts (and
+    unvisited children) are common."""
+    from uamcts.engine.strategies import (
+        UA0Selection,
+        UCTSelection,
+        UncertaintyAwareSelection,
+    )
+    from uamcts.engine.tree import Tree
+
+    few = st.sampled_from
+    n = np.array(data.draw(st.lists(few([0.0, 1.0, 2.0, 5.0]), min_size=m, max_size=m)))
+    w = np.array(data.draw(st.lists(few([0.0, 0.5, 1.0, 1.5]), min_size=m, max_size=m)))
+    mde = np.array(data.draw(st.lists(few([0.0, 0.1, 1e4]), min_size=m, max_size=m)))
+    key = np.array(data.draw(st.lists(few([0.1, 0.2, 0.7]), min_size=m, max_size=m)))
+    reward = np.array(data.draw(st.lists(few([0.0, 1.5]), min_size=m, max_size=m)))
+    term = np.array(data.draw(st.lists(st.booleans(), min_size=m, max_size=m)))
+    tree = Tree(np.zeros(1))
+    tree.add_children(0, np.arange(m), np.zeros((m, 1)), mde, reward, term, key)
+    tree.N[1 : m + 1] = n
+    tree.W[1 : m + 1] = w
+    tree.wcv[1 : m + 1] = np.array(
+        data.draw(st.lists(few([0.0, 0.5, 2.0]), min_size=m, max_size=m))
+    )
+    tree.N[0] = max(float(n.sum()), data.draw(few([0.0, 1.0, 7.0])))
+    c, tau = data.draw(few([0.0, 1.0, 1.41])), data.draw(few([0.5, 1.0, 100.0]))
+    if kind == "ua0" and (n == 0).any() and data.draw(st.booleans()):
+        tree.N[1 : m + 1][n == 0] = 1.0  # UA-MCTS-0 reaches the scores only with all visited
+    strategy = {
+        "uct": UCTSelection(c=c),
+        "ua1": UncertaintyAwareSelection(c=c, tau=tau),
+        "ua0": UA0Selection(c=c, tau=tau),
+    }[kind]
+    expected = strategy.select_child(tree, 0)  # fills the factor cache it needs
+    _kernels.warm_up()
+    npar = tree.N[0]
+    lg = float(_kernels.log_table(int(npar) + 2)[int(npar)]) if npar > 0 else 0.0
+    if kind == "uct":
+        got = _kernels._select_uct(tree.ints, tree.floats, 0, c, lg)
+    elif kind == "ua1":
+        got = _kernels._select_ua1(tree.ints, tree.floats, 0, c, lg)
+    else:
+        got = _kernels._select_ua0(tree.ints, tree.floats, tree.terminal, 0, c, lg)
+    assert got == expected
