@@ -50,6 +50,9 @@ def test_run_bench_rows_and_json(model):
         assert set(r) >= ROW_KEYS
         assert r["dataset_size"] == 5 and r["iterations_per_s"] > 0
         assert 0.0 <= r["model_share"] <= 1.0
+        # The model is called only inside the iterations that grow the tree.
+        assert r["model_share"] <= r["model_share_growth"] <= 1.0
+        assert 0 < r["growth_iterations"] <= r["iterations"]
         assert r["ratio_vs_naive"] > 0 and r["ratio_vs_mcts_package"] is None
     text = format_bench(result)
     assert "x naive" in text and "ua-mcts-0" in text

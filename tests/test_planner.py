@@ -345,3 +345,53 @@ def test_full_expansion_batches_model_calls():
     tree = Tree(np.array([0.0]))
     FullExpansion().expand(tree, 0, ctx, np.random.default_rng(0))
     assert ctx.model_calls == 1 and ctx.model_rows == 30
+
+
+@pytest.mark.parametrize("name", uamcts.PLANNERS)
+def test_growth_tally_counts_the_iterations_that_call_the_model(name):
+    """``growth_iterations`` are the iterations that expanded or simulated: every one of
+    them on a problem whose plans never end early, fewer once a tree has terminal
+    leaves; the same count with and without the compiled kernels; their time lies within
+    the search time."""
+    from uamcts.engine import _kernels
+
+    counts = []
+    for compiled in (False, True):
+        previous = _kernels.set_enabled(compiled)
+        try:
+            # The trap problem ends every plan after one action: most iterations of 300
+            # revisit a terminal child and call no model.
+            planner = uamcts.make_planner(name, trap_problem(), iterations=300, seconds=None, rng=1)
+            _, info = planner.plan([0.0])
+        finally:
+            _kernels.set_enabled(previous)
+        assert 0 < info.growth_iterations < info.iterations
+        assert 0.0 < info.growth_s <= info.elapsed_s
+        counts.append(info.growth_iterations)
+    assert counts[0] == counts[1]
+    # The toy fill problem with a depth limit far away: the first iterations all grow.
+    problem = ToyFillProblem([1.0, 2.0], [0.1, 0.2], low=1000.0, high=2000.0)
+    toy = uamcts.make_planner(name, problem, iterations=5, seconds=None, rng=0)
+    _, info = toy.plan([0.0])
+    assert info.growth_iterations == 5
+
+
+@pytest.mark.parametrize("name", uamcts.PLANNERS)
+def test_compiled_chunk_sizes_change_no_tree(name, monkeypatch):
+    """The compiled loop runs model-free iterations in chunks; their size (fixed for an
+    iteration budget, adaptive for a time budget) must not change the tree."""
+    from uamcts.engine import _kernels
+    from uamcts.engine import planner as planner_module
+
+    if not _kernels.HAVE_NUMBA:
+        pytest.skip("numba is not installed")
+    trees = []
+    for chunk_max in (1, 3, 1 << 16):
+        monkeypatch.setattr(planner_module, "_CHUNK_MAX", chunk_max)
+        p = uamcts.make_planner(
+            name, trap_problem(), iterations=500, seconds=None, rng=2, keep_tree=True
+        )
+        _, info = p.plan([0.0])
+        t = info.tree
+        trees.append((t.N[: t.size].tobytes(), t.W[: t.size].tobytes(), info.action_index))
+    assert trees[0] == trees[1] == trees[2]

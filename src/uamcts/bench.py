@@ -149,12 +149,24 @@ class _Tally:
     seconds: float = 0.0
     model_s: float = 0.0
     model_calls: int = 0
+    growth_iterations: int = 0
+    growth_s: float = 0.0
 
-    def add(self, iterations: int, seconds: float, model_s: float, calls: int) -> None:
+    def add(
+        self,
+        iterations: int,
+        seconds: float,
+        model_s: float,
+        calls: int,
+        growth_iterations: int = 0,
+        growth_s: float = 0.0,
+    ) -> None:
         self.iterations += iterations
         self.seconds += seconds
         self.model_s += model_s
         self.model_calls += calls
+        self.growth_iterations += growth_iterations
+        self.growth_s += growth_s
 
     @property
     def rate(self) -> float:
@@ -163,6 +175,10 @@ class _Tally:
     @property
     def share(self) -> float:
         return self.model_s / self.seconds if self.seconds > 0 else float("nan")
+
+    @property
+    def growth_share(self) -> float:
+        return self.model_s / self.growth_s if self.growth_s > 0 else float("nan")
 
 
 def _seed(settings: BenchSettings, *key: int) -> np.random.Generator:
@@ -173,7 +189,14 @@ def _ours(model: GPModel, name: str, x_ref: float, level: float, seconds: float,
     task: Any = timed_task(model, x_ref)
     planner = make_planner(name, task, rng=rng, seconds=seconds, c=_C_UCT)
     _, info = planner.plan(np.array([level]))
-    return info.iterations, info.elapsed_s, task.model_s, task.model_calls
+    return (
+        info.iterations,
+        info.elapsed_s,
+        task.model_s,
+        task.model_calls,
+        info.growth_iterations,
+        info.growth_s,
+    )
 
 
 def _naive(
@@ -317,6 +340,9 @@ def run_bench(
                         "dataset_size": size,
                         "iterations_per_s": mine.rate,
                         "model_share": mine.share,
+                        "model_share_growth": mine.growth_share,
+                        "growth_iterations": mine.growth_iterations,
+                        "growth_s": mine.growth_s,
                         "ratio_vs_naive": mine.rate / ref.rate if ref else None,
                         "ratio_vs_mcts_package": mine.rate / lib.rate if lib else None,
                         "iterations": mine.iterations,
@@ -370,7 +396,7 @@ def format_bench(result: dict[str, Any]) -> str:
     """The benchmark as a plain-text table."""
     s = result["settings"]
     head = (
-        f"{'size':>4}  {'planner':<14} {'iter/s':>10} {'model':>6} {'calls/it':>8} "
+        f"{'size':>4}  {'planner':<14} {'iter/s':>10} {'model':>6} {'growth':>6} {'calls/it':>8} "
         f"{'naive it/s':>10} {'x naive':>8} {'mcts pkg it/s':>13} {'x mcts pkg':>10}"
     )
     lines = [
@@ -384,7 +410,8 @@ def format_bench(result: dict[str, Any]) -> str:
     for r in result["rows"]:
         lines.append(
             f"{r['dataset_size']:>4}  {r['planner']:<14} {r['iterations_per_s']:>10.0f} "
-            f"{100 * r['model_share']:>5.1f}% {r['model_calls_per_iteration']:>8.3f} "
+            f"{100 * r['model_share']:>5.1f}% {100 * r['model_share_growth']:>5.1f}% "
+            f"{r['model_calls_per_iteration']:>8.3f} "
             f"{_fmt(r['naive_iterations_per_s'], '10.0f'):>10} "
             f"{_fmt(r['ratio_vs_naive'], '8.1f'):>8} "
             f"{_fmt(r['mcts_package_iterations_per_s'], '13.0f'):>13} "
@@ -392,7 +419,9 @@ def format_bench(result: dict[str, Any]) -> str:
         )
     lines.append(
         f"load average {s['load_average_start']} -> {s['load_average_end']} "
-        f"on {s['cpu_count']} cores; model = share of search time inside Problem.step"
+        f"on {s['cpu_count']} cores; model = share of search time inside Problem.step;\n"
+        "growth = share of the expansion, simulation and backup of the iterations that "
+        "grew the tree (the ones that call the model) inside Problem.step"
     )
     return "\n".join(lines)
 

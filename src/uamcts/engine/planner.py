@@ -51,8 +51,12 @@ __all__ = [
 
 PLANNERS = ("mcts", "ua-mcts-0", "mcts-inflated", "ua-mcts-1")
 
-#: Model-free iterations the compiled loop runs between two looks at the clock.
+#: Model-free iterations per compiled call at the start of a timed search (the size
+#: then adapts to ``_CHUNK_S`` seconds per call), and at most per call.
 _CHUNK = 64
+_CHUNK_MAX = 1 << 16
+#: Target duration of one compiled call in a timed search: the deadline overrun.
+_CHUNK_S = 1e-4
 
 
 @dataclass(frozen=True)
@@ -152,6 +156,12 @@ class PlanInfo:
     model_rows: int
     action_index: int
     children: tuple[ChildInfo, ...]
+    #: Iterations that grew the tree: expanded a leaf or simulated from it (the ones
+    #: that call the model; the others end at a terminal leaf or the depth limit).
+    growth_iterations: int = 0
+    #: Seconds spent in the expansion, simulation and backup of those iterations (and
+    #: in the root expansion of ``expand_root_first``), model calls included.
+    growth_s: float = 0.0
     tree: Tree | None = field(default=None, repr=False, compare=False)
 
     def to_dict(self) -> dict[str, Any]:
@@ -159,6 +169,14 @@ class PlanInfo:
         d = {f.name: getattr(self, f.name) for f in fields(self) if f.name != "tree"}
         d["children"] = [asdict(c) for c in self.children]
         return d
+
+
+@dataclass
+class _Growth:
+    """Tally of the iterations that grew the tree (see :class:`PlanInfo`)."""
+
+    iterations: int = 0
+    seconds: float = 0.0
 
 
 class Planner:
@@ -235,15 +253,17 @@ class Planner:
         max_iter = iterations if iterations is not None else np.iinfo(np.int64).max
         deadline = None if seconds is None else seconds
         t0 = time.perf_counter()
+        growth = _Growth()
         if self.expand_root_first:
             self.expansion.expand(tree, 0, ctx, gen)
+            growth.seconds = time.perf_counter() - t0
         if self._kind >= 0 and _kernels.enabled():
             _kernels.warm_up()  # a no-op after the first time (the kernels may be switched on late)
-            done = self._search_compiled(tree, ctx, gen, max_iter, deadline, t0)
+            done = self._search_compiled(tree, ctx, gen, max_iter, deadline, t0, growth)
         else:
-            done = self._search(tree, ctx, gen, max_iter, deadline, t0)
+            done = self._search(tree, ctx, gen, max_iter, deadline, t0, growth)
         elapsed = time.perf_counter() - t0
-        return self._decide(tree, ctx, done, elapsed, gen)
+        return self._decide(tree, ctx, done, elapsed, gen, growth)
 
     def _search(
         self,
@@ -253,6 +273,7 @@ class Planner:
         max_iter: int,
         deadline: float | None,
         t0: float,
+        growth: _Growth,
     ) -> int:
         """The loop of Alg. 1 with the phase strategies (numpy); returns the iterations."""
         done = 0
@@ -267,7 +288,12 @@ class Planner:
             while tree.n_children[v] > 0:
                 v = sel.select_child(tree, v)
                 path.append(v)
-            if not tree.terminal[v] and tree.N[v] > 0 and tree.depth[v] < max_depth:
+            if tree.terminal[v] or tree.depth[v] >= max_depth:
+                bak.backup(tree, path, 0.0)
+                done += 1
+                continue
+            t_grow = clock()
+            if tree.N[v] > 0:
                 child = exp.expand(tree, v, ctx, gen)
                 if child < 0:
                     tree.terminal[v] = True  # no legal action: a dead end
@@ -280,6 +306,8 @@ class Planner:
                 value = sim.simulate(ctx, tree.states[v], int(tree.depth[v]), gen)
             bak.backup(tree, path, value)
             done += 1
+            growth.iterations += 1
+            growth.seconds += clock() - t_grow
         return done
 
     def _fill_caches(self, tree: Tree, node: int) -> None:
@@ -298,11 +326,17 @@ class Planner:
         max_iter: int,
         deadline: float | None,
         t0: float,
+        growth: _Growth,
     ) -> int:
         """The same loop with selection and backup in compiled kernels
         (:mod:`uamcts.engine._kernels`): iterations that need no model call run in
-        chunks of at most ``_CHUNK`` between two looks at the clock; expansion and
-        simulation stay with the strategies. Builds the same tree as :meth:`_search`."""
+        compiled chunks; expansion and simulation stay with the strategies. Builds the
+        same tree as :meth:`_search` (the chunk sizes change no result).
+
+        With an iteration budget a chunk runs up to the next model-needing leaf. With a
+        time budget the clock is read between chunks, whose size adapts so that a chunk
+        of model-free iterations lasts about ``_CHUNK_S`` seconds: the search overruns
+        its deadline by at most about that."""
         exp, sim = self.expansion, self.simulation
         max_depth = self.config.max_depth
         kind, c, gamma = self._kind, float(self._c), float(self._gamma)
@@ -312,10 +346,23 @@ class Planner:
             self._fill_caches(tree, 0)
         clock = time.perf_counter
         done = 0
+        chunk = _CHUNK
+        full_since = -1.0  # start time of the last chunk if it ended on its limit
         while done < max_iter:
-            if deadline is not None and clock() - t0 >= deadline:
-                break
-            limit = min(max_iter - done, _CHUNK)
+            if deadline is not None:
+                now = clock()
+                if now - t0 >= deadline:
+                    break
+                if full_since >= 0.0:
+                    took = now - full_since
+                    if took < 0.5 * _CHUNK_S and chunk < _CHUNK_MAX:
+                        chunk *= 2
+                    elif took > 2.0 * _CHUNK_S and chunk > _CHUNK:
+                        chunk //= 2
+                limit = min(max_iter - done, chunk)
+            else:
+                now = 0.0
+                limit = min(max_iter - done, _CHUNK_MAX)
             logtab = _kernels.log_table(done + limit + 2)
             k, plen = descend(
                 tree.ints, tree.floats, tree.terminal, logtab, path, kind, c, gamma,
@@ -323,8 +370,11 @@ class Planner:
             )  # fmt: skip
             done += k
             if plen == 0:
+                full_since = now
                 continue
+            full_since = -1.0
             # The selected leaf is neither terminal nor at the depth limit.
+            t_grow = clock()
             v = int(path[plen - 1])
             if tree.N[v] > 0:
                 child = exp.expand(tree, v, ctx, gen)
@@ -341,10 +391,18 @@ class Planner:
                 value = sim.simulate(ctx, tree.states[v], int(tree.depth[v]), gen)
             backup(tree.ints, tree.floats, path, plen, value, kind, gamma)
             done += 1
+            growth.iterations += 1
+            growth.seconds += clock() - t_grow
         return done
 
     def _decide(
-        self, tree: Tree, ctx: SearchContext, done: int, elapsed: float, gen: np.random.Generator
+        self,
+        tree: Tree,
+        ctx: SearchContext,
+        done: int,
+        elapsed: float,
+        gen: np.random.Generator,
+        growth: _Growth,
     ) -> tuple[np.ndarray, PlanInfo]:
         kids = tree.children(0)
         if kids.size == 0:
@@ -380,6 +438,8 @@ class Planner:
             model_rows=ctx.model_rows,
             action_index=a_idx,
             children=children,
+            growth_iterations=growth.iterations,
+            growth_s=growth.seconds,
             tree=tree if self.config.keep_tree else None,
         )
         return ctx.actions[a_idx].copy(), info

@@ -48,13 +48,17 @@ __all__ = [
 MDETransform = Callable[[np.ndarray], np.ndarray]
 
 
+def _identity(m: np.ndarray) -> np.ndarray:
+    return m
+
+
 def mde_transform(name: str | MDETransform) -> MDETransform:
     """Resolve an MDE transform: ``"identity"`` (default), ``"sqrt"`` (a variance-valued
     MDE becomes a standard deviation), or any callable mapping an array to an array."""
     if callable(name):
         return name
     if name == "identity":
-        return lambda m: m
+        return _identity
     if name == "sqrt":
         return np.sqrt
     raise ValueError(f"mde_transform must be 'identity', 'sqrt' or a callable, got {name!r}")
@@ -109,7 +113,26 @@ class SearchContext:
     def step(self, states: np.ndarray, action_idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """One batched, checked model call: next states (after the model-step strategy)
         and the transformed MDE."""
+        return self._step(states, self.actions[action_idx])
+
+    def outcome(
+        self, states: np.ndarray, action_idx: np.ndarray, next_states: np.ndarray, k: int
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Checked reward and terminal flags of a batch of transitions at depth ``k``."""
+        return self._outcome(states, self.actions[action_idx], next_states, k)
+
+    def transition(
+        self, states: np.ndarray, action_idx: np.ndarray, k: int
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`step` and :meth:`outcome` of one batch of transitions at depth ``k``:
+        ``(next_states, mde, reward, terminal)``, the same values from one lookup of
+        the actions."""
         acts = self.actions[action_idx]
+        nxt, mde = self._step(states, acts)
+        r, t = self._outcome(states, acts, nxt, k)
+        return nxt, mde, r, t
+
+    def _step(self, states: np.ndarray, acts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         out = self.problem.step(states, acts)
         self.model_calls += 1
         b = states.shape[0]
@@ -128,25 +151,25 @@ class SearchContext:
                 f"problem.step returned mde of shape {mde.shape}; expected ({b},)"
             )
         # A finite sum means every value is finite; only an infinite or NaN sum (or an
-        # overflow) needs the element-wise check.
-        if not math.isfinite(float(nxt.sum())) and not np.isfinite(nxt).all():
-            raise ModelOutputError("problem.step returned non-finite next_states (NaN or inf)")
-        if (
-            b
-            and not (float(mde.min()) >= 0.0 and math.isfinite(float(mde.sum())))
-            and not (np.isfinite(mde).all() and (mde >= 0.0).all())
-        ):
+        # overflow) needs the element-wise checks.
+        if not math.isfinite(float(nxt.sum()) + float(mde.sum())):
+            if not np.isfinite(nxt).all():
+                raise ModelOutputError("problem.step returned non-finite next_states (NaN or inf)")
+            if not np.isfinite(mde).all():
+                raise ModelOutputError(
+                    "problem.step returned an mde outside [0, inf) (negative, NaN or inf)"
+                )
+        if b and not float(mde.min()) >= 0.0:
             raise ModelOutputError(
                 "problem.step returned an mde outside [0, inf) (negative, NaN or inf)"
             )
-        mde = self.transform(mde)
+        if self.transform is not _identity:
+            mde = self.transform(mde)
         return self.model_step.next_states(nxt, mde), mde
 
-    def outcome(
-        self, states: np.ndarray, action_idx: np.ndarray, next_states: np.ndarray, k: int
+    def _outcome(
+        self, states: np.ndarray, acts: np.ndarray, next_states: np.ndarray, k: int
     ) -> tuple[np.ndarray, np.ndarray]:
-        """Checked reward and terminal flags of a batch of transitions at depth ``k``."""
-        acts = self.actions[action_idx]
         b = states.shape[0]
         if self._fused_outcome is not None:
             r_raw, t_raw = self._fused_outcome(states, acts, next_states, k)
@@ -179,12 +202,17 @@ class SearchContext:
 
     def random_actions(self, states: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """One uniformly random legal action per state; ``-1`` where none is legal."""
+        return self._draw(states, rng)[0]
+
+    def _draw(self, states: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, bool]:
+        """:meth:`random_actions` and whether any state has no legal action."""
         b = states.shape[0]
         mask = self.problem.legal_mask(states)
         if mask is None:
             if b == 1:  # the same draw as size=1, without the array-size overhead
-                return np.array([rng.integers(self.n_actions)])
-            return np.asarray(rng.integers(self.n_actions, size=b))
+                return np.array([rng.integers(self.n_actions)]), False
+            drawn = rng.integers(0, self.n_actions, size=b)  # the same draws
+            return np.asarray(drawn), False
         mask = np.asarray(mask, dtype=bool)
         if mask.shape != (b, self.n_actions):
             raise ModelOutputError(
@@ -192,7 +220,10 @@ class SearchContext:
             )
         keys = np.where(mask, rng.random(mask.shape), -1.0)
         choice = keys.argmax(axis=1)
-        return np.asarray(np.where(mask.any(axis=1), choice, -1))
+        some = mask.any(axis=1)
+        if some.all():
+            return choice, False
+        return np.where(some, choice, -1), True
 
 
 def _argmax_tiebreak(score: np.ndarray, key: np.ndarray) -> int:
@@ -315,8 +346,7 @@ def _candidates(
     if legal.size == 0:
         return None
     states = np.broadcast_to(state, (legal.size, ctx.state_dim))
-    nxt, mde = ctx.step(states, legal)
-    r, t = ctx.outcome(states, legal, nxt, int(tree.depth[node]))
+    nxt, mde, r, t = ctx.transition(states, legal, int(tree.depth[node]))
     return legal, nxt, mde, r, t
 
 
@@ -411,26 +441,39 @@ def _rollouts(
     return ``G_j = sum_t gamma^t r_t`` and uncertainty ``U_j = sum_t gamma^t u_t``."""
     if n == 1:
         return _rollout_one(ctx, state, depth, gamma, rng)
-    states = np.repeat(state[None, :], n, axis=0)
     G = np.zeros(n)
     U = np.zeros(n)
-    active = np.arange(n)
+    cur = np.repeat(state[None, :], n, axis=0)  # the states of the active rollouts
+    everyone = np.arange(n)
+    active = everyone  # their indices
     k = depth
     disc = 1.0
-    while active.size and k < ctx.max_depth:
-        cur = states[active]
-        a = ctx.random_actions(cur, rng)
-        if (a < 0).any():
+    while k < ctx.max_depth:
+        a, dead = ctx._draw(cur, rng)
+        if dead:
             ok = a >= 0
-            active, cur, a = active[ok], cur[ok], a[ok]
+            active = active[ok]
             if not active.size:
                 break
-        nxt, mde = ctx.step(cur, a)
-        r, t = ctx.outcome(cur, a, nxt, k)
-        G[active] += disc * r
-        U[active] += disc * mde
-        states[active] = nxt
-        active = active[~t]
+            cur, a = cur[ok], a[ok]
+        nxt, mde, r, t = ctx.transition(cur, a, k)
+        if disc != 1.0:  # 1.0 * x == x: skip the product while undiscounted
+            r = disc * r
+            mde = disc * mde
+        if active is everyone:
+            G += r
+            U += mde
+        else:
+            G[active] += r
+            U[active] += mde
+        if np.count_nonzero(t):
+            going = ~t
+            active = active[going]
+            if not active.size:
+                break
+            cur = nxt[going]
+        else:
+            cur = nxt
         k += 1
         disc *= gamma
     return G, U
@@ -441,17 +484,16 @@ def _rollout_one(
 ) -> tuple[np.ndarray, np.ndarray]:
     """:func:`_rollouts` with ``n = 1``: the same draws, model calls and sums, without
     the bookkeeping of a batch."""
-    cur = state[None, :].copy()
+    cur = state[None, :].copy()  # not a view of the tree: the problem sees its own array
     g = 0.0
     u = 0.0
     k = depth
     disc = 1.0
     while k < ctx.max_depth:
-        a = ctx.random_actions(cur, rng)
-        if a[0] < 0:
+        a, dead = ctx._draw(cur, rng)
+        if dead:
             break
-        nxt, mde = ctx.step(cur, a)
-        r, t = ctx.outcome(cur, a, nxt, k)
+        nxt, mde, r, t = ctx.transition(cur, a, k)
         g += disc * float(r[0])
         u += disc * float(mde[0])
         if t[0]:
