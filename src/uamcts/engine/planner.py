@@ -262,6 +262,13 @@ class Planner:
             done = self._search_compiled(tree, ctx, gen, max_iter, deadline, t0, growth)
         else:
             done = self._search(tree, ctx, gen, max_iter, deadline, t0, growth)
+        if tree.n_children[0] == 0:
+            # The budget ended before the root was expanded (a single iteration): expand
+            # it now so that the decision is still a legal action; with no visits the
+            # random keys make it a uniformly random one. Part of the search's time.
+            t_grow = time.perf_counter()
+            FullExpansion().expand(tree, 0, ctx, gen)
+            growth.seconds += time.perf_counter() - t_grow
         elapsed = time.perf_counter() - t0
         return self._decide(tree, ctx, done, elapsed, gen, growth)
 
@@ -405,12 +412,6 @@ class Planner:
         growth: _Growth,
     ) -> tuple[np.ndarray, PlanInfo]:
         kids = tree.children(0)
-        if kids.size == 0:
-            # The budget ended before the root was expanded (a single iteration): expand
-            # it now so that the decision is still a legal action; with no visits the
-            # random keys make it a uniformly random one.
-            FullExpansion().expand(tree, 0, ctx, gen)
-            kids = tree.children(0)
         n = tree.N[kids]
         mean = np.divide(tree.W[kids], n, out=np.zeros(kids.size), where=n > 0)
         order = np.lexsort((-tree.tiebreak[kids], -mean, -n))
