@@ -3,10 +3,12 @@
 Most iterations of a pouring search end at a terminal leaf: they select a path,
 back up the rewards on it, and never call the model. These kernels run such
 iterations, and the selection and backup of the others, in compiled code on the
-tree's blocks (:attr:`Tree.ints`, :attr:`Tree.floats`). Each one is a line-by-line
-transcription of the numpy strategies in :mod:`uamcts.engine.strategies` with the
-same floating-point operations in the same order, so the compiled path and the
-numpy path build bit-identical trees (``tests/test_fast_vs_naive.py`` checks it).
+tree's blocks (:attr:`Tree.ints`, :attr:`Tree.floats`). Each one computes what its
+numpy strategy in :mod:`uamcts.engine.strategies` computes, with the same
+floating-point operations per child in the same order (a selection kernel fuses the
+scores and the exact-tie rule into one pass over a child block, two for UA-MCTS-0),
+so the compiled path and the numpy path build bit-identical trees
+(``tests/test_fast_vs_naive.py`` checks it).
 The only transcendental function of a score that changes during a search,
 ``ln N(v)``, is read from a table filled by numpy's own ``log``; the softmax
 factors and weights are cached per child block by numpy (:meth:`Tree.fill_factor`,
