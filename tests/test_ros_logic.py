@@ -648,3 +648,38 @@ def test_docs_table_names_every_topic_and_parameter() -> None:
         assert f"`~{param.get('name')}`" in body, param.get("name")
     for arg in launch.findall("arg"):
         assert f"`{arg.get('name')}`" in text, arg.get("name")
+
+
+def test_episode_progress_prints_a_pour_after_the_end_of_the_one_before(capsys):
+    """The planner may send pour 2 before the robot's report of pour 1's end reaches the
+    episode: pour 2's line waits for that end (or for a grace period), so the lines
+    read in the order things happened; at the end of an episode nothing stays held."""
+    import argparse
+
+    from uamcts.ros import episode as ep
+
+    args = argparse.Namespace(json=False)
+    progress = ep._Progress(args, 1)
+    reset = GoalReport(1, 0, SUCCEEDED, "reset", 1.0)
+    cmd1, cmd2 = (10.0, 1.75, 0.5), (20.0, 2.0, 0.3)
+    plans = {
+        "10.0": {"command_pour": "1", "level_before": "0.0", "predicted_level": "17.0"},
+        "20.0": {"command_pour": "2", "level_before": "21.5", "predicted_level": "42.0"},
+    }
+    active1 = RobotReport(11.0, reset, GoalReport(1, 1, ACTIVE, "executing", 10.0))
+    done1 = RobotReport(15.0, reset, GoalReport(1, 1, SUCCEEDED, "poured 108 ml", 10.0))
+    progress.update([cmd1], [active1], plans)
+    # pour 2's command and plan arrive before the report that pour 1 is done
+    progress.update([cmd1, cmd2], [active1], plans)
+    out = capsys.readouterr().out.splitlines()
+    assert [line.split(":")[0] for line in out] == ["  pour 1"]
+    progress.update([cmd1, cmd2], [active1, done1], plans)
+    out = capsys.readouterr().out.splitlines()
+    assert [line.split(":")[0] for line in out] == ["  pour 1 done", "  pour 2"]
+    # a command whose predecessor never reports an end is printed at the episode's end
+    cmd3 = (30.0, 2.25, 0.9)
+    plans["30.0"] = {"command_pour": "3", "level_before": "44.0", "predicted_level": "78.0"}
+    progress.update([cmd1, cmd2, cmd3], [active1, done1], plans)
+    assert capsys.readouterr().out == ""
+    progress.flush([cmd1, cmd2, cmd3], [active1, done1], plans)
+    assert capsys.readouterr().out.startswith("  pour 3: from level 44.00 %")

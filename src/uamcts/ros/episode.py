@@ -335,9 +335,15 @@ def _node_episode(ros: RosModules, args: argparse.Namespace, t0: float) -> Outco
         target_pub.unregister()
 
 
+#: Seconds a command's line waits for the end of the previous command (its report may
+#: arrive after the planner has already sent the next command) before it is printed.
+_ORDER_GRACE_S = 2.0
+
+
 class _Progress:
     """Prints the progress lines of an episode in order: each pour's command before its
-    end, every robot report seen (not only the latest)."""
+    end and after the end of the command before it, every robot report seen (not only
+    the latest)."""
 
     def __init__(self, args: argparse.Namespace, episode: int) -> None:
         self.args = args
@@ -347,6 +353,10 @@ class _Progress:
         self.cmd_seen: dict[int, float] = {}
         self.pours_done: set[int] = set()
         self.ends: set[tuple[Any, ...]] = set()
+        self.ended_stamps: list[float] = []  # goal stamps whose end line was printed
+
+    def _ended(self, stamp: float) -> bool:
+        return any(same_stamp(stamp, e) for e in self.ended_stamps)
 
     def _commands(
         self,
@@ -361,6 +371,13 @@ class _Progress:
             forced = force_until is not None and stamp <= force_until + 1e-6
             if not plan and not forced and time.monotonic() - first_seen < 1.0:
                 break  # the planner's diagnostics for it usually follow within milliseconds
+            if (
+                n > 0
+                and not forced
+                and not self._ended(cmds[n - 1][0])
+                and time.monotonic() - first_seen < _ORDER_GRACE_S
+            ):
+                break  # the previous pour's end usually arrives within milliseconds
             self.printed_cmds = n + 1
             pour = plan.get("command_pour") or next(
                 (
@@ -392,17 +409,30 @@ class _Progress:
                 self._commands(cmds, reports, plans, force_until=cur.goal_stamp)
             if cur.pour > 0 and cur.status == SUCCEEDED and cur.pour not in self.pours_done:
                 self.pours_done.add(cur.pour)
+                self.ended_stamps.append(cur.goal_stamp)
                 _print(self.args, f"  pour {cur.pour} done: {cur.text}")
             key = (cur.pour, cur.goal_stamp)
             if cur.status == PREEMPTED and key not in self.ends:
                 self.ends.add(key)
+                self.ended_stamps.append(cur.goal_stamp)
                 _print(self.args, f"  pour {cur.pour} interrupted: {cur.text}")
             ref = rep.refused
             if ref is not None and (ref.pour, ref.goal_stamp, -1) not in self.ends:
                 self.ends.add((ref.pour, ref.goal_stamp, -1))
+                self.ended_stamps.append(ref.goal_stamp)
                 _print(self.args, f"  robot refused a command: {ref.text}")
         self.seen_reports = len(reports)
         self._commands(cmds, reports, plans)
+
+    def flush(
+        self,
+        cmds: list[tuple[float, float, float]],
+        reports: list[RobotReport],
+        plans: dict[str, dict[str, str]],
+    ) -> None:
+        """Print what is still held back (the episode is over)."""
+        self.update(cmds, reports, plans)
+        self._commands(cmds, reports, plans, force_until=math.inf)
 
 
 def _follow(
@@ -434,7 +464,7 @@ def _follow(
         if mine and state in ("done", "limit"):
             time.sleep(0.2)  # the last report may still be on its way
             with watcher.lock:
-                progress.update(list(seen.commands), list(seen.reports), dict(seen.plans))
+                progress.flush(list(seen.commands), list(seen.reports), dict(seen.plans))
             _print(args, f"  planner: {planner_msg}")
             ending = ("done", planner_msg)
             break
@@ -458,6 +488,9 @@ def _follow(
         time.sleep(0.05)
     if ending is None:
         ending = ("timeout", f"the episode did not end within {args.timeout:g} s")
+    with watcher.lock:
+        last = watcher.seen
+        progress.flush(list(last.commands), list(last.reports), dict(last.plans))
     result = _collect(ros, args, watcher, episode)
     kind, reason = ending
     if kind == "done":
