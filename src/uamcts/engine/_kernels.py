@@ -89,6 +89,14 @@ _PARENT, _DEPTH, _FIRST, _NCH = 0, 2, 3, 4
 _N, _W, _REWARD, _WCV, _TB, _FACTOR, _SIBW, _SCRATCH = 0, 1, 2, 3, 4, 6, 7, 8
 
 
+def _beats(x: float, k: float, pick: int, best: float, best_key: float) -> bool:
+    """The exact-tie rule of ``strategies._argmax_tiebreak`` for a running best: score
+    ``x`` with key ``k`` replaces the best so far (none while ``pick < 0``) when it is
+    larger, or equal with a larger key; so the first largest score wins, and among
+    equal scores the first largest key."""
+    return pick < 0 or x > best or (x == best and k > best_key)
+
+
 def _select_uct(ints: np.ndarray, floats: np.ndarray, node: int, c: float, lg: float) -> int:
     """``UCTSelection.select_child`` in one pass: the first unvisited child with the
     largest key if any child is unvisited, else the first largest UCT score with exact
@@ -111,11 +119,8 @@ def _select_uct(ints: np.ndarray, floats: np.ndarray, node: int, c: float, lg: f
                 ukey = key[i]
         elif upick < 0:
             x = w[i] / ni + c * np.sqrt(lg / ni)
-            if pick < 0 or x > best:
+            if _beats(x, key[i], pick, best, pkey):
                 best = x
-                pick = i
-                pkey = key[i]
-            elif x == best and key[i] > pkey:
                 pick = i
                 pkey = key[i]
     return upick if upick >= 0 else pick
@@ -142,22 +147,16 @@ def _select_ua1(ints: np.ndarray, floats: np.ndarray, node: int, c: float, lg: f
         ni = n[i]
         fi = factor[i]
         if ni == 0.0 and fi > 0.0:
-            if upick < 0 or fi > ubest:
+            if _beats(fi, key[i], upick, ubest, ukey):
                 ubest = fi
-                upick = i
-                ukey = key[i]
-            elif fi == ubest and key[i] > ukey:
                 upick = i
                 ukey = key[i]
         elif upick < 0:
             # An unvisited child here has factor 0 and scores 0; a visited one with
             # factor 0 too. A visited child's UCT term is finite.
             x = (w[i] / ni + c * np.sqrt(lg / ni)) * fi if fi > 0.0 else 0.0 * fi
-            if pick < 0 or x > best:
+            if _beats(x, key[i], pick, best, pkey):
                 best = x
-                pick = i
-                pkey = key[i]
-            elif x == best and key[i] > pkey:
                 pick = i
                 pkey = key[i]
     return upick if upick >= 0 else pick
@@ -199,11 +198,8 @@ def _select_ua0(
     for i in range(s, e):
         q_norm = 0.5 if hi == lo else (sc[i] - lo) / (hi - lo)
         x = (q_norm + c * np.sqrt(lg / n[i])) * factor[i]
-        if pick < 0 or x > best:
+        if _beats(x, key[i], pick, best, pkey):
             best = x
-            pick = i
-            pkey = key[i]
-        elif x == best and key[i] > pkey:
             pick = i
             pkey = key[i]
     return pick
@@ -302,7 +298,7 @@ _warm = False
 def warm_up() -> None:
     """Compile (or load from numba's cache) every kernel specialisation the planners
     use, once per process, so that no search pays for it inside its time budget."""
-    global _warm, descend, backup, _select_uct, _select_ua1, _select_ua0
+    global _warm, descend, backup, _beats, _select_uct, _select_ua1, _select_ua0
     global _backup, _descend
     if _warm or not _enabled:
         return
@@ -311,6 +307,7 @@ def warm_up() -> None:
     jit: Any = numba.njit(cache=True, nogil=True)
     # The kernels call each other through these module globals: compile the callees
     # first so that the callers see compiled functions.
+    _beats = jit(_beats)
     _select_uct = jit(_select_uct)
     _select_ua1 = jit(_select_ua1)
     _select_ua0 = jit(_select_ua0)
