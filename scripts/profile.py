@@ -21,10 +21,11 @@ import numpy as np
 def main(argv: list[str] | None = None) -> int:
     from uamcts.bench import BenchSettings, bench_decisions, fit_bench_models, timed_task
     from uamcts.engine import _kernels
-    from uamcts.engine.planner import PLANNERS, make_planner
+    from uamcts.engine.planner import make_planner
+    from uamcts.engine.registry import planner_names
 
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("planner", choices=PLANNERS)
+    p.add_argument("planner", choices=planner_names())
     p.add_argument("--size", type=int, default=40, choices=(5, 10, 20, 40), help="GP points")
     budget = p.add_mutually_exclusive_group()
     budget.add_argument("--iterations", type=int, help="iterations per decision")
@@ -58,7 +59,7 @@ def main(argv: list[str] | None = None) -> int:
             task = timed_task(model, x_ref)
             planner = make_planner(
                 args.planner, task, rng=seed, iterations=args.iterations, seconds=seconds,
-                c=float(np.sqrt(2.0)),
+                c_uct=float(np.sqrt(2.0)),
             )  # fmt: skip
             _, info = planner.plan(np.array([level]))
             elapsed += info.elapsed_s

@@ -23,8 +23,8 @@ from pathlib import Path
 import numpy as np
 
 _FIELDS = (
-    "parent", "action", "depth", "N", "W", "mde", "reward", "terminal", "wcv", "tiebreak",
-    "states",
+    "parent", "action", "depth", "N", "Q", "mde", "reward", "terminal",
+    "weighted_child_visits", "tiebreak", "states",
 )  # fmt: skip
 _STARTS = ((47.0, 0.0), (47.0, 22.2), (79.2, 0.0), (30.0, 10.0))
 
@@ -38,7 +38,7 @@ def fingerprints(compiled: bool) -> dict[str, str]:
     _kernels.set_enabled(compiled)
     out = {}
     for size, model in fit_bench_models(BenchSettings()).items():
-        for name in uamcts.PLANNERS:
+        for name in uamcts.planner_names(paper=True):
             for seed in range(3):
                 for x_ref, level in _STARTS:
                     for mde in ("variance", "normalized"):

@@ -27,10 +27,10 @@ def test_register_is_idempotent_and_make_works() -> None:
     register_envs()
     register_envs()
     assert ENV_ID in gym.registry
-    env = gym.make(ENV_ID, c=3.0, max_actions=4)
+    env = gym.make(ENV_ID, tolerance=3.0, max_actions=4)
     obs, info = env.reset(seed=0)
     assert obs.shape == (2,) and obs.dtype == np.float32
-    assert info["c"] == 3.0
+    assert info["tolerance"] == 3.0
     env.close()
 
 
@@ -107,8 +107,8 @@ def test_termination_rule_follows_the_measured_level() -> None:
         while not done:
             obs, reward, terminated, truncated, _ = env.step(np.array([1.75, 0.3]))
             level = float(obs[0])
-            assert terminated == (level >= x_ref - env.c - 1e-4)
-            assert reward == (1.0 if terminated and level <= x_ref + env.c + 1e-4 else 0.0)
+            assert terminated == (level >= x_ref - env.tolerance - 1e-4)
+            assert reward == (1.0 if terminated and level <= x_ref + env.tolerance + 1e-4 else 0.0)
             done = terminated or truncated
 
 
@@ -141,7 +141,7 @@ def test_float32_round_off_at_the_bounds_is_accepted() -> None:
 @pytest.mark.parametrize(
     ("kwargs", "name"),
     [
-        ({"c": 0.0}, "c"),
+        ({"tolerance": 0.0}, "tolerance"),
         ({"max_actions": 0}, "max_actions"),
         ({"x_ref_range": (60.0, 40.0)}, r"x_ref_range\[1\]"),
         ({"x_ref_range": (-5.0, 40.0)}, r"x_ref_range\[0\]"),

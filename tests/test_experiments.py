@@ -116,7 +116,7 @@ def test_settings_validation():
         ReproduceSettings(trials=0)
     with pytest.raises(ValueError, match="a budget is required"):
         ReproduceSettings(seconds=None, iterations=None)
-    with pytest.raises(ValueError, match="planners must be among"):
+    with pytest.raises(ValueError, match="planners must be one of"):
         ReproduceSettings(planners=("uct",))
     with pytest.raises(ValueError, match="sizes must be an integer in"):
         ReproduceSettings(sizes=(400,))

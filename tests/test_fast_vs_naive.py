@@ -21,11 +21,22 @@ from hypothesis import strategies as st
 import uamcts
 from uamcts.bench_naive import NaivePouringPlanner, naive_tree_arrays
 from uamcts.engine import _kernels
-from uamcts.engine.planner import PLANNERS
+from uamcts.engine.registry import planner_names
 from uamcts.models.gp import GPModel
 from uamcts.pouring.task import PouringTask, PouringTaskConfig
 
-FIELDS = ("parent", "action", "depth", "N", "W", "mde", "reward", "terminal", "wcv", "tiebreak")
+FIELDS = (
+    "parent",
+    "action",
+    "depth",
+    "N",
+    "Q",
+    "mde",
+    "reward",
+    "terminal",
+    "weighted_child_visits",
+    "tiebreak",
+)
 
 
 @pytest.fixture(scope="module")
@@ -54,7 +65,7 @@ def _engine_tree(model, cfg, name, seed, level, iterations, compiled):
     return info
 
 
-@pytest.mark.parametrize("name", PLANNERS)
+@pytest.mark.parametrize("name", planner_names(paper=True))
 @pytest.mark.parametrize(
     ("seed", "level", "x_ref", "mde"),
     [(0, 0.0, 45.0, "variance"), (1, 20.0, 70.0, "std"), (2, 5.0, 30.0, "variance")],
@@ -73,13 +84,13 @@ def test_fast_tree_equals_naive_tree(model, name, seed, level, x_ref, mde):
         np.testing.assert_array_equal(getattr(tree, field)[:n], ref[field], err_msg=field)
     np.testing.assert_allclose(tree.states[:n, 0], ref["state"], rtol=1e-9, atol=1e-9)
     np.testing.assert_allclose(tree.mde[:n], ref["mde"], rtol=1e-6, atol=1e-9)
-    np.testing.assert_allclose(tree.W[:n], ref["W"], rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(tree.Q[:n], ref["Q"], rtol=1e-9, atol=1e-9)
     np.testing.assert_allclose(tree.reward[:n], ref["reward"], rtol=0, atol=0)
     assert ninfo.action_index == info.action_index
 
 
 @pytest.mark.skipif(not _kernels.HAVE_NUMBA, reason="numba is not installed")
-@pytest.mark.parametrize("name", PLANNERS)
+@pytest.mark.parametrize("name", planner_names(paper=True))
 @pytest.mark.parametrize("seed", [0, 1])
 def test_compiled_tree_is_bit_identical_to_numpy_tree(model, name, seed):
     cfg = PouringTaskConfig(x_ref=40.0 + 10 * seed)
@@ -133,8 +144,8 @@ def test_compiled_selection_equals_numpy_selection_with_ties(kind, m, data):
     tree = Tree(np.zeros(1))
     tree.add_children(0, np.arange(m), np.zeros((m, 1)), mde, reward, term, key)
     tree.N[1 : m + 1] = n
-    tree.W[1 : m + 1] = w
-    tree.wcv[1 : m + 1] = np.array(
+    tree.Q[1 : m + 1] = w
+    tree.weighted_child_visits[1 : m + 1] = np.array(
         data.draw(st.lists(few([0.0, 0.5, 2.0]), min_size=m, max_size=m))
     )
     tree.N[0] = max(float(n.sum()), data.draw(few([0.0, 1.0, 7.0])))
@@ -142,9 +153,9 @@ def test_compiled_selection_equals_numpy_selection_with_ties(kind, m, data):
     if kind == "ua0" and (n == 0).any() and data.draw(st.booleans()):
         tree.N[1 : m + 1][n == 0] = 1.0  # UA-MCTS-0 reaches the scores only with all visited
     strategy = {
-        "uct": UCTSelection(c=c),
-        "ua1": UncertaintyAwareSelection(c=c, tau=tau),
-        "ua0": UA0Selection(c=c, tau=tau),
+        "uct": UCTSelection(c_uct=c),
+        "ua1": UncertaintyAwareSelection(c_uct=c, tau=tau),
+        "ua0": UA0Selection(c_uct=c, tau=tau),
     }[kind]
     expected = strategy.select_child(tree, 0)  # fills the factor cache it needs
     _kernels.warm_up()

@@ -48,7 +48,7 @@ def _rec(planner, x_ref, final, steps, limit=False):
         "planner": planner,
         "dataset_size": 5,
         "x_ref": x_ref,
-        "c": 2.5,
+        "tolerance": 2.5,
         "success": abs(final - x_ref) <= 2.5,
         "final_true_level": final,
         "hit_action_limit": limit,

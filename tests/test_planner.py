@@ -7,29 +7,28 @@ import pytest
 
 import uamcts
 from uamcts.engine import scores
+from uamcts.engine.context import SearchContext
 from uamcts.engine.problem import Problem
 from uamcts.engine.strategies import (
     FullExpansion,
     ModelStep,
-    SearchContext,
     SigmoidExpansion,
     UA0Backup,
     UA0Expansion,
-    mde_transform,
 )
 from uamcts.engine.tree import Tree
 from uamcts.examples import ToyFillProblem, trap_problem
 
 
 def _ctx(problem, max_depth=50):
-    return SearchContext(problem, ModelStep(), mde_transform("identity"), max_depth)
+    return SearchContext(problem, ModelStep(), max_depth)
 
 
 @pytest.mark.parametrize("seed", range(5))
 def test_trap_uncertainty_aware_planners_prefer_accurate_action(seed):
     problem = trap_problem()
     chosen = {}
-    for name in uamcts.PLANNERS:
+    for name in uamcts.planner_names(paper=True):
         planner = uamcts.make_planner(name, problem, iterations=400, seconds=None, rng=seed)
         action, info = planner.plan([0.0])
         chosen[name] = float(action[0])
@@ -126,9 +125,9 @@ def test_ua0_backup_hand_computed():
     )
     UA0Backup(tau=0.1, gamma=1.0).backup(tree, [0, 2], 1.0)
     w = 0.2689414213699951  # softmax(-[0, 0.1] / 0.1)[1]
-    assert tree.W[2] == pytest.approx(1.0) and tree.N[2] == 1
-    assert tree.W[0] == pytest.approx((1.0 + 2.0) * w, rel=1e-12) and tree.N[0] == 1
-    assert tree.wcv[0] == pytest.approx(w, rel=1e-12)
+    assert tree.Q[2] == pytest.approx(1.0) and tree.N[2] == 1
+    assert tree.Q[0] == pytest.approx((1.0 + 2.0) * w, rel=1e-12) and tree.N[0] == 1
+    assert tree.weighted_child_visits[0] == pytest.approx(w, rel=1e-12)
 
 
 def test_sum_backup_includes_edge_rewards():
@@ -172,10 +171,10 @@ def test_plan_budget_override_and_rng_sequence():
 
 def _tree_arrays(tree):
     n = tree.size
-    return [getattr(tree, f)[:n].copy() for f in Tree._FIELDS]
+    return [getattr(tree, f)[:n].copy() for f in Tree.FIELDS]
 
 
-@pytest.mark.parametrize("name", uamcts.PLANNERS)
+@pytest.mark.parametrize("name", uamcts.planner_names(paper=True))
 def test_same_seed_same_tree(name):
     problem = ToyFillProblem(delta=[0.5, 1.5, 3, 4], mde=[0.1, 0.0, 2.0, 0.7], low=6, high=8)
     trees = []
@@ -275,7 +274,7 @@ def test_bad_model_output_raises_clear_error(kind, match):
         ({"tau": float("nan")}, r"tau must be a finite number > 0"),
         ({"h": -0.5}, r"h must be >= 0"),
         ({"w": -2.0}, r"w must be >= 0"),
-        ({"c": 0.0}, r"c must be > 0"),
+        ({"c_uct": 0.0}, r"c_uct must be > 0"),
         ({"iterations": 0}, r"iterations must be an integer >= 1"),
         ({"iterations": -5}, r"iterations must be an integer >= 1"),
         ({"seconds": -0.5}, r"seconds must be > 0"),
@@ -283,7 +282,6 @@ def test_bad_model_output_raises_clear_error(kind, match):
         ({"max_depth": 0}, r"max_depth must be an integer >= 1"),
         ({"n_rollouts": 0}, r"n_rollouts must be an integer >= 1"),
         ({"gamma": 1.5}, r"gamma must be in \(0, 1\]"),
-        ({"mde_transform": "log"}, r"mde_transform must be"),
     ],
 )
 def test_parameter_validation_names_parameter_and_range(params, match):
@@ -292,7 +290,7 @@ def test_parameter_validation_names_parameter_and_range(params, match):
 
 
 def test_other_validation_errors():
-    with pytest.raises(ValueError, match="name must be one of mcts"):
+    with pytest.raises(ValueError, match="planner must be one of mcts"):
         uamcts.make_planner("uct", trap_problem())
     with pytest.raises(TypeError, match="unknown planner parameter"):
         uamcts.make_planner("mcts", trap_problem(), temperature=1.0)
@@ -347,7 +345,7 @@ def test_full_expansion_batches_model_calls():
     assert ctx.model_calls == 1 and ctx.model_rows == 30
 
 
-@pytest.mark.parametrize("name", uamcts.PLANNERS)
+@pytest.mark.parametrize("name", uamcts.planner_names(paper=True))
 def test_growth_tally_counts_the_iterations_that_call_the_model(name):
     """``growth_iterations`` are the iterations that expanded or simulated: every one of
     them on a problem whose plans never end early, fewer once a tree has terminal
@@ -376,7 +374,7 @@ def test_growth_tally_counts_the_iterations_that_call_the_model(name):
     assert info.growth_iterations == 5
 
 
-@pytest.mark.parametrize("name", uamcts.PLANNERS)
+@pytest.mark.parametrize("name", uamcts.planner_names(paper=True))
 def test_compiled_chunk_sizes_change_no_tree(name, monkeypatch):
     """The compiled loop runs model-free iterations in chunks; their size (fixed for an
     iteration budget, adaptive for a time budget) must not change the tree."""
@@ -393,5 +391,5 @@ def test_compiled_chunk_sizes_change_no_tree(name, monkeypatch):
         )
         _, info = p.plan([0.0])
         t = info.tree
-        trees.append((t.N[: t.size].tobytes(), t.W[: t.size].tobytes(), info.action_index))
+        trees.append((t.N[: t.size].tobytes(), t.Q[: t.size].tobytes(), info.action_index))
     assert trees[0] == trees[1] == trees[2]

@@ -25,7 +25,7 @@ def problems(draw):
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(
     problem=problems(),
-    name=st.sampled_from(uamcts.PLANNERS),
+    name=st.sampled_from(uamcts.planner_names(paper=True)),
     iterations=st.integers(1, 60),
     seed=st.integers(0, 2**32 - 1),
     x0=st.floats(0.0, 5.0),
@@ -57,11 +57,14 @@ def test_planner_invariants(problem, name, iterations, seed, x0):
     # Values stay within the reward bounds [0, 2].
     n = tree.N[: tree.size]
     visited = n > 0
-    mean = tree.W[: tree.size][visited] / n[visited]
+    mean = tree.Q[: tree.size][visited] / n[visited]
     assert np.all(mean >= -1e-12) and np.all(mean <= 2.0 + 1e-12)
     if name == "ua-mcts-0":
         vbar = scores.ua0_weighted_value(
-            tree.W[: tree.size], n, tree.wcv[: tree.size], tree.terminal[: tree.size]
+            tree.Q[: tree.size],
+            n,
+            tree.weighted_child_visits[: tree.size],
+            tree.terminal[: tree.size],
         )
         assert np.all(vbar >= -1e-12) and np.all(vbar <= 2.0 + 1e-12)
 
@@ -73,5 +76,5 @@ def test_planner_invariants(problem, name, iterations, seed, x0):
     np.testing.assert_array_equal(action, action2)
     assert info2.tree.size == tree.size
     np.testing.assert_array_equal(info2.tree.N[: tree.size], tree.N[: tree.size])
-    np.testing.assert_array_equal(info2.tree.W[: tree.size], tree.W[: tree.size])
+    np.testing.assert_array_equal(info2.tree.Q[: tree.size], tree.Q[: tree.size])
     np.testing.assert_array_equal(info2.tree.action[: tree.size], tree.action[: tree.size])

@@ -82,7 +82,7 @@ def test_mde_kind_needs_capable_model():
     [
         ({"x_ref": 0.0}, r"x_ref must be in \(0, 100\)"),
         ({"x_ref": 100.0}, r"x_ref must be in \(0, 100\)"),
-        ({"c": 0.0}, r"c must be in \(0, 50\]"),
+        ({"tolerance": 0.0}, r"tolerance must be in \(0, 50\]"),
         ({"n_max": -1}, r"n_max must be an integer >= 0"),
         ({"reward": "dense"}, r"reward must be one of paper, goal-only"),
         ({"mde": "var"}, r"mde must be one of variance, std, normalized"),
@@ -107,7 +107,7 @@ def test_model_validation():
         PouringTask(TwoFeatures(), PouringTaskConfig(x_ref=50, alphas=ALPHAS, durations=DURATIONS))
 
 
-@pytest.mark.parametrize("name", uamcts.PLANNERS)
+@pytest.mark.parametrize("name", uamcts.planner_names(paper=True))
 def test_planners_run_on_the_task(name):
     task = _task(x_ref=40.0)
     planner = uamcts.make_planner(name, task, iterations=200, seconds=None, rng=1)

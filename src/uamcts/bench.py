@@ -30,13 +30,14 @@ import platform
 import sys
 import time
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from uamcts.engine import _kernels
-from uamcts.engine.planner import PLANNERS, make_planner
+from uamcts.engine.planner import make_planner
+from uamcts.engine.registry import get_planner_spec, planner_names
 
 if TYPE_CHECKING:
     from uamcts.models.gp import GPModel
@@ -66,7 +67,7 @@ class BenchSettings:
     seconds: float = 0.5
     targets: int = 2
     sizes: tuple[int, ...] = (5, 40)
-    planners: tuple[str, ...] = PLANNERS
+    planners: tuple[str, ...] = field(default_factory=lambda: planner_names(paper=True))
     seed: int = 0
     data_seed: int = 0
     naive: bool = True
@@ -79,8 +80,7 @@ class BenchSettings:
         if self.targets < 1:
             raise ValueError(f"targets must be >= 1, got {self.targets!r}")
         for p in self.planners:
-            if p not in PLANNERS:
-                raise ValueError(f"planners must be among {', '.join(PLANNERS)}; got {p!r}")
+            get_planner_spec(p, what="planners")
         if not self.planners or not self.sizes:
             raise ValueError("name at least one planner and one dataset size")
 
@@ -126,7 +126,7 @@ def bench_decisions(settings: BenchSettings) -> list[tuple[float, float]]:
     out = []
     for t in range(settings.targets):
         x_ref = trial_x_ref(rs, t)
-        out += [(x_ref, 0.0), (x_ref, round(0.5 * (x_ref - rs.c), 2))]
+        out += [(x_ref, 0.0), (x_ref, round(0.5 * (x_ref - rs.tolerance), 2))]
     return out
 
 
@@ -187,7 +187,7 @@ def _seed(settings: BenchSettings, *key: int) -> np.random.Generator:
 
 def _ours(model: GPModel, name: str, x_ref: float, level: float, seconds: float, rng: Any) -> tuple:
     task: Any = timed_task(model, x_ref)
-    planner = make_planner(name, task, rng=rng, seconds=seconds, c=_C_UCT)
+    planner = make_planner(name, task, rng=rng, seconds=seconds, c_uct=_C_UCT)
     _, info = planner.plan(np.array([level]))
     return (
         info.iterations,
@@ -440,7 +440,9 @@ def _bench_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seconds", type=float, default=0.5, help="budget per decision (0.5 s)")
     p.add_argument("--targets", type=int, default=2, help="targets; two decisions each (default 2)")
     p.add_argument("--sizes", nargs="+", type=int, default=[5, 40], help="GP sizes")
-    p.add_argument("--planners", nargs="+", choices=PLANNERS, default=list(PLANNERS))
+    p.add_argument(
+        "--planners", nargs="+", choices=planner_names(), default=list(planner_names(paper=True))
+    )
     p.add_argument("--seed", type=int, default=0, help="seed of targets and planners")
     p.add_argument("--data-seed", type=int, default=0, help="seed of the GP training data")
     p.add_argument("--no-naive", action="store_true", help="skip the naive reference")

@@ -24,7 +24,8 @@ from typing import Any
 
 import numpy as np
 
-from uamcts.engine.planner import PLANNERS, PlannerConfig
+from uamcts.engine.config import PlannerConfig
+from uamcts.engine.registry import planner_names
 from uamcts.models.gp import GPModel
 from uamcts.pouring.task import PouringTaskConfig, action_grid
 
@@ -36,7 +37,7 @@ class NaiveNode:
 
     __slots__ = (
         "N",
-        "W",
+        "Q",
         "action",
         "children",
         "depth",
@@ -47,7 +48,7 @@ class NaiveNode:
         "state",
         "terminal",
         "tiebreak",
-        "wcv",
+        "weighted_child_visits",
     )
 
     def __init__(
@@ -73,8 +74,8 @@ class NaiveNode:
         self.tiebreak = tiebreak
         self.children: list[NaiveNode] = []
         self.N = 0
-        self.W = 0.0
-        self.wcv = 0.0
+        self.Q = 0.0
+        self.weighted_child_visits = 0.0
 
 
 @dataclass
@@ -125,8 +126,11 @@ class NaivePouringPlanner:
         config: PlannerConfig | None = None,
         rng: np.random.Generator | int | None = None,
     ) -> None:
-        if name not in PLANNERS:
-            raise ValueError(f"name must be one of {', '.join(PLANNERS)}; got {name!r}")
+        if name not in planner_names(paper=True):
+            raise ValueError(
+                "name must be one of the planners of the naive reference, "
+                f"{', '.join(planner_names(paper=True))}; got {name!r}"
+            )
         self.name = name
         self.model = model
         self.gpr = model.to_sklearn()
@@ -134,8 +138,8 @@ class NaivePouringPlanner:
         self.config = config if config is not None else PlannerConfig(name=name)
         self.rng = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
         self.actions = action_grid(task.alphas, task.durations)
-        self.lower = task.x_ref - task.c
-        self.upper = task.x_ref + task.c
+        self.lower = task.x_ref - task.tolerance
+        self.upper = task.x_ref + task.tolerance
         self._y_var = float(self.gpr._y_train_std) ** 2 if task.mde == "normalized" else 1.0
         self._count = 0
         self.model_calls = 0
@@ -160,8 +164,6 @@ class NaivePouringPlanner:
             mde = var / (float(self.gpr.kernel_.diag(zs)[0]) * self._y_var)
         if self.task.monotone:
             level = max(level, x)
-        if self.config.mde_transform == "sqrt":
-            mde = math.sqrt(mde)
         if self.name == "mcts-inflated":
             level = level + self.config.w * mde
         terminal = k > self.task.n_max or level >= self.lower
@@ -216,11 +218,11 @@ class NaivePouringPlanner:
 
     def _select(self, node: NaiveNode) -> NaiveNode:
         kids = node.children
-        c = self.config.c
+        c = self.config.c_uct
         log_n = math.log(node.N) if node.N > 0 else 0.0
         if self.name in ("mcts", "mcts-inflated"):
             scores = [
-                math.inf if k.N == 0 else k.W / k.N + c * math.sqrt(log_n / k.N) for k in kids
+                math.inf if k.N == 0 else k.Q / k.N + c * math.sqrt(log_n / k.N) for k in kids
             ]
             return _pick(scores, kids)
         if self.name == "ua-mcts-1":
@@ -237,7 +239,7 @@ class NaivePouringPlanner:
                 elif k.N == 0:
                     scores.append(math.inf)
                 else:
-                    scores.append((k.W / k.N + c * math.sqrt(log_n / k.N)) * f)
+                    scores.append((k.Q / k.N + c * math.sqrt(log_n / k.N)) * f)
             return _pick(scores, kids)
         # ua-mcts-0
         for k in kids:
@@ -245,7 +247,9 @@ class NaivePouringPlanner:
                 return k
         q = []
         for k in kids:
-            vbar = 0.0 if k.terminal else (k.W if k.N <= 1 else k.W / (k.wcv + 1.0))
+            vbar = (
+                0.0 if k.terminal else (k.Q if k.N <= 1 else k.Q / (k.weighted_child_visits + 1.0))
+            )
             q.append(vbar + k.reward)
         lo, hi = min(q), max(q)
         factor = [1.0 - p for p in _softmax([k.mde for k in kids], self.config.tau)]
@@ -271,7 +275,7 @@ class NaivePouringPlanner:
             still = []
             for j, a in zip(active, acts, strict=True):
                 level, mde, reward, terminal = self._transition(levels[j], a, k)
-                G[j] += disc * reward
+                G[j] += reward
                 U[j] += disc * mde
                 levels[j] = level
                 if not terminal:
@@ -289,18 +293,18 @@ class NaivePouringPlanner:
             below = 0.0
             for j, v in enumerate(reversed(path)):
                 below = v.reward if j == 0 else below + v.reward
-                v.W += value + below
+                v.Q += value + below
                 v.N += 1
             return
         g = value
         for v in reversed(path):
-            v.W += g
+            v.Q += g
             v.N += 1
             p = v.parent
             if p is None:
                 break
             w = _softmax([-s.mde for s in p.children], self.config.tau)[p.children.index(v)]
-            p.wcv += w
+            p.weighted_child_visits += w
             g = (self.config.gamma * g + v.reward) * w
 
     # ------------------------------------------------------------------ search
@@ -340,7 +344,7 @@ class NaivePouringPlanner:
             self._expand(root, full=True)
         best = min(
             root.children,
-            key=lambda k: (-k.N, -(k.W / k.N if k.N else 0.0), -k.tiebreak),
+            key=lambda k: (-k.N, -(k.Q / k.N if k.N else 0.0), -k.tiebreak),
         )
         return NaivePlanInfo(
             best.action, done, elapsed, self.model_calls, self.model_s, root, self._count
@@ -362,7 +366,7 @@ def naive_tree_arrays(root: NaiveNode) -> dict[str, Any]:
         "action": np.array([n.action for n in nodes]),
         "depth": np.array([n.depth for n in nodes]),
         "N": np.array([float(n.N) for n in nodes]),
-        "W": np.array([n.W for n in nodes]),
+        "Q": np.array([n.Q for n in nodes]),
         "state": np.array([n.state for n in nodes]),
         "mde": np.array([n.mde for n in nodes]),
         "reward": np.array([n.reward for n in nodes]),

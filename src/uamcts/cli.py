@@ -8,7 +8,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from uamcts.engine.planner import PLANNERS, make_planner
+from uamcts.engine.planner import make_planner
+from uamcts.engine.registry import planner_names
 
 __all__ = ["main"]
 
@@ -207,7 +208,11 @@ def _build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--iterations", type=int, default=400, help="iterations per planner")
     demo.add_argument("--seed", type=int, default=0, help="random seed")
     demo.add_argument(
-        "--planners", nargs="+", choices=PLANNERS, default=list(PLANNERS), help="planners to run"
+        "--planners",
+        nargs="+",
+        choices=planner_names(),
+        default=list(planner_names(paper=True)),
+        help="planners to run",
     )
     demo.add_argument("--depth", type=int, default=2, help="depth of the printed tree (0: none)")
     demo.set_defaults(func=_cmd_demo)
@@ -251,7 +256,9 @@ def _build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--data-seed", type=int, default=0, help="seed of the GP training data")
     rep.add_argument("--jobs", type=int, default=1, help="worker processes (-1: all cores)")
     rep.add_argument("--out", default="runs/reproduce", help="output folder (resumable)")
-    rep.add_argument("--planners", nargs="+", choices=PLANNERS, default=list(PLANNERS))
+    rep.add_argument(
+        "--planners", nargs="+", choices=planner_names(), default=list(planner_names(paper=True))
+    )
     rep.add_argument("--sizes", nargs="+", type=int, default=[40, 20, 10, 5])
     rep.add_argument("--h", type=float, default=10.0, help="sigmoid steepness (Alg. 3)")
     rep.add_argument("--tau", type=float, default=0.1, help="softmax temperature (eq. 4)")

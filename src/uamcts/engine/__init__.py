@@ -1,31 +1,41 @@
-"""Domain-agnostic Monte Carlo Tree Search engine: tree, phases, budgets, planners.
+"""The domain-agnostic search engine: problem interface, tree, phase strategies,
+planner loop, budgets and the planner registry (``docs/architecture.md``).
 
-Nothing here knows about pouring; a problem plugs in through :class:`Problem`.
+Nothing here knows about pouring; a problem plugs in through :class:`Problem`, a
+planner through :func:`register_planner`.
 """
 
+from uamcts.engine import planners as _builtin_planners  # registers the paper's four
 from uamcts.engine import scores
-from uamcts.engine.planner import (
-    PLANNERS,
-    ChildInfo,
-    PlanInfo,
-    Planner,
-    PlannerConfig,
-    build_planner,
-    make_planner,
-)
+from uamcts.engine.config import ChildInfo, PlanInfo, PlannerConfig
+from uamcts.engine.planner import Planner, build_planner, make_planner
 from uamcts.engine.problem import ModelOutputError, Problem
-from uamcts.engine.tree import Tree
+from uamcts.engine.registry import (
+    Phases,
+    PlannerSpec,
+    get_planner_spec,
+    planner_names,
+    register_planner,
+)
+from uamcts.engine.tree import ROOT, Tree
+
+del _builtin_planners
 
 __all__ = [
-    "PLANNERS",
+    "ROOT",
     "ChildInfo",
     "ModelOutputError",
+    "Phases",
     "PlanInfo",
     "Planner",
     "PlannerConfig",
+    "PlannerSpec",
     "Problem",
     "Tree",
     "build_planner",
+    "get_planner_spec",
     "make_planner",
+    "planner_names",
+    "register_planner",
     "scores",
 ]

@@ -86,7 +86,7 @@ def log_table(needed: int) -> np.ndarray:
 
 # Rows of Tree.ints and Tree.floats (see Tree._INT_ROWS and Tree._FLOAT_ROWS).
 _PARENT, _DEPTH, _FIRST, _NCH = 0, 2, 3, 4
-_N, _W, _REWARD, _WCV, _TB, _FACTOR, _SIBW, _SCRATCH = 0, 1, 2, 3, 4, 6, 7, 8
+_N, _Q, _REWARD, _WCV, _TB, _FACTOR, _SIBW, _UA0_Q = 0, 1, 2, 3, 4, 6, 7, 8
 
 
 def _beats(x: float, k: float, pick: int, best: float, best_key: float) -> bool:
@@ -104,7 +104,7 @@ def _select_uct(ints: np.ndarray, floats: np.ndarray, node: int, c: float, lg: f
     s = ints[_FIRST, node]
     e = s + ints[_NCH, node]
     n = floats[_N]
-    w = floats[_W]
+    w = floats[_Q]
     key = floats[_TB]
     upick = -1
     ukey = -np.inf
@@ -134,7 +134,7 @@ def _select_ua1(ints: np.ndarray, floats: np.ndarray, node: int, c: float, lg: f
     s = ints[_FIRST, node]
     e = s + ints[_NCH, node]
     n = floats[_N]
-    w = floats[_W]
+    w = floats[_Q]
     key = floats[_TB]
     factor = floats[_FACTOR]
     upick = -1
@@ -171,19 +171,19 @@ def _select_ua0(
     s = ints[_FIRST, node]
     e = s + ints[_NCH, node]
     n = floats[_N]
-    w = floats[_W]
-    wcv = floats[_WCV]
+    w = floats[_Q]
+    weighted_child_visits = floats[_WCV]
     reward = floats[_REWARD]
     factor = floats[_FACTOR]
     key = floats[_TB]
-    sc = floats[_SCRATCH]
+    sc = floats[_UA0_Q]
     lo = np.inf
     hi = -np.inf
     for i in range(s, e):
         ni = n[i]
         if ni == 0.0:
             return i
-        vbar = w[i] if ni <= 1.0 else w[i] / (wcv[i] + 1.0)
+        vbar = w[i] if ni <= 1.0 else w[i] / (weighted_child_visits[i] + 1.0)
         if terminal[i]:
             vbar = 0.0
         q = vbar + reward[i]
@@ -216,7 +216,7 @@ def _backup(
 ) -> None:
     """``SumBackup.backup`` (kinds UCT and UA1) or ``UA0Backup.backup`` (kind UA0)."""
     n = floats[_N]
-    w = floats[_W]
+    w = floats[_Q]
     reward = floats[_REWARD]
     if kind != KIND_UA0:
         # returns = value + cumsum(reward[path][::-1])[::-1]; W += returns; N += 1
@@ -229,7 +229,7 @@ def _backup(
             n[v] += 1.0
         return
     parent = ints[_PARENT]
-    wcv = floats[_WCV]
+    weighted_child_visits = floats[_WCV]
     sibw = floats[_SIBW]
     g = value
     for j in range(plen - 1, -1, -1):
@@ -240,7 +240,7 @@ def _backup(
         if p < 0:
             break
         wv = sibw[v]
-        wcv[p] += wv
+        weighted_child_visits[p] += wv
         g = (gamma * g + reward[v]) * wv
 
 

@@ -1,55 +1,38 @@
-"""The planner loop (Alg. 1), its frozen configuration, and ``make_planner``.
+"""The planner loop (Alg. 1) and ``make_planner``.
 
-A planner is an immutable :class:`PlannerConfig` plus one strategy per phase
-(:mod:`uamcts.engine.strategies`); the four planners of the paper are
-:data:`PLANNERS` and differ only in those strategies. ``plan`` returns
-``(action, info)`` in the manner of JuliaPOMDP's MCTS.jl ``action_info``.
+A :class:`Planner` runs the loop with one strategy per phase, chosen by the planner's
+registered :class:`~uamcts.engine.registry.PlannerSpec`; ``plan`` returns
+``(action, info)`` in the manner of JuliaPOMDP's MCTS.jl ``action_info``. Selection and
+backup run in compiled kernels (:mod:`uamcts.engine._kernels`) when numba is installed;
+both paths build the same tree.
 """
 
 from __future__ import annotations
 
-import math
 import time
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from uamcts._validation import check_array, check_int, check_real
+from uamcts._validation import check_array, check_int
 from uamcts.engine import _kernels
+from uamcts.engine.config import ChildInfo, PlanInfo, PlannerConfig, check_budget
+from uamcts.engine.context import SearchContext
 from uamcts.engine.problem import Problem
+from uamcts.engine.registry import Phases, PlannerSpec, get_planner_spec, warn_no_kernel
 from uamcts.engine.strategies import (
     Backup,
-    Expansion,
     FullExpansion,
-    InflatedModelStep,
-    ModelStep,
-    SearchContext,
-    Selection,
-    SigmoidExpansion,
-    Simulation,
     SumBackup,
     UA0Backup,
-    UA0Expansion,
-    UA0Rollout,
     UA0Selection,
     UCTSelection,
     UncertaintyAwareSelection,
-    UniformRollout,
-    mde_transform,
 )
-from uamcts.engine.tree import Tree
+from uamcts.engine.tree import ROOT, Tree
 
-__all__ = [
-    "PLANNERS",
-    "ChildInfo",
-    "PlanInfo",
-    "Planner",
-    "PlannerConfig",
-    "make_planner",
-]
-
-PLANNERS = ("mcts", "ua-mcts-0", "mcts-inflated", "ua-mcts-1")
+__all__ = ["Planner", "build_planner", "make_planner"]
 
 #: Model-free iterations per compiled call at the start of a timed search (the size
 #: then adapts to ``_CHUNK_S`` seconds per call), and at most per call.
@@ -57,118 +40,6 @@ _CHUNK = 64
 _CHUNK_MAX = 1 << 16
 #: Target duration of one compiled call in a timed search: the deadline overrun.
 _CHUNK_S = 1e-4
-
-
-@dataclass(frozen=True)
-class PlannerConfig:
-    """Immutable settings of a planner; every field is validated on construction.
-
-    Attributes:
-        name: one of :data:`PLANNERS`.
-        c: UCT exploration constant of eq. (3), ``> 0``. Default ``sqrt(2)``, the
-            textbook constant and the UA-MCTS-0 reference value, shared by all four
-            planners (the pouring rewards lie in ``[0, 2]``).
-        tau: softmax temperature of eq. (4) and UA-MCTS-0's uncertainty factor, ``> 0``
-            (paper: 0.1).
-        h: sigmoid steepness of Alg. 3, ``>= 0`` (paper: 10; 0 keeps each child with
-            probability 1/2).
-        w: MCTS-inflated's inflation factor, ``>= 0`` (paper: 2).
-        max_depth: depth limit of tree and rollouts, an integer ``>= 1``: a node at this
-            depth is a leaf and rollouts stop there. The pouring task also ends plans
-            at its own ``N_max``.
-        n_rollouts: UA-MCTS-0 rollouts per simulation, ``>= 1`` (reference: 10).
-        gamma: UA-MCTS-0 discount, in ``(0, 1]`` (reference: 1).
-        mde_transform: ``"identity"`` or ``"sqrt"``, applied to the problem's MDE before
-            the planner uses it.
-        iterations: iteration budget per decision, an integer ``>= 1``, or ``None``.
-        seconds: wall-clock budget per decision, ``> 0``, or ``None``. With both set,
-            the search stops at whichever comes first; at least one must be set.
-        keep_tree: return the search tree in ``info.tree``.
-    """
-
-    name: str = "mcts"
-    c: float = math.sqrt(2.0)
-    tau: float = 0.1
-    h: float = 10.0
-    w: float = 2.0
-    max_depth: int = 50
-    n_rollouts: int = 10
-    gamma: float = 1.0
-    mde_transform: str = "identity"
-    iterations: int | None = None
-    seconds: float | None = 0.5
-    keep_tree: bool = False
-
-    def __post_init__(self) -> None:
-        if self.name not in PLANNERS:
-            raise ValueError(f"name must be one of {', '.join(PLANNERS)}; got {self.name!r}")
-        check_real("c", self.c, low=0.0, low_open=True)
-        check_real("tau", self.tau, low=0.0, low_open=True)
-        check_real("h", self.h, low=0.0)
-        check_real("w", self.w, low=0.0)
-        check_int("max_depth", self.max_depth, low=1)
-        check_int("n_rollouts", self.n_rollouts, low=1)
-        check_real("gamma", self.gamma, low=0.0, high=1.0, low_open=True)
-        mde_transform(self.mde_transform)
-        _check_budget(self.iterations, self.seconds)
-        if not isinstance(self.keep_tree, bool):
-            raise TypeError(f"keep_tree must be True or False, got {self.keep_tree!r}")
-
-    def replace(self, **changes: Any) -> PlannerConfig:
-        """A copy with some fields changed (validated again)."""
-        return PlannerConfig(**{**asdict(self), **changes})
-
-
-def _check_budget(iterations: int | None, seconds: float | None) -> None:
-    if iterations is None and seconds is None:
-        raise ValueError(
-            "a budget is required: set iterations (an integer >= 1) and/or seconds (> 0)"
-        )
-    if iterations is not None:
-        check_int("iterations", iterations, low=1)
-    if seconds is not None:
-        check_real("seconds", seconds, low=0.0, low_open=True)
-
-
-@dataclass(frozen=True)
-class ChildInfo:
-    """Statistics of one root child after a search."""
-
-    action_index: int
-    action: tuple[float, ...]
-    N: int
-    mean_value: float
-    mde: float
-    reward: float
-    terminal: bool
-
-
-@dataclass(frozen=True)
-class PlanInfo:
-    """What ``plan`` reports besides the action."""
-
-    planner: str
-    iterations: int
-    elapsed_s: float
-    tree_size: int
-    max_depth: int
-    model_calls: int
-    model_rows: int
-    action_index: int
-    children: tuple[ChildInfo, ...]
-    #: Iterations that grew the tree: expanded a leaf or simulated from it (the ones
-    #: that call the model; the others end at a terminal leaf or the depth limit).
-    growth_iterations: int = 0
-    #: Seconds spent in the expansion, simulation and backup of those iterations (and
-    #: in the root expansion of ``expand_root_first``), model calls included.
-    growth_s: float = 0.0
-    tree: Tree | None = field(default=None, repr=False, compare=False)
-
-    def to_dict(self) -> dict[str, Any]:
-        """A JSON-serializable copy (without the tree)."""
-        d = {f.name: getattr(self, f.name) for f in fields(self) if f.name != "tree"}
-        d["children"] = [asdict(c) for c in self.children]
-        return d
 
 
 @dataclass
@@ -196,28 +67,24 @@ class Planner:
         self,
         problem: Problem,
         config: PlannerConfig,
+        phases: Phases,
         *,
-        model_step: ModelStep,
-        selection: Selection,
-        expansion: Expansion,
-        simulation: Simulation,
-        backup: Backup,
-        expand_root_first: bool = False,
         rng: np.random.Generator | int | None = None,
+        kernel: str | None = None,
     ) -> None:
         _check_problem(problem)
         self.problem = problem
         self.config = config
-        self.model_step = model_step
-        self.selection = selection
-        self.expansion = expansion
-        self.simulation = simulation
-        self.backup = backup
-        self.expand_root_first = expand_root_first
+        self.phases = phases
+        self.model_step = phases.model_step
+        self.selection = phases.selection
+        self.expansion = phases.expansion
+        self.simulation = phases.simulation
+        self.backup = phases.backup
+        self.expand_root_first = phases.expand_root_first
         self.rng = _as_generator(rng)
-        self._transform = mde_transform(config.mde_transform)
-        self._kind, self._c, self._sel_tau, self._backup_tau, self._gamma = _kernel_kind(
-            selection, backup
+        self._kind, self._c, self._sel_tau, self._backup_tau, self._gamma = _kernel_constants(
+            kernel, phases.selection, phases.backup
         )
         if self._kind >= 0 and _kernels.enabled():
             _kernels.warm_up()
@@ -243,34 +110,52 @@ class Planner:
         """
         if iterations is None and seconds is None:
             iterations, seconds = self.config.iterations, self.config.seconds
-        _check_budget(iterations, seconds)
+        check_budget(iterations, seconds)
         gen = self.rng if rng is None else _as_generator(rng)
         x0 = check_array("state", state, shape=(self.problem.state_dim,))
-        ctx = SearchContext(self.problem, self.model_step, self._transform, self.config.max_depth)
+        ctx = SearchContext(self.problem, self.model_step, self.config.max_depth)
         if ctx.legal_actions(x0).size == 0:
             raise ValueError("state has no legal action: there is nothing to plan")
         tree = Tree(x0)
         max_iter = iterations if iterations is not None else np.iinfo(np.int64).max
-        deadline = None if seconds is None else seconds
         t0 = time.perf_counter()
         growth = _Growth()
         if self.expand_root_first:
-            self.expansion.expand(tree, 0, ctx, gen)
+            self.expansion.expand(tree, ROOT, ctx, gen)
             growth.seconds = time.perf_counter() - t0
         if self._kind >= 0 and _kernels.enabled():
             _kernels.warm_up()  # a no-op after the first time (the kernels may be switched on late)
-            done = self._search_compiled(tree, ctx, gen, max_iter, deadline, t0, growth)
+            done = self._search_compiled(tree, ctx, gen, max_iter, seconds, t0, growth)
         else:
-            done = self._search(tree, ctx, gen, max_iter, deadline, t0, growth)
-        if tree.n_children[0] == 0:
+            done = self._search(tree, ctx, gen, max_iter, seconds, t0, growth)
+        if tree.n_children[ROOT] == 0:
             # The budget ended before the root was expanded (a single iteration): expand
             # it now so that the decision is still a legal action; with no visits the
             # random keys make it a uniformly random one. Part of the search's time.
             t_grow = time.perf_counter()
-            FullExpansion().expand(tree, 0, ctx, gen)
+            FullExpansion().expand(tree, ROOT, ctx, gen)
             growth.seconds += time.perf_counter() - t_grow
         elapsed = time.perf_counter() - t0
-        return self._decide(tree, ctx, done, elapsed, gen, growth)
+        return self._decide(tree, ctx, done, elapsed, growth)
+
+    def _grow(
+        self, tree: Tree, v: int, ctx: SearchContext, gen: np.random.Generator
+    ) -> tuple[int, float, bool]:
+        """Expansion and simulation of one iteration whose selected leaf ``v`` is neither
+        terminal nor at the depth limit: expand ``v`` if it was visited before, then
+        simulate from the node the expansion names. Returns ``(node simulated from,
+        value, whether v was expanded)``; the caller backs the value up."""
+        expanded = False
+        if tree.N[v] > 0:
+            child = self.expansion.expand(tree, v, ctx, gen)
+            if child < 0:
+                tree.terminal[v] = True  # no legal action: a dead end
+            else:
+                v = child
+                expanded = True
+        if tree.terminal[v] or tree.depth[v] >= self.config.max_depth:
+            return v, 0.0, expanded
+        return v, self.simulation.simulate(ctx, tree.states[v], int(tree.depth[v]), gen), expanded
 
     def _search(
         self,
@@ -284,14 +169,14 @@ class Planner:
     ) -> int:
         """The loop of Alg. 1 with the phase strategies (numpy); returns the iterations."""
         done = 0
-        sel, exp, sim, bak = self.selection, self.expansion, self.simulation, self.backup
+        sel, bak = self.selection, self.backup
         max_depth = self.config.max_depth
         clock = time.perf_counter
         while done < max_iter:
             if deadline is not None and clock() - t0 >= deadline:
                 break
-            v = 0
-            path = [0]
+            v = ROOT
+            path = [ROOT]
             while tree.n_children[v] > 0:
                 v = sel.select_child(tree, v)
                 path.append(v)
@@ -300,17 +185,9 @@ class Planner:
                 done += 1
                 continue
             t_grow = clock()
-            if tree.N[v] > 0:
-                child = exp.expand(tree, v, ctx, gen)
-                if child < 0:
-                    tree.terminal[v] = True  # no legal action: a dead end
-                else:
-                    v = child
-                    path.append(v)
-            if tree.terminal[v] or tree.depth[v] >= max_depth:
-                value = 0.0
-            else:
-                value = sim.simulate(ctx, tree.states[v], int(tree.depth[v]), gen)
+            leaf, value, expanded = self._grow(tree, v, ctx, gen)
+            if expanded:
+                path.append(leaf)
             bak.backup(tree, path, value)
             done += 1
             growth.iterations += 1
@@ -335,22 +212,21 @@ class Planner:
         t0: float,
         growth: _Growth,
     ) -> int:
-        """The same loop with selection and backup in compiled kernels
-        (:mod:`uamcts.engine._kernels`): iterations that need no model call run in
-        compiled chunks; expansion and simulation stay with the strategies. Builds the
-        same tree as :meth:`_search` (the chunk sizes change no result).
+        """The same loop with selection and backup in compiled kernels: iterations that
+        need no model call run in compiled chunks; expansion and simulation stay with the
+        strategies (:meth:`_grow`). Builds the same tree as :meth:`_search` (the chunk
+        sizes change no result).
 
         With an iteration budget a chunk runs up to the next model-needing leaf. With a
         time budget the clock is read between chunks, whose size adapts so that a chunk
         of model-free iterations lasts about ``_CHUNK_S`` seconds: the search overruns
         its deadline by at most about that."""
-        exp, sim = self.expansion, self.simulation
         max_depth = self.config.max_depth
         kind, c, gamma = self._kind, float(self._c), float(self._gamma)
         descend, backup = _kernels.descend, _kernels.backup
         path = np.zeros(max_depth + 2, dtype=np.int64)
-        if tree.n_children[0] > 0:
-            self._fill_caches(tree, 0)
+        if tree.n_children[ROOT] > 0:
+            self._fill_caches(tree, ROOT)
         clock = time.perf_counter
         done = 0
         chunk = _CHUNK
@@ -383,19 +259,11 @@ class Planner:
             # The selected leaf is neither terminal nor at the depth limit.
             t_grow = clock()
             v = int(path[plen - 1])
-            if tree.N[v] > 0:
-                child = exp.expand(tree, v, ctx, gen)
-                if child < 0:
-                    tree.terminal[v] = True  # no legal action: a dead end
-                else:
-                    self._fill_caches(tree, v)
-                    v = child
-                    path[plen] = v
-                    plen += 1
-            if tree.terminal[v] or tree.depth[v] >= max_depth:
-                value = 0.0
-            else:
-                value = sim.simulate(ctx, tree.states[v], int(tree.depth[v]), gen)
+            leaf, value, expanded = self._grow(tree, v, ctx, gen)
+            if expanded:
+                self._fill_caches(tree, v)
+                path[plen] = leaf
+                plen += 1
             backup(tree.ints, tree.floats, path, plen, value, kind, gamma)
             done += 1
             growth.iterations += 1
@@ -403,17 +271,11 @@ class Planner:
         return done
 
     def _decide(
-        self,
-        tree: Tree,
-        ctx: SearchContext,
-        done: int,
-        elapsed: float,
-        gen: np.random.Generator,
-        growth: _Growth,
+        self, tree: Tree, ctx: SearchContext, done: int, elapsed: float, growth: _Growth
     ) -> tuple[np.ndarray, PlanInfo]:
-        kids = tree.children(0)
+        kids = tree.children(ROOT)
         n = tree.N[kids]
-        mean = np.divide(tree.W[kids], n, out=np.zeros(kids.size), where=n > 0)
+        mean = np.divide(tree.Q[kids], n, out=np.zeros(kids.size), where=n > 0)
         order = np.lexsort((-tree.tiebreak[kids], -mean, -n))
         best = int(kids[order[0]])
         a_idx = int(tree.action[best])
@@ -447,7 +309,10 @@ class Planner:
 
     def render_tree(self, tree: Tree, max_depth: int | None = 2, min_visits: int = 1) -> str:
         """Readable text of a search tree, with this problem's action and state labels."""
-        return tree.render(
+        from uamcts.engine.render import render_tree
+
+        return render_tree(
+            tree,
             max_depth,
             describe_action=self.problem.describe_action,
             describe_state=self.problem.describe_state,
@@ -455,18 +320,31 @@ class Planner:
         )
 
 
-def _kernel_kind(selection: Selection, backup: Backup) -> tuple[int, float, float, float, float]:
-    """Which compiled kernel reproduces this pair of strategies (``-1``: none), with the
-    constants it needs: ``(kind, c, selection tau, backup tau, gamma)``. Only the
-    built-in classes themselves qualify (a subclass may change their behaviour)."""
-    if type(backup) is SumBackup:
-        if type(selection) is UCTSelection:
-            return _kernels.KIND_UCT, selection.c, 0.0, 0.0, 1.0
-        if type(selection) is UncertaintyAwareSelection:
-            return _kernels.KIND_UA1, selection.c, selection.tau, 0.0, 1.0
-    if type(backup) is UA0Backup and type(selection) is UA0Selection:
-        return _kernels.KIND_UA0, selection.c, selection.tau, backup.tau, backup.gamma
-    return -1, 0.0, 0.0, 0.0, 1.0
+_KERNEL_KINDS = {"uct": _kernels.KIND_UCT, "ua1": _kernels.KIND_UA1, "ua0": _kernels.KIND_UA0}
+
+
+def _kernel_constants(
+    kernel: str | None, selection: object, backup: Backup
+) -> tuple[int, float, float, float, float]:
+    """The compiled kernel named ``kernel`` (``-1``: none) with the constants it needs,
+    ``(kind, c_uct, selection tau, backup tau, gamma)``. A kernel reproduces exactly one
+    pair of built-in strategy classes (not their subclasses, which may behave otherwise);
+    a kernel declared for other strategies is refused."""
+    if kernel is None:
+        return -1, 0.0, 0.0, 0.0, 1.0
+    sel, bak = type(selection), type(backup)
+    if kernel == "uct" and sel is UCTSelection and bak is SumBackup:
+        return _KERNEL_KINDS[kernel], selection.c_uct, 0.0, 0.0, 1.0  # type: ignore[attr-defined]
+    if kernel == "ua1" and sel is UncertaintyAwareSelection and bak is SumBackup:
+        s: Any = selection
+        return _KERNEL_KINDS[kernel], s.c_uct, s.tau, 0.0, 1.0
+    if kernel == "ua0" and sel is UA0Selection and bak is UA0Backup:
+        s, b = selection, backup
+        return _KERNEL_KINDS[kernel], s.c_uct, s.tau, b.tau, b.gamma  # type: ignore[attr-defined]
+    raise ValueError(
+        f"kernel {kernel!r} does not reproduce {sel.__name__} with {bak.__name__}: "
+        "declare kernel=None for these strategies (docs/architecture.md)"
+    )
 
 
 def _as_generator(rng: np.random.Generator | int | None) -> np.random.Generator:
@@ -482,8 +360,7 @@ def _check_problem(problem: Problem) -> None:
         raise TypeError(
             f"problem must be an instance of uamcts.Problem, got {type(problem).__name__}"
         )
-    sd = check_int("problem.state_dim", problem.state_dim, low=1)
-    del sd
+    check_int("problem.state_dim", problem.state_dim, low=1)
     actions = getattr(problem, "actions", None)
     if actions is None:
         raise ValueError("problem.actions must be set to an (A, action_dim) array")
@@ -494,9 +371,6 @@ def _check_problem(problem: Problem) -> None:
         raise ValueError("problem.actions is empty: a problem needs at least one action")
 
 
-_PARAMS = {f.name for f in fields(PlannerConfig)} - {"name"}
-
-
 def make_planner(
     name: str,
     problem: Problem,
@@ -504,20 +378,21 @@ def make_planner(
     rng: np.random.Generator | int | None = None,
     **params: Any,
 ) -> Planner:
-    """Build one of the paper's four planners on ``problem``.
+    """Build the registered planner ``name`` (``uamcts.planner_names()``) on ``problem``.
 
-    ``name`` is ``"mcts"``, ``"ua-mcts-0"``, ``"mcts-inflated"`` or ``"ua-mcts-1"``;
-    ``params`` are fields of :class:`PlannerConfig` (``c``, ``tau``, ``h``, ``w``,
-    ``max_depth``, ``n_rollouts``, ``gamma``, ``mde_transform``, ``iterations``,
-    ``seconds``, ``keep_tree``). Every planner accepts every field, so one set of
-    parameters can drive all four; each uses the ones its phases need. ``rng`` is a
+    ``params`` are fields of :class:`PlannerConfig` (``c_uct``, ``tau``, ``h``, ``w``,
+    ``max_depth``, ``n_rollouts``, ``gamma``, ``iterations``, ``seconds``,
+    ``keep_tree``). Every planner accepts every field, so one set of parameters can
+    drive all of them; each uses the ones its phases need. ``rng`` is a
     ``numpy.random.Generator`` or a seed.
     """
-    unknown = sorted(set(params) - _PARAMS)
+    allowed = PlannerConfig.parameter_names()
+    unknown = sorted(set(params) - set(allowed))
     if unknown:
+        hint = " (the UCT constant is c_uct)" if "c" in unknown else ""
         raise TypeError(
-            f"unknown planner parameter(s) {', '.join(unknown)}; "
-            f"allowed: {', '.join(sorted(_PARAMS))}"
+            f"unknown planner parameter(s) {', '.join(unknown)}{hint}; "
+            f"allowed: {', '.join(sorted(allowed))}"
         )
     config = PlannerConfig(name=name, **params)
     return build_planner(problem, config, rng=rng)
@@ -526,35 +401,9 @@ def make_planner(
 def build_planner(
     problem: Problem, config: PlannerConfig, *, rng: np.random.Generator | int | None = None
 ) -> Planner:
-    """The planner that ``config.name`` names, with its phase strategies."""
-    c, tau = config.c, config.tau
-    parts: dict[str, Any]
-    if config.name == "mcts":
-        parts = dict(model_step=ModelStep(), selection=UCTSelection(c), expansion=FullExpansion())
-    elif config.name == "mcts-inflated":
-        parts = dict(
-            model_step=InflatedModelStep(config.w),
-            selection=UCTSelection(c),
-            expansion=FullExpansion(),
-        )
-    elif config.name == "ua-mcts-1":
-        parts = dict(
-            model_step=ModelStep(),
-            selection=UncertaintyAwareSelection(c, tau),
-            expansion=SigmoidExpansion(config.h),
-        )
-    else:  # ua-mcts-0
-        return Planner(
-            problem,
-            config,
-            model_step=ModelStep(),
-            selection=UA0Selection(c, tau),
-            expansion=UA0Expansion(tau),
-            simulation=UA0Rollout(config.n_rollouts, tau, config.gamma),
-            backup=UA0Backup(tau, config.gamma),
-            expand_root_first=True,
-            rng=rng,
-        )
-    return Planner(
-        problem, config, simulation=UniformRollout(), backup=SumBackup(), rng=rng, **parts
-    )
+    """The planner that ``config.name`` names, with the phase strategies its registered
+    spec builds from ``config``."""
+    spec: PlannerSpec = get_planner_spec(config.name)
+    if spec.kernel is None and _kernels.enabled():
+        warn_no_kernel(spec)
+    return Planner(problem, config, spec.phases(config), rng=rng, kernel=spec.kernel)

@@ -67,6 +67,19 @@ class Problem(ABC):
     ) -> np.ndarray:
         """Float array ``(B,)``: the reward ``r(x_k, u_k)`` of each transition at depth ``k``."""
 
+    def reward_and_terminal(
+        self, states: np.ndarray, actions: np.ndarray, next_states: np.ndarray, k: int
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """``(reward(...), is_terminal(...))`` of a batch; the engine calls only this.
+
+        Override it to compute both in one pass when they share work (the pouring task
+        does); the values must equal those of the two methods.
+        """
+        return (
+            self.reward(states, actions, next_states, k),
+            self.is_terminal(states, actions, next_states, k),
+        )
+
     def legal_mask(self, states: np.ndarray) -> np.ndarray | None:
         """Boolean array ``(B, A)`` of the legal actions of each state, or ``None`` when
         every action is legal in every state (the default, and the fast path)."""

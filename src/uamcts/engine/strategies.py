@@ -8,21 +8,24 @@ A planner is the loop of Alg. 1 plus one strategy per phase:
 - ``ua-mcts-1``: as ``mcts`` with :class:`UncertaintyAwareSelection` (eq. 4,
   Alg. 2) and :class:`SigmoidExpansion` (Alg. 3).
 - ``ua-mcts-0``: :class:`UA0Selection`, :class:`UA0Expansion`,
-  :class:`UA0Rollout`, :class:`UA0Backup` (``shared/specs/ua-mcts-0.md``), with
-  the root expanded before the first iteration.
+  :class:`UA0Rollout`, :class:`UA0Backup` (the baseline's algorithm as
+  ``docs/defaults.md`` restates it), with the root expanded before the first iteration.
+
+The registry (:mod:`uamcts.engine.planners`) assembles them into planners.
 """
 
 from __future__ import annotations
 
-import math
-from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from uamcts.engine import scores
-from uamcts.engine.problem import ModelOutputError, Problem
 from uamcts.engine.tree import Tree
+
+if TYPE_CHECKING:
+    from uamcts.engine.context import SearchContext
 
 __all__ = [
     "Backup",
@@ -30,7 +33,6 @@ __all__ = [
     "FullExpansion",
     "InflatedModelStep",
     "ModelStep",
-    "SearchContext",
     "Selection",
     "SigmoidExpansion",
     "Simulation",
@@ -42,26 +44,7 @@ __all__ = [
     "UCTSelection",
     "UncertaintyAwareSelection",
     "UniformRollout",
-    "mde_transform",
 ]
-
-MDETransform = Callable[[np.ndarray], np.ndarray]
-
-
-def _identity(m: np.ndarray) -> np.ndarray:
-    return m
-
-
-def mde_transform(name: str | MDETransform) -> MDETransform:
-    """Resolve an MDE transform: ``"identity"`` (default), ``"sqrt"`` (a variance-valued
-    MDE becomes a standard deviation), or any callable mapping an array to an array."""
-    if callable(name):
-        return name
-    if name == "identity":
-        return _identity
-    if name == "sqrt":
-        return np.sqrt
-    raise ValueError(f"mde_transform must be 'identity', 'sqrt' or a callable, got {name!r}")
 
 
 # ---------------------------------------------------------------- model step
@@ -82,148 +65,6 @@ class InflatedModelStep(ModelStep):
 
     def next_states(self, predicted: np.ndarray, mde: np.ndarray) -> np.ndarray:
         return predicted + self.w * mde[:, None]
-
-
-class SearchContext:
-    """What the phases share during one search: the problem, checked model calls,
-    the action table and the depth limit."""
-
-    def __init__(
-        self,
-        problem: Problem,
-        model_step: ModelStep,
-        transform: MDETransform,
-        max_depth: int,
-    ) -> None:
-        self.problem = problem
-        self.model_step = model_step
-        self.transform = transform
-        self.max_depth = max_depth
-        self.actions = np.asarray(problem.actions, dtype=np.float64)
-        self.n_actions = int(self.actions.shape[0])
-        self.state_dim = int(problem.state_dim)
-        self.all_actions = np.arange(self.n_actions)
-        self.model_calls = 0
-        self.model_rows = 0
-        # Optional fused hook of a problem: (reward, terminal) of a batch in one call,
-        # equal to (problem.reward(...), problem.is_terminal(...)).
-        fused = getattr(problem, "reward_and_terminal", None)
-        self._fused_outcome = fused if callable(fused) else None
-
-    def step(self, states: np.ndarray, action_idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """One batched, checked model call: next states (after the model-step strategy)
-        and the transformed MDE."""
-        return self._step(states, self.actions[action_idx])
-
-    def outcome(
-        self, states: np.ndarray, action_idx: np.ndarray, next_states: np.ndarray, k: int
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """Checked reward and terminal flags of a batch of transitions at depth ``k``."""
-        return self._outcome(states, self.actions[action_idx], next_states, k)
-
-    def transition(
-        self, states: np.ndarray, action_idx: np.ndarray, k: int
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """:meth:`step` and :meth:`outcome` of one batch of transitions at depth ``k``:
-        ``(next_states, mde, reward, terminal)``, the same values from one lookup of
-        the actions."""
-        acts = self.actions[action_idx]
-        nxt, mde = self._step(states, acts)
-        r, t = self._outcome(states, acts, nxt, k)
-        return nxt, mde, r, t
-
-    def _step(self, states: np.ndarray, acts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        out = self.problem.step(states, acts)
-        self.model_calls += 1
-        b = states.shape[0]
-        self.model_rows += b
-        if not (isinstance(out, tuple) and len(out) == 2):
-            raise ModelOutputError("problem.step must return a tuple (next_states, mde)")
-        nxt = np.asarray(out[0], dtype=np.float64)
-        mde = np.asarray(out[1], dtype=np.float64)
-        if nxt.shape != (b, self.state_dim):
-            raise ModelOutputError(
-                f"problem.step returned next_states of shape {nxt.shape}; "
-                f"expected ({b}, {self.state_dim}) for a batch of {b}"
-            )
-        if mde.shape != (b,):
-            raise ModelOutputError(
-                f"problem.step returned mde of shape {mde.shape}; expected ({b},)"
-            )
-        # A finite sum means every value is finite; only an infinite or NaN sum (or an
-        # overflow) needs the element-wise checks.
-        if not math.isfinite(float(nxt.sum()) + float(mde.sum())):
-            if not np.isfinite(nxt).all():
-                raise ModelOutputError("problem.step returned non-finite next_states (NaN or inf)")
-            if not np.isfinite(mde).all():
-                raise ModelOutputError(
-                    "problem.step returned an mde outside [0, inf) (negative, NaN or inf)"
-                )
-        if b and not float(mde.min()) >= 0.0:
-            raise ModelOutputError(
-                "problem.step returned an mde outside [0, inf) (negative, NaN or inf)"
-            )
-        if self.transform is not _identity:
-            mde = self.transform(mde)
-        return self.model_step.next_states(nxt, mde), mde
-
-    def _outcome(
-        self, states: np.ndarray, acts: np.ndarray, next_states: np.ndarray, k: int
-    ) -> tuple[np.ndarray, np.ndarray]:
-        b = states.shape[0]
-        if self._fused_outcome is not None:
-            r_raw, t_raw = self._fused_outcome(states, acts, next_states, k)
-        else:
-            r_raw = self.problem.reward(states, acts, next_states, k)
-            t_raw = self.problem.is_terminal(states, acts, next_states, k)
-        r = np.asarray(r_raw, dtype=np.float64)
-        t = np.asarray(t_raw, dtype=bool)
-        if r.shape != (b,) or (not math.isfinite(float(r.sum())) and not np.isfinite(r).all()):
-            raise ModelOutputError(
-                f"problem.reward must return {b} finite values, got shape {r.shape}"
-            )
-        if t.shape != (b,):
-            raise ModelOutputError(
-                f"problem.is_terminal must return {b} flags, got shape {t.shape}"
-            )
-        return r, t
-
-    def legal_actions(self, state: np.ndarray) -> np.ndarray:
-        """Indices of the legal actions of one state."""
-        mask = self.problem.legal_mask(state[None, :])
-        if mask is None:
-            return self.all_actions
-        mask = np.asarray(mask, dtype=bool)
-        if mask.shape != (1, self.n_actions):
-            raise ModelOutputError(
-                f"problem.legal_mask returned shape {mask.shape}; expected (1, {self.n_actions})"
-            )
-        return np.flatnonzero(mask[0])
-
-    def random_actions(self, states: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        """One uniformly random legal action per state; ``-1`` where none is legal."""
-        return self._draw(states, rng)[0]
-
-    def _draw(self, states: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, bool]:
-        """:meth:`random_actions` and whether any state has no legal action."""
-        b = states.shape[0]
-        mask = self.problem.legal_mask(states)
-        if mask is None:
-            if b == 1:  # the same draw as size=1, without the array-size overhead
-                return np.array([rng.integers(self.n_actions)]), False
-            drawn = rng.integers(0, self.n_actions, size=b)  # the same draws
-            return np.asarray(drawn), False
-        mask = np.asarray(mask, dtype=bool)
-        if mask.shape != (b, self.n_actions):
-            raise ModelOutputError(
-                f"problem.legal_mask returned shape {mask.shape}; expected ({b}, {self.n_actions})"
-            )
-        keys = np.where(mask, rng.random(mask.shape), -1.0)
-        choice = keys.argmax(axis=1)
-        some = mask.any(axis=1)
-        if some.all():
-            return choice, False
-        return np.where(some, choice, -1), True
 
 
 def _argmax_tiebreak(score: np.ndarray, key: np.ndarray) -> int:
@@ -248,7 +89,7 @@ class UCTSelection(Selection):
     """UCT, eq. (3). Exact ties (such as several unvisited children) go to the child
     with the largest random key drawn at its creation."""
 
-    c: float
+    c_uct: float
 
     def select_child(self, tree: Tree, node: int) -> int:
         s = int(tree.first_child[node])
@@ -263,7 +104,7 @@ class UCTSelection(Selection):
                 return s + int(unvisited.argmax())
             return s + int(np.where(unvisited, tree.tiebreak[s:e], -np.inf).argmax())
         # All visited: the finite branch of scores.uct_scores, the same operations.
-        sc = tree.W[s:e] / n + self.c * np.sqrt(_log_visits(tree.N[node]) / n)
+        sc = tree.Q[s:e] / n + self.c_uct * np.sqrt(_log_visits(tree.N[node]) / n)
         return s + _argmax_tiebreak(sc, tree.tiebreak[s:e])
 
 
@@ -281,7 +122,7 @@ class UncertaintyAwareSelection(Selection):
     depends only on the children's MDEs, so it is computed once per child block
     (:meth:`Tree.fill_factor`)."""
 
-    c: float
+    c_uct: float
     tau: float
 
     def select_child(self, tree: Tree, node: int) -> int:
@@ -297,13 +138,13 @@ class UncertaintyAwareSelection(Selection):
             key = np.where(unvisited & (factor > 0.0), factor, -np.inf)
             if np.isfinite(key).any():
                 return s + _argmax_tiebreak(key, tree.tiebreak[s:e])
-            uct = scores.uct_scores(tree.W[s:e], n, tree.N[node], self.c)
+            uct = scores.uct_scores(tree.Q[s:e], n, tree.N[node], self.c_uct)
             sc = np.where(factor > 0.0, uct, 0.0)
             finite = np.isfinite(sc)
             sc[finite] = sc[finite] * factor[finite]
         else:
             # All visited: every UCT term is finite (scores.ua_uct_scores, same operations).
-            uct = tree.W[s:e] / n + self.c * np.sqrt(_log_visits(tree.N[node]) / n)
+            uct = tree.Q[s:e] / n + self.c_uct * np.sqrt(_log_visits(tree.N[node]) / n)
             sc = np.where(factor > 0.0, uct, 0.0)
             sc *= factor
         return s + _argmax_tiebreak(sc, tree.tiebreak[s:e])
@@ -315,7 +156,7 @@ class UA0Selection(Selection):
     otherwise min-max normalised ``Vbar_i + r_i`` plus the UCT bonus, times
     ``1 - softmax(u/tau)_i`` (computed once per child block, :meth:`Tree.fill_factor`)."""
 
-    c: float
+    c_uct: float
     tau: float
 
     def select_child(self, tree: Tree, node: int) -> int:
@@ -326,12 +167,14 @@ class UA0Selection(Selection):
         if unvisited.any():
             return s + int(unvisited.argmax())
         tree.fill_factor(node, self.tau)
-        vbar = scores.ua0_weighted_value(tree.W[s:e], n, tree.wcv[s:e], tree.terminal[s:e])
+        vbar = scores.ua0_weighted_value(
+            tree.Q[s:e], n, tree.weighted_child_visits[s:e], tree.terminal[s:e]
+        )
         q = vbar + tree.reward[s:e]
         # scores.ua0_selection_scores with every child visited, the same operations.
         lo, hi = q.min(), q.max()
         q_norm = np.full(q.shape, 0.5) if hi == lo else (q - lo) / (hi - lo)
-        sc = (q_norm + self.c * np.sqrt(_log_visits(tree.N[node]) / n)) * tree.sel_factor[s:e]
+        sc = (q_norm + self.c_uct * np.sqrt(_log_visits(tree.N[node]) / n)) * tree.sel_factor[s:e]
         return s + _argmax_tiebreak(sc, tree.tiebreak[s:e])
 
 
@@ -438,7 +281,8 @@ def _rollouts(
     """``n`` independent uniformly random rollouts from ``state`` at tree depth ``depth``,
     stepped together (one batched model call per step) until each hits a terminal
     transition, a state with no legal action, or the depth limit. Returns each rollout's
-    return ``G_j = sum_t gamma^t r_t`` and uncertainty ``U_j = sum_t gamma^t u_t``."""
+    return ``G_j = sum_t r_t`` and uncertainty ``U_j = sum_t gamma^t u_t``: as in the
+    UA-MCTS-0 baseline, only the uncertainty is discounted."""
     if n == 1:
         return _rollout_one(ctx, state, depth, gamma, rng)
     G = np.zeros(n)
@@ -458,7 +302,6 @@ def _rollouts(
             cur, a = cur[ok], a[ok]
         nxt, mde, r, t = ctx.transition(cur, a, k)
         if disc != 1.0:  # 1.0 * x == x: skip the product while undiscounted
-            r = disc * r
             mde = disc * mde
         if active is everyone:
             G += r
@@ -494,7 +337,7 @@ def _rollout_one(
         if dead:
             break
         nxt, mde, r, t = ctx.transition(cur, a, k)
-        g += disc * float(r[0])
+        g += float(r[0])
         u += disc * float(mde[0])
         if t[0]:
             break
@@ -556,7 +399,7 @@ class SumBackup(Backup):
     def backup(self, tree: Tree, path: list[int], value: float) -> None:
         idx = np.asarray(path, dtype=np.int64)
         returns = value + np.cumsum(tree.reward[idx][::-1])[::-1]
-        tree.W[idx] += returns
+        tree.Q[idx] += returns
         tree.N[idx] += 1.0
 
 
@@ -572,12 +415,12 @@ class UA0Backup(Backup):
     def backup(self, tree: Tree, path: list[int], value: float) -> None:
         g = value
         for v in reversed(path):
-            tree.W[v] += g
+            tree.Q[v] += g
             tree.N[v] += 1.0
             p = int(tree.parent[v])
             if p < 0:
                 break
             tree.fill_weight(p, self.tau)  # scores.ua0_sibling_weights, once per block
             w = float(tree.sib_weight[v])
-            tree.wcv[p] += w
+            tree.weighted_child_visits[p] += w
             g = (self.gamma * g + float(tree.reward[v])) * w

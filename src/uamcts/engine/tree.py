@@ -3,7 +3,8 @@
 Nodes are integer indices; the children of a node are created together by one
 expansion and occupy a contiguous block ``first_child[v] : first_child[v] +
 n_children[v]``, so a selection step reads its siblings as array slices with no
-per-node Python objects. Node 0 is the root.
+per-node Python objects. Node :data:`ROOT` (0) is the root. Printing and export live
+in :mod:`uamcts.engine.render`.
 """
 
 from __future__ import annotations
@@ -16,7 +17,10 @@ import numpy as np
 
 from uamcts.engine.scores import softmax as _softmax
 
-__all__ = ["Tree"]
+__all__ = ["ROOT", "Tree"]
+
+#: Index of the root node.
+ROOT = 0
 
 
 class Tree:
@@ -25,7 +29,7 @@ class Tree:
     Per node: ``parent``, ``action`` (index into the problem's action table,
     ``-1`` at the root), ``depth``, ``first_child``, ``n_children``, visit count
     ``N``, value sum ``W`` (``Q`` in eq. 3), ``mde`` (of the transition that made
-    the node), ``reward`` (of that transition), ``terminal``, ``wcv`` (the
+    the node), ``reward`` (of that transition), ``terminal``, ``weighted_child_visits`` (the
     UA-MCTS-0 weighted child-visit sum), ``tiebreak`` (a random key drawn at
     creation, used to break exact ties) and ``states``; and two caches per child block,
     ``sel_factor`` (``1 - softmax(MDE/tau)`` over the siblings) and ``sib_weight``
@@ -41,14 +45,14 @@ class Tree:
     #: Rows of the float block (:attr:`floats`), each also an attribute of that name.
     _FLOAT_ROWS = (
         "N",
-        "W",
+        "Q",
         "reward",
-        "wcv",
+        "weighted_child_visits",
         "tiebreak",
         "mde",
         "sel_factor",
         "sib_weight",
-        "scratch",
+        "ua0_q",
     )
     _INT_FILL: ClassVar[dict[str, int]] = {"parent": -1, "action": -1, "first_child": -1}
 
@@ -108,29 +112,30 @@ class Tree:
     n_children: np.ndarray
     cache_flags: np.ndarray
     N: np.ndarray
-    W: np.ndarray
+    Q: np.ndarray
     reward: np.ndarray
-    wcv: np.ndarray
+    weighted_child_visits: np.ndarray
     tiebreak: np.ndarray
     mde: np.ndarray
     sel_factor: np.ndarray
     sib_weight: np.ndarray
-    scratch: np.ndarray
+    ua0_q: np.ndarray
     terminal: np.ndarray
     states: np.ndarray
 
-    _FIELDS = (
+    #: The per-node statistics that define a search tree (equal searches agree on all).
+    FIELDS = (
         "parent",
         "action",
         "depth",
         "first_child",
         "n_children",
         "N",
-        "W",
+        "Q",
         "mde",
         "reward",
         "terminal",
-        "wcv",
+        "weighted_child_visits",
         "tiebreak",
         "states",
     )
@@ -250,7 +255,7 @@ class Tree:
     def mean_value(self, node: int) -> float:
         """``Q(v)/N(v)``, or 0 for an unvisited node."""
         n = self.N[node]
-        return float(self.W[node] / n) if n > 0 else 0.0
+        return float(self.Q[node] / n) if n > 0 else 0.0
 
     @property
     def max_depth(self) -> int:
@@ -262,51 +267,17 @@ class Tree:
         self,
         max_depth: int | None = None,
         describe_action: Callable[[int], Any] | None = None,
-        node: int = 0,
+        node: int = ROOT,
     ) -> dict[str, Any]:
-        """A JSON-serializable nested structure of the tree down to ``max_depth``.
+        """A JSON-serializable nested copy down to ``max_depth``
+        (:func:`uamcts.engine.render.tree_to_dict`)."""
+        from uamcts.engine.render import tree_to_dict
 
-        Each node holds its action index (and ``action_label`` when
-        ``describe_action`` is given), state, ``N``, ``Q`` (value sum), mean value,
-        MDE, reward, terminal flag, depth and ``children``.
-        """
-        out: dict[str, Any] = {
-            "id": int(node),
-            "depth": int(self.depth[node]),
-            "action": int(self.action[node]),
-            "state": [float(v) for v in self.states[node]],
-            "N": int(self.N[node]),
-            "Q": float(self.W[node]),
-            "mean_value": self.mean_value(node),
-            "mde": float(self.mde[node]),
-            "reward": float(self.reward[node]),
-            "terminal": bool(self.terminal[node]),
-        }
-        if describe_action is not None and self.action[node] >= 0:
-            out["action_label"] = describe_action(int(self.action[node]))
-        if max_depth is None or self.depth[node] < max_depth:
-            out["children"] = [
-                self.to_dict(max_depth, describe_action, int(c)) for c in self.children(node)
-            ]
-        else:
-            out["children"] = []
-        return out
+        return tree_to_dict(self, max_depth, describe_action, node)
 
     def to_json(self, max_depth: int | None = None, **kwargs: Any) -> str:
         """:meth:`to_dict` as JSON text."""
         return json.dumps(self.to_dict(max_depth), **kwargs)
-
-    def _walk(self, max_depth: int | None, min_visits: int) -> list[int]:
-        order: list[int] = []
-        stack = [0]
-        while stack:
-            v = stack.pop()
-            order.append(v)
-            if max_depth is not None and self.depth[v] >= max_depth:
-                continue
-            kids = [int(c) for c in self.children(v) if self.N[c] >= min_visits]
-            stack.extend(reversed(kids))
-        return order
 
     def to_dot(
         self,
@@ -314,24 +285,10 @@ class Tree:
         describe_action: Callable[[int], str] | None = None,
         min_visits: int = 0,
     ) -> str:
-        """Graphviz ``dot`` text of the tree down to ``max_depth``."""
-        lines = ["digraph mcts {", "  node [shape=box, fontname=monospace];"]
-        for v in self._walk(max_depth, min_visits):
-            label = f"#{v} N={int(self.N[v])}\\nV={self.mean_value(v):.3g}"
-            if v > 0:
-                act = (
-                    describe_action(int(self.action[v]))
-                    if describe_action is not None
-                    else f"a{int(self.action[v])}"
-                )
-                label = f"{act}\\n" + label + f" MDE={self.mde[v]:.3g}"
-                if self.terminal[v]:
-                    label += f"\\nterminal r={self.reward[v]:.3g}"
-            lines.append(f'  n{v} [label="{label}"];')
-            if v > 0:
-                lines.append(f"  n{int(self.parent[v])} -> n{v};")
-        lines.append("}")
-        return "\n".join(lines)
+        """Graphviz ``dot`` text (:func:`uamcts.engine.render.tree_to_dot`)."""
+        from uamcts.engine.render import tree_to_dot
+
+        return tree_to_dot(self, max_depth, describe_action, min_visits)
 
     def render(
         self,
@@ -340,45 +297,7 @@ class Tree:
         describe_state: Callable[[np.ndarray], str] | None = None,
         min_visits: int = 1,
     ) -> str:
-        """Readable text of the tree down to ``max_depth``, children sorted by visits.
+        """Readable text (:func:`uamcts.engine.render.render_tree`)."""
+        from uamcts.engine.render import render_tree
 
-        Children with fewer than ``min_visits`` visits are left out.
-        """
-
-        def label(v: int) -> str:
-            st = (
-                describe_state(self.states[v])
-                if describe_state is not None
-                else "x=[" + ", ".join(f"{x:.4g}" for x in self.states[v]) + "]"
-            )
-            text = f"N={int(self.N[v])} V={self.mean_value(v):.3f} {st}"
-            if v == 0:
-                return "root " + text
-            act = (
-                describe_action(int(self.action[v]))
-                if describe_action is not None
-                else f"a{int(self.action[v])}"
-            )
-            text = f"{act}  {text} MDE={self.mde[v]:.3g}"
-            if self.terminal[v]:
-                text += f" terminal r={self.reward[v]:.3g}"
-            return text
-
-        lines: list[str] = []
-
-        def rec(v: int, prefix: str, last: bool, top: bool) -> None:
-            if top:
-                lines.append(label(v))
-                child_prefix = ""
-            else:
-                lines.append(prefix + ("└── " if last else "├── ") + label(v))
-                child_prefix = prefix + ("    " if last else "│   ")
-            if max_depth is not None and self.depth[v] >= max_depth:
-                return
-            kids = [int(c) for c in self.children(v) if self.N[c] >= min_visits]
-            kids.sort(key=lambda c: (-self.N[c], c))
-            for i, c in enumerate(kids):
-                rec(c, child_prefix, i == len(kids) - 1, False)
-
-        rec(0, "", True, True)
-        return "\n".join(lines)
+        return render_tree(self, max_depth, describe_action, describe_state, min_visits)

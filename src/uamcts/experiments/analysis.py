@@ -16,6 +16,8 @@ from typing import Any
 
 import numpy as np
 
+from uamcts.engine.registry import planner_names
+
 __all__ = ["compare_runs", "diagnose", "format_diagnosis", "read_run"]
 
 
@@ -34,7 +36,7 @@ def diagnose(records: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
     for r in records:
         groups.setdefault((r["planner"], int(r["dataset_size"])), []).append(r)
     rows = []
-    order = {"mcts": 0, "ua-mcts-0": 1, "mcts-inflated": 2, "ua-mcts-1": 3}
+    order = {name: i for i, name in enumerate(planner_names())}
     for (planner, size), recs in sorted(
         groups.items(), key=lambda kv: (-kv[0][1], order.get(kv[0][0], 9))
     ):
@@ -54,8 +56,10 @@ def diagnose(records: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
                 "dataset_size": size,
                 "episodes": len(recs),
                 "success_rate": float(np.mean([r["success"] for r in recs])),
-                "overshoot": sum(r["final_true_level"] > r["x_ref"] + r["c"] for r in recs),
-                "undershoot": sum(r["final_true_level"] < r["x_ref"] - r["c"] for r in recs),
+                "overshoot": sum(r["final_true_level"] > r["x_ref"] + r["tolerance"] for r in recs),
+                "undershoot": sum(
+                    r["final_true_level"] < r["x_ref"] - r["tolerance"] for r in recs
+                ),
                 "action_limit": sum(bool(r["hit_action_limit"]) for r in recs),
                 "iterations_per_decision": float(np.mean([s["iterations"] for s in steps])),
                 "abs_error_mean": float(np.abs(err).mean()),

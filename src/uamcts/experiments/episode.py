@@ -2,8 +2,8 @@
 
 From a full bottle and an empty container with target ``x_ref``: plan from the
 measured level, execute the action, measure, and repeat until the measured level
-is at least ``x_ref - c`` or ``max_actions`` actions were taken. Success: the
-final level lies within ``x_ref +- c``. Every step is recorded.
+is at least ``x_ref - tolerance`` or ``max_actions`` actions were taken. Success: the
+final level lies within ``x_ref +- tolerance``. Every step is recorded.
 """
 
 from __future__ import annotations
@@ -62,7 +62,7 @@ class EpisodeResult:
     experimenter's ground truth); ``success_measured`` the last measurement."""
 
     x_ref: float
-    c: float
+    tolerance: float
     success: bool
     success_measured: bool
     n_actions: int
@@ -75,24 +75,24 @@ class EpisodeResult:
     def judge(
         cls,
         x_ref: float,
-        c: float,
+        tolerance: float,
         steps: Sequence[StepRecord],
         final_true_level: float,
         final_measured_level: float,
         max_actions: int,
     ) -> EpisodeResult:
         """The verdict of an episode from its steps and final levels: success when the
-        level ends within ``x_ref +- c``; the action limit was hit when ``max_actions``
-        actions left the measured level below ``x_ref - c``."""
+        level ends within ``x_ref +- tolerance``; the action limit was hit when ``max_actions``
+        actions left the measured level below ``x_ref - tolerance``."""
         return cls(
             x_ref=x_ref,
-            c=c,
-            success=abs(final_true_level - x_ref) <= c,
-            success_measured=abs(final_measured_level - x_ref) <= c,
+            tolerance=tolerance,
+            success=abs(final_true_level - x_ref) <= tolerance,
+            success_measured=abs(final_measured_level - x_ref) <= tolerance,
             n_actions=len(steps),
             final_true_level=final_true_level,
             final_measured_level=final_measured_level,
-            hit_action_limit=len(steps) >= max_actions and final_measured_level < x_ref - c,
+            hit_action_limit=len(steps) >= max_actions and final_measured_level < x_ref - tolerance,
             steps=tuple(steps),
         )
 
@@ -111,20 +111,20 @@ def run_episode(
     plant_seed: Any = None,
     measure: Callable[[float], float] | None = None,
 ) -> EpisodeResult:
-    """Run one episode with ``planner`` on ``task`` (which fixes ``x_ref`` and ``c``).
+    """Run one episode with ``planner`` on ``task`` (which fixes ``x_ref`` and ``tolerance``).
 
     ``measure``, when given, replaces the plant's level measurement: it receives the
     true level and returns the measured one (for example a camera in the loop).
     """
     check_int("max_actions", max_actions, low=1)
-    x_ref, c = task.config.x_ref, task.config.c
+    x_ref, tolerance = task.config.x_ref, task.config.tolerance
     check_real("x_ref", x_ref, low=0.0, high=100.0)
     level = float(plant.reset(seed=plant_seed))
     true_level = 0.0
     if measure is not None:
         level = float(measure(true_level))
     steps: list[StepRecord] = []
-    while level < x_ref - c and len(steps) < max_actions:
+    while level < x_ref - tolerance and len(steps) < max_actions:
         action, info = planner.plan(np.array([level]))
         alpha, d = float(action[0]), float(action[1])
         pred, mde = task.predict(np.array([[level]]), action[None, :])
@@ -146,4 +146,4 @@ def run_episode(
             )
         )
         level = float(new_level)
-    return EpisodeResult.judge(x_ref, c, steps, true_level, level, max_actions)
+    return EpisodeResult.judge(x_ref, tolerance, steps, true_level, level, max_actions)

@@ -65,7 +65,7 @@ def _fig_levels(records: Sequence[dict[str, Any]], size: int, path: Path) -> str
     fig, axes = plt.subplots(1, len(chosen), figsize=(4.2 * len(chosen), 3.4), squeeze=False)
     for ax, t in zip(axes[0], chosen, strict=True):
         rec = by[("mcts", t)]
-        x_ref, c = rec["x_ref"], rec["c"]
+        x_ref, c = rec["x_ref"], rec["tolerance"]
         ax.axhspan(x_ref - c, x_ref + c, color="tab:green", alpha=0.2, label="goal")
         for planner, colour in (("mcts", "tab:red"), ("ua-mcts-1", "tab:blue")):
             r = by[(planner, t)]

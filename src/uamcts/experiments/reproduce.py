@@ -28,7 +28,8 @@ from typing import Any
 import numpy as np
 
 from uamcts._validation import check_int, check_real
-from uamcts.engine.planner import PLANNERS, make_planner
+from uamcts.engine.planner import make_planner
+from uamcts.engine.registry import get_planner_spec, planner_names, planner_seed_key
 from uamcts.experiments.episode import run_episode
 from uamcts.experiments.paper import DATASET_SIZES, TABLE2
 from uamcts.experiments.table1 import ModelRow, fit_models, save_datasets, table1
@@ -76,13 +77,13 @@ class ReproduceSettings:
     iterations: int | None = None
     seed: int = 0
     data_seed: int = 0
-    planners: tuple[str, ...] = PLANNERS
+    planners: tuple[str, ...] = field(default_factory=lambda: planner_names(paper=True))
     sizes: tuple[int, ...] = DATASET_SIZES
     h: float = 10.0
     tau: float = 0.1
     w: float = 2.0
     c_uct: float = math.sqrt(2.0)
-    c: float = 2.5
+    tolerance: float = 2.5
     n_max: int = 8
     x_ref_low: float = 20.0
     x_ref_high: float = 80.0
@@ -103,10 +104,9 @@ class ReproduceSettings:
         check_int("seed", self.seed, low=0)
         check_int("data_seed", self.data_seed, low=0)
         if not self.planners:
-            raise ValueError(f"planners must name at least one of {', '.join(PLANNERS)}")
+            raise ValueError(f"planners must name at least one of {', '.join(planner_names())}")
         for p in self.planners:
-            if p not in PLANNERS:
-                raise ValueError(f"planners must be among {', '.join(PLANNERS)}; got {p!r}")
+            get_planner_spec(p, what="planners")
         if len(set(self.planners)) != len(self.planners):
             raise ValueError(f"planners must not repeat a name, got {list(self.planners)}")
         if not self.sizes:
@@ -119,7 +119,7 @@ class ReproduceSettings:
         check_real("tau", self.tau, low=0.0, low_open=True)
         check_real("w", self.w, low=0.0)
         check_real("c_uct", self.c_uct, low=0.0, low_open=True)
-        check_real("c", self.c, low=0.0, high=50.0, low_open=True)
+        check_real("tolerance", self.tolerance, low=0.0, high=50.0, low_open=True)
         check_int("n_max", self.n_max, low=0)
         check_real("x_ref_low", self.x_ref_low, low=0.0, high=100.0, low_open=True)
         check_real("x_ref_high", self.x_ref_high, low=self.x_ref_low, high=100.0, high_open=True)
@@ -142,7 +142,12 @@ class ReproduceSettings:
         return d
 
     def identity_hash(self) -> str:
-        blob = json.dumps(self.identity(), sort_keys=True).encode()
+        """The ``settings_id`` of the records: a hash of :meth:`identity` with every field
+        under the name it had when result folders were first written (``tolerance`` was
+        ``c``), so that older folders resume."""
+        ident = self.identity()
+        ident["c"] = ident.pop("tolerance")
+        blob = json.dumps(ident, sort_keys=True).encode()
         return hashlib.sha256(blob).hexdigest()[:16]
 
     def to_dict(self) -> dict[str, Any]:
@@ -167,7 +172,7 @@ def planner_seed(
     settings: ReproduceSettings, trial: int, size: int, planner: str
 ) -> np.random.SeedSequence:
     """The planner's generator of one episode."""
-    return np.random.SeedSequence([settings.seed, trial, 3, size, PLANNERS.index(planner)])
+    return np.random.SeedSequence([settings.seed, trial, 3, size, planner_seed_key(planner)])
 
 
 # ------------------------------------------------------------------ workers
@@ -213,7 +218,7 @@ def run_one(
         model,
         PouringTaskConfig(
             x_ref=x_ref,
-            c=settings.c,
+            tolerance=settings.tolerance,
             n_max=settings.n_max,
             reward=settings.reward,
             mde=settings.mde,
@@ -223,7 +228,7 @@ def run_one(
         planner,
         task,
         rng=np.random.default_rng(planner_seed(settings, trial, size, planner)),
-        c=settings.c_uct,
+        c_uct=settings.c_uct,
         tau=settings.tau,
         h=settings.h,
         w=settings.w,
@@ -255,16 +260,31 @@ def run_one(
 
 def _settings_from_dict(d: dict[str, Any]) -> ReproduceSettings:
     known = {f.name for f in fields(ReproduceSettings)}
+    d = upgrade_record(d)
     unknown = set(d) - known
     if unknown:
         raise SettingsMismatchError(f"unknown settings {sorted(unknown)}")
     kw = dict(d)
-    kw["planners"] = tuple(kw.get("planners", PLANNERS))
+    kw["planners"] = tuple(kw.get("planners", planner_names(paper=True)))
     kw["sizes"] = tuple(kw.get("sizes", DATASET_SIZES))
     return ReproduceSettings(**kw)
 
 
 # ------------------------------------------------------------------ results file
+#: Fields renamed since result folders were first written: old name -> new name.
+RENAMED = {"c": "tolerance"}
+
+
+def upgrade_record(d: dict[str, Any]) -> dict[str, Any]:
+    """A copy of a settings dict or an episode record with renamed fields under their
+    current names (:data:`RENAMED`)."""
+    out = dict(d)
+    for old, new in RENAMED.items():
+        if old in out and new not in out:
+            out[new] = out.pop(old)
+    return out
+
+
 def load_results(path: Path, settings_id: str | None = None) -> list[dict[str, Any]]:
     """Read ``results.jsonl``. A half-written last line (an interrupted write) is
     dropped from the file with a warning; a malformed line elsewhere is an error."""
@@ -300,7 +320,7 @@ def load_results(path: Path, settings_id: str | None = None) -> list[dict[str, A
                     f"(settings_id {rec.get('settings_id')!r}, now {settings_id!r}); "
                     "use another --out folder"
                 )
-            records.append(rec)
+            records.append(upgrade_record(rec))
         good_end = min(end, len(raw))
         offset = end
     return records
@@ -314,7 +334,7 @@ def _check_folder_settings(out: Path, settings: ReproduceSettings) -> None:
         except ValueError as exc:
             raise SettingsMismatchError(f"{path} is not valid JSON: {exc}") from exc
         new = settings.identity()
-        old_id = {k: v for k, v in old.items() if k != "trials"}
+        old_id = {k: v for k, v in upgrade_record(old).items() if k != "trials"}
         if old_id != new:
             diffs = [
                 f"{k}: was {old_id.get(k)!r}, now {new.get(k)!r}"

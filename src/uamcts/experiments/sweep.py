@@ -282,7 +282,7 @@ def add_sweep_parser(subparsers: Any) -> argparse.ArgumentParser:
 
 
 def _sweep_arguments(p: argparse.ArgumentParser) -> None:
-    from uamcts.engine.planner import PLANNERS
+    from uamcts.engine.registry import planner_names
 
     p.add_argument(
         "--budgets", nargs="+", type=float, default=list(DEFAULT_BUDGETS),
@@ -290,7 +290,9 @@ def _sweep_arguments(p: argparse.ArgumentParser) -> None:
     )  # fmt: skip
     p.add_argument("--trials", type=int, default=30, help="trials per planner, size, budget")
     p.add_argument("--sizes", nargs="+", type=int, default=list(DATASET_SIZES))
-    p.add_argument("--planners", nargs="+", choices=PLANNERS, default=list(PLANNERS))
+    p.add_argument(
+        "--planners", nargs="+", choices=planner_names(), default=list(planner_names(paper=True))
+    )
     p.add_argument("--seed", type=int, default=0, help="seed of targets, plant and planners")
     p.add_argument("--data-seed", type=int, default=0, help="seed of the GP training data")
     p.add_argument("--jobs", type=int, default=1, help="worker processes (-1: all cores)")

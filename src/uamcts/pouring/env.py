@@ -12,11 +12,11 @@ measured after each action. See ``docs/plant.md`` for the defaults and their rea
 * Reset: ``x_ref`` is drawn uniformly from ``x_ref_range`` (default ``[20, 80]`` %, the
   band that 1-4 pours from a full bottle reach) unless ``options={"x_ref": value}``.
 * Termination as in the paper's ``isTerminal``, on the *measured* level: the episode ends
-  when ``measured level >= x_ref - c`` (default ``c = 2.5`` %). It is truncated after
-  ``max_actions`` actions (default 10) without termination.
-* Reward: 1 at a termination whose measured level lies in ``[x_ref - c, x_ref + c]``
-  (the paper's success criterion), 0 otherwise (overshoot, every non-terminal step,
-  truncation). The planners' own shaped reward ``1 + 1/(k+1)`` lives in the planning
+  when ``measured level >= x_ref - tolerance`` (default ``tolerance = 2.5`` %). It is
+  truncated after ``max_actions`` actions (default 10) without termination.
+* Reward: 1 at a termination whose measured level lies in
+  ``[x_ref - tolerance, x_ref + tolerance]`` (the paper's success criterion), 0 otherwise
+  (overshoot, every non-terminal step, truncation). The planners' own shaped reward ``1 + 1/(k+1)`` lives in the planning
   problem, not here.
 """
 
@@ -41,7 +41,7 @@ _F32_TOL = 1e-6
 
 
 class PouringEnv(gym.Env[np.ndarray, np.ndarray]):
-    """Pour into the receiving container until the level reaches ``x_ref`` within ``c``.
+    """Pour into the receiving container until the level reaches ``x_ref`` within ``tolerance``.
 
     Parameters
     ----------
@@ -50,7 +50,7 @@ class PouringEnv(gym.Env[np.ndarray, np.ndarray]):
     x_ref_range:
         ``(low, high)`` in % level, ``0 <= low <= high <= 100``, from which ``x_ref`` is
         drawn uniformly at reset; default ``(20, 80)``.
-    c:
+    tolerance:
         Tolerance (% level), in ``(0, 50]``; default 2.5 (paper).
     max_actions:
         Actions after which an unfinished episode is truncated, in ``[1, 1000]``; default 10.
@@ -66,7 +66,7 @@ class PouringEnv(gym.Env[np.ndarray, np.ndarray]):
         self,
         plant_config: PlantConfig | None = None,
         x_ref_range: tuple[float, float] = (20.0, 80.0),
-        c: float = 2.5,
+        tolerance: float = 2.5,
         max_actions: int = 10,
         render_mode: str | None = None,
     ) -> None:
@@ -78,7 +78,7 @@ class PouringEnv(gym.Env[np.ndarray, np.ndarray]):
         low = check_real("x_ref_range[0]", x_ref_range[0], low=0.0, high=100.0)
         high = check_real("x_ref_range[1]", x_ref_range[1], low=low, high=100.0)
         self.x_ref_range = (low, high)
-        self.c = check_real("c", c, low=0.0, high=50.0, low_open=True)
+        self.tolerance = check_real("tolerance", tolerance, low=0.0, high=50.0, low_open=True)
         self.max_actions = check_int("max_actions", max_actions, low=1, high=1000)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be None or 'ansi', got {render_mode!r}")
@@ -129,8 +129,8 @@ class PouringEnv(gym.Env[np.ndarray, np.ndarray]):
         result = self.plant.pour(alpha, d)
         self._k += 1
         self._level = result.measured_level_pct
-        terminated = self._level >= self.x_ref - self.c
-        success = terminated and self._level <= self.x_ref + self.c
+        terminated = self._level >= self.x_ref - self.tolerance
+        success = terminated and self._level <= self.x_ref + self.tolerance
         truncated = (not terminated) and self._k >= self.max_actions
         self._done = terminated or truncated
         reward = 1.0 if success else 0.0
@@ -144,7 +144,7 @@ class PouringEnv(gym.Env[np.ndarray, np.ndarray]):
             return None
         return (
             f"k={self._k} level={self._level:.1f}% x_ref={self.x_ref:.1f}% "
-            f"(+-{self.c:g}) bottle={self.plant.state.bottle_ml:.0f} ml"
+            f"(+-{self.tolerance:g}) bottle={self.plant.state.bottle_ml:.0f} ml"
         )
 
     # -- helpers ------------------------------------------------------------------------------
@@ -178,7 +178,7 @@ class PouringEnv(gym.Env[np.ndarray, np.ndarray]):
         state = self.plant.state
         info: dict[str, Any] = {
             "x_ref": self.x_ref,
-            "c": self.c,
+            "tolerance": self.tolerance,
             "k": self._k,
             "true_level_pct": state.true_level_pct,
         }

@@ -7,8 +7,8 @@ the mean of a model with uncertainty (a GP) on features ``(x, alpha, d)``; the
 MDE is a named transform of its prediction (the GP variance by default).
 
 Reward (eq. 7-9): a transition at depth ``k`` is terminal when the predicted
-level reaches ``x_ref - c`` or ``k > N_max``; a terminal transition earns
-``rho = 1 + 1/(k+1)`` if the predicted level is at most ``x_ref + c``, else 0;
+level reaches ``x_ref - tolerance`` or ``k > N_max``; a terminal transition earns
+``rho = 1 + 1/(k+1)`` if the predicted level is at most ``x_ref + tolerance``, else 0;
 other transitions earn 0.
 """
 
@@ -46,14 +46,15 @@ class PouringTaskConfig:
 
     Attributes:
         x_ref: target level in %, in ``(0, 100)``.
-        c: tolerance in % level, ``> 0`` (paper: 2.5); ``X_goal = [x_ref - c, x_ref + c]``.
+        tolerance: the goal tolerance ``c`` of eq. (8)-(9) in % level, ``> 0`` (paper:
+            2.5); ``X_goal = [x_ref - tolerance, x_ref + tolerance]``.
         n_max: ``N_max``, the depth after which every transition is terminal
             (an integer ``>= 0``).
         alphas: tilt grid in rad (steps of 0.25 rad in the paper); default the simulated
             plant's grid, 1.5 to 2.25 rad (``docs/plant.md``).
         durations: hold-time grid in s (steps of 0.1 s in the paper); default 0.1 to 1.5 s.
         reward: ``"paper"`` (eq. 8: positive at any terminal transition at or below
-            ``x_ref + c``, including the ``k > N_max`` cut-off) or ``"goal-only"``
+            ``x_ref + tolerance``, including the ``k > N_max`` cut-off) or ``"goal-only"``
             (positive only when the predicted level lies inside ``X_goal``).
         mde: ``"variance"`` (the paper's, (% level)^2), ``"std"`` (% level) or
             ``"normalized"`` (variance / prior variance, in [0, 1]).
@@ -62,7 +63,7 @@ class PouringTaskConfig:
     """
 
     x_ref: float
-    c: float = 2.5
+    tolerance: float = 2.5
     n_max: int = 8
     alphas: tuple[float, ...] = DEFAULT_ALPHA_GRID
     durations: tuple[float, ...] = DEFAULT_D_GRID
@@ -72,7 +73,7 @@ class PouringTaskConfig:
 
     def __post_init__(self) -> None:
         check_real("x_ref", self.x_ref, low=0.0, high=100.0, low_open=True, high_open=True)
-        check_real("c", self.c, low=0.0, high=50.0, low_open=True)
+        check_real("tolerance", self.tolerance, low=0.0, high=50.0, low_open=True)
         check_int("n_max", self.n_max, low=0)
         if not self.alphas or not self.durations:
             raise ValueError("alphas and durations must each hold at least one value")
@@ -105,8 +106,8 @@ class PouringTask(Problem):
         self.model = model
         self.config = config
         self.actions = action_grid(config.alphas, config.durations)
-        self.lower = config.x_ref - config.c
-        self.upper = config.x_ref + config.c
+        self.lower = config.x_ref - config.tolerance
+        self.upper = config.x_ref + config.tolerance
         self._has_mde = hasattr(model, "predict_mean_mde")
 
     def predict(self, states: np.ndarray, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -136,7 +137,7 @@ class PouringTask(Problem):
     def is_terminal(
         self, states: np.ndarray, actions: np.ndarray, next_states: np.ndarray, k: int
     ) -> np.ndarray:
-        """eq. (9): ``f_hat(x_k, u_k) >= x_ref - c`` or ``k > N_max``."""
+        """eq. (9): ``f_hat(x_k, u_k) >= x_ref - tolerance`` or ``k > N_max``."""
         if k > self.config.n_max:
             return np.ones(next_states.shape[0], dtype=bool)
         return next_states[:, 0] >= self.lower
@@ -144,8 +145,8 @@ class PouringTask(Problem):
     def reward(
         self, states: np.ndarray, actions: np.ndarray, next_states: np.ndarray, k: int
     ) -> np.ndarray:
-        """eq. (7)-(8): ``1 + 1/(k+1)`` at a terminal transition at or below ``x_ref + c``
-        (``"goal-only"``: inside ``[x_ref - c, x_ref + c]``), else 0."""
+        """eq. (7)-(8): ``1 + 1/(k+1)`` at a terminal transition at or below ``x_ref + tolerance``
+        (``"goal-only"``: inside ``[x_ref - tolerance, x_ref + tolerance]``), else 0."""
         x = next_states[:, 0]
         ok = self.is_terminal(states, actions, next_states, k) & (x <= self.upper)
         if self.config.reward == "goal-only":

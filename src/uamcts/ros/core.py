@@ -41,7 +41,7 @@ from typing import Any
 import numpy as np
 
 from uamcts._validation import check_int, check_real
-from uamcts.engine.planner import PLANNERS
+from uamcts.engine.registry import get_planner_spec
 from uamcts.pouring.plant import DEFAULT_ALPHA_GRID, DEFAULT_D_GRID
 from uamcts.pouring.task import MDE_KINDS
 
@@ -354,8 +354,7 @@ class PlannerSettings:
         def put(name: str, value: Any) -> None:
             object.__setattr__(self, name, value)
 
-        if self.planner not in PLANNERS:
-            raise ValueError(f"planner must be one of {', '.join(PLANNERS)}; got {self.planner!r}")
+        get_planner_spec(self.planner)
         put("seconds", check_real("seconds", self.seconds, low=0.0, high=600.0))
         put("iterations", check_int("iterations", self.iterations, low=0))
         if self.seconds == 0.0 and self.iterations == 0:

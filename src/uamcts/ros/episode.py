@@ -239,13 +239,17 @@ def _verdict(result: EpisodeResult) -> str:
     """Why an episode that ended is a success or not."""
     r = result
     if r.success:
-        return f"true final level {r.final_true_level:.2f} % within {r.x_ref:.2f} +- {r.c:g} %"
+        return (
+            f"true final level {r.final_true_level:.2f} % within {r.x_ref:.2f} +- {r.tolerance:g} %"
+        )
     if r.hit_action_limit:
         return f"action limit reached at {r.final_measured_level:.2f} % (measured)"
     if math.isnan(r.final_true_level):
         return "no true level (not a simulated robot?)"
     side = "above" if r.final_true_level > r.x_ref else "below"
-    return f"true final level {r.final_true_level:.2f} % is {side} {r.x_ref:.2f} +- {r.c:g} %"
+    return (
+        f"true final level {r.final_true_level:.2f} % is {side} {r.x_ref:.2f} +- {r.tolerance:g} %"
+    )
 
 
 def _wait_for(pred: Any, timeout: float, ros: RosModules, poll: float = 0.05) -> Any:
@@ -634,8 +638,9 @@ def _summary(out: Outcome) -> str:
         return f"result: {out.outcome}: {out.reason}"
     return (
         f"result: {out.outcome}: true final level {r.final_true_level:.2f} % (measured "
-        f"{r.final_measured_level:.2f} %), target {r.x_ref:.2f} +- {r.c:g} %, {r.n_actions} "
-        f"pours, {out.wall_s:.1f} s" + ("" if out.outcome == "success" else f"; {out.reason}")
+        f"{r.final_measured_level:.2f} %), target {r.x_ref:.2f} +- {r.tolerance:g} %, "
+        f"{r.n_actions} pours, {out.wall_s:.1f} s"
+        + ("" if out.outcome == "success" else f"; {out.reason}")
     )
 
 

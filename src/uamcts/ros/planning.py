@@ -73,7 +73,7 @@ def build_task(settings: PlannerSettings, x_ref: float, model: Any = None) -> Po
         load_model(settings) if model is None else model,
         PouringTaskConfig(
             x_ref=x_ref,
-            c=settings.c,
+            tolerance=settings.c,
             n_max=settings.n_max,
             alphas=settings.alphas,
             durations=settings.durations,
@@ -88,7 +88,7 @@ def build_planner(settings: PlannerSettings, task: PouringTask, episode: int) ->
         settings.planner,
         task,
         rng=np.random.default_rng(np.random.SeedSequence([settings.seed, episode])),
-        c=settings.c_uct,
+        c_uct=settings.c_uct,
         tau=settings.tau,
         h=settings.h,
         w=settings.w,

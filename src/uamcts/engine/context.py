@@ -1,0 +1,147 @@
+"""What the phases of one search share: the problem and its checked, counted model calls.
+
+:class:`SearchContext` is the only place where the engine calls a problem's ``step``,
+``reward``, ``is_terminal`` and ``legal_mask``; it checks every output's shape and
+values and counts the model calls and rows that ``PlanInfo`` reports.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from uamcts.engine.problem import ModelOutputError, Problem
+from uamcts.engine.strategies import ModelStep
+
+__all__ = ["SearchContext"]
+
+
+class SearchContext:
+    """What the phases share during one search: the problem, checked model calls,
+    the action table and the depth limit."""
+
+    def __init__(
+        self,
+        problem: Problem,
+        model_step: ModelStep,
+        max_depth: int,
+    ) -> None:
+        self.problem = problem
+        self.model_step = model_step
+        self.max_depth = max_depth
+        self.actions = np.asarray(problem.actions, dtype=np.float64)
+        self.n_actions = int(self.actions.shape[0])
+        self.state_dim = int(problem.state_dim)
+        self.all_actions = np.arange(self.n_actions)
+        self.model_calls = 0
+        self.model_rows = 0
+
+    def step(self, states: np.ndarray, action_idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """One batched, checked model call: next states (after the model-step strategy)
+        and the transformed MDE."""
+        return self._step(states, self.actions[action_idx])
+
+    def outcome(
+        self, states: np.ndarray, action_idx: np.ndarray, next_states: np.ndarray, k: int
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Checked reward and terminal flags of a batch of transitions at depth ``k``."""
+        return self._outcome(states, self.actions[action_idx], next_states, k)
+
+    def transition(
+        self, states: np.ndarray, action_idx: np.ndarray, k: int
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`step` and :meth:`outcome` of one batch of transitions at depth ``k``:
+        ``(next_states, mde, reward, terminal)``, the same values from one lookup of
+        the actions."""
+        acts = self.actions[action_idx]
+        nxt, mde = self._step(states, acts)
+        r, t = self._outcome(states, acts, nxt, k)
+        return nxt, mde, r, t
+
+    def _step(self, states: np.ndarray, acts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        out = self.problem.step(states, acts)
+        self.model_calls += 1
+        b = states.shape[0]
+        self.model_rows += b
+        if not (isinstance(out, tuple) and len(out) == 2):
+            raise ModelOutputError("problem.step must return a tuple (next_states, mde)")
+        nxt = np.asarray(out[0], dtype=np.float64)
+        mde = np.asarray(out[1], dtype=np.float64)
+        if nxt.shape != (b, self.state_dim):
+            raise ModelOutputError(
+                f"problem.step returned next_states of shape {nxt.shape}; "
+                f"expected ({b}, {self.state_dim}) for a batch of {b}"
+            )
+        if mde.shape != (b,):
+            raise ModelOutputError(
+                f"problem.step returned mde of shape {mde.shape}; expected ({b},)"
+            )
+        # A finite sum means every value is finite; only an infinite or NaN sum (or an
+        # overflow) needs the element-wise checks.
+        if not math.isfinite(float(nxt.sum()) + float(mde.sum())):
+            if not np.isfinite(nxt).all():
+                raise ModelOutputError("problem.step returned non-finite next_states (NaN or inf)")
+            if not np.isfinite(mde).all():
+                raise ModelOutputError(
+                    "problem.step returned an mde outside [0, inf) (negative, NaN or inf)"
+                )
+        if b and not float(mde.min()) >= 0.0:
+            raise ModelOutputError(
+                "problem.step returned an mde outside [0, inf) (negative, NaN or inf)"
+            )
+        return self.model_step.next_states(nxt, mde), mde
+
+    def _outcome(
+        self, states: np.ndarray, acts: np.ndarray, next_states: np.ndarray, k: int
+    ) -> tuple[np.ndarray, np.ndarray]:
+        b = states.shape[0]
+        r_raw, t_raw = self.problem.reward_and_terminal(states, acts, next_states, k)
+        r = np.asarray(r_raw, dtype=np.float64)
+        t = np.asarray(t_raw, dtype=bool)
+        if r.shape != (b,) or (not math.isfinite(float(r.sum())) and not np.isfinite(r).all()):
+            raise ModelOutputError(
+                f"problem.reward must return {b} finite values, got shape {r.shape}"
+            )
+        if t.shape != (b,):
+            raise ModelOutputError(
+                f"problem.is_terminal must return {b} flags, got shape {t.shape}"
+            )
+        return r, t
+
+    def legal_actions(self, state: np.ndarray) -> np.ndarray:
+        """Indices of the legal actions of one state."""
+        mask = self.problem.legal_mask(state[None, :])
+        if mask is None:
+            return self.all_actions
+        mask = np.asarray(mask, dtype=bool)
+        if mask.shape != (1, self.n_actions):
+            raise ModelOutputError(
+                f"problem.legal_mask returned shape {mask.shape}; expected (1, {self.n_actions})"
+            )
+        return np.flatnonzero(mask[0])
+
+    def random_actions(self, states: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """One uniformly random legal action per state; ``-1`` where none is legal."""
+        return self._draw(states, rng)[0]
+
+    def _draw(self, states: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, bool]:
+        """:meth:`random_actions` and whether any state has no legal action."""
+        b = states.shape[0]
+        mask = self.problem.legal_mask(states)
+        if mask is None:
+            if b == 1:  # the same draw as size=1, without the array-size overhead
+                return np.array([rng.integers(self.n_actions)]), False
+            drawn = rng.integers(0, self.n_actions, size=b)  # the same draws
+            return np.asarray(drawn), False
+        mask = np.asarray(mask, dtype=bool)
+        if mask.shape != (b, self.n_actions):
+            raise ModelOutputError(
+                f"problem.legal_mask returned shape {mask.shape}; expected ({b}, {self.n_actions})"
+            )
+        keys = np.where(mask, rng.random(mask.shape), -1.0)
+        choice = keys.argmax(axis=1)
+        some = mask.any(axis=1)
+        if some.all():
+            return choice, False
+        return np.where(some, choice, -1), True

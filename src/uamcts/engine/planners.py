@@ -1,0 +1,86 @@
+"""The four planners of the paper, registered by name (``docs/defaults.md``).
+
+They share the loop of Alg. 1 and differ only in the phase strategies below:
+MCTS (eq. 3), UA-MCTS-0 (Kohankhaki et al., AAAI 2024), MCTS-inflated (Sec. VI-A)
+and UA-MCTS-1 (eq. 4, Alg. 2 and Alg. 3).
+"""
+
+from __future__ import annotations
+
+from uamcts.engine.config import PlannerConfig
+from uamcts.engine.registry import Phases, PlannerSpec, register_planner
+from uamcts.engine.strategies import (
+    FullExpansion,
+    InflatedModelStep,
+    ModelStep,
+    SigmoidExpansion,
+    SumBackup,
+    UA0Backup,
+    UA0Expansion,
+    UA0Rollout,
+    UA0Selection,
+    UCTSelection,
+    UncertaintyAwareSelection,
+    UniformRollout,
+)
+
+__all__: list[str] = []
+
+
+def _mcts(cfg: PlannerConfig) -> Phases:
+    return Phases(
+        ModelStep(), UCTSelection(cfg.c_uct), FullExpansion(), UniformRollout(), SumBackup()
+    )
+
+
+def _ua_mcts_0(cfg: PlannerConfig) -> Phases:
+    return Phases(
+        ModelStep(),
+        UA0Selection(cfg.c_uct, cfg.tau),
+        UA0Expansion(cfg.tau),
+        UA0Rollout(cfg.n_rollouts, cfg.tau, cfg.gamma),
+        UA0Backup(cfg.tau, cfg.gamma),
+        expand_root_first=True,
+    )
+
+
+def _mcts_inflated(cfg: PlannerConfig) -> Phases:
+    return Phases(
+        InflatedModelStep(cfg.w),
+        UCTSelection(cfg.c_uct),
+        FullExpansion(),
+        UniformRollout(),
+        SumBackup(),
+    )
+
+
+def _ua_mcts_1(cfg: PlannerConfig) -> Phases:
+    return Phases(
+        ModelStep(),
+        UncertaintyAwareSelection(cfg.c_uct, cfg.tau),
+        SigmoidExpansion(cfg.h),
+        UniformRollout(),
+        SumBackup(),
+    )
+
+
+for _spec in (
+    PlannerSpec(
+        "mcts", "MCTS", _mcts, ("c_uct",),
+        "nothing: UCT (eq. 3), full expansion, uniform rollouts", kernel="uct", paper=True,
+    ),
+    PlannerSpec(
+        "ua-mcts-0", "UA-MCTS-0", _ua_mcts_0, ("c_uct", "tau", "n_rollouts", "gamma"),
+        "all four phases weighted by the MDE (Kohankhaki et al., AAAI 2024)",
+        kernel="ua0", paper=True,
+    ),
+    PlannerSpec(
+        "mcts-inflated", "MCTS-inflated", _mcts_inflated, ("c_uct", "w"),
+        "the model step is f(x, u) + w * MDE(x, u)", kernel="uct", paper=True,
+    ),
+    PlannerSpec(
+        "ua-mcts-1", "UA-MCTS-1", _ua_mcts_1, ("c_uct", "tau", "h"),
+        "selection by eq. 4, expansion by Alg. 3 (the paper's)", kernel="ua1", paper=True,
+    ),
+):  # fmt: skip
+    register_planner(_spec)

@@ -1,0 +1,151 @@
+"""The planner registry: every planner is registered here once, by name.
+
+A :class:`PlannerSpec` names a planner's phase strategies (built from a
+:class:`~uamcts.engine.config.PlannerConfig`), the compiled kernel that reproduces
+its selection and backup, the configuration fields it reads and a line of help.
+Every list of planner names in the package (command-line choices, experiments,
+benchmarks, ROS parameters) comes from :func:`planner_names`. How to add a planner:
+``docs/architecture.md``.
+"""
+
+from __future__ import annotations
+
+import warnings
+import zlib
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from uamcts.engine.config import PlannerConfig
+    from uamcts.engine.strategies import (
+        Backup,
+        Expansion,
+        ModelStep,
+        Selection,
+        Simulation,
+    )
+
+__all__ = [
+    "KERNELS",
+    "Phases",
+    "PlannerSpec",
+    "get_planner_spec",
+    "planner_names",
+    "planner_seed_key",
+    "register_planner",
+]
+
+#: Compiled kernels (``uamcts.engine._kernels``) and the strategy pairs they reproduce.
+KERNELS = ("uct", "ua1", "ua0")
+
+
+@dataclass(frozen=True)
+class Phases:
+    """One strategy per phase of Alg. 1; ``expand_root_first`` expands the root before
+    the first iteration (the UA-MCTS-0 reference does)."""
+
+    model_step: ModelStep
+    selection: Selection
+    expansion: Expansion
+    simulation: Simulation
+    backup: Backup
+    expand_root_first: bool = False
+
+
+@dataclass(frozen=True)
+class PlannerSpec:
+    """A registered planner.
+
+    Attributes:
+        name: the name users type (``make_planner(name, ...)``, ``--planners``).
+        label: the name in tables and figures (the paper's, e.g. ``"UA-MCTS-1"``).
+        phases: builds the phase strategies from a configuration.
+        reads: the :class:`PlannerConfig` fields the phases read.
+        help: one line: what differs from plain MCTS.
+        kernel: the compiled kernel of its selection and backup (one of
+            :data:`KERNELS`), or ``None`` to run on the numpy strategies only.
+        paper: one of the four planners of the paper (the default of every experiment).
+    """
+
+    name: str
+    label: str
+    phases: Callable[[PlannerConfig], Phases]
+    reads: tuple[str, ...]
+    help: str
+    kernel: str | None = None
+    paper: bool = False
+
+
+_REGISTRY: dict[str, PlannerSpec] = {}
+_PAPER_ORDER: dict[str, int] = {}
+_WARNED: set[str] = set()
+
+
+def register_planner(spec: PlannerSpec, *, replace: bool = False) -> PlannerSpec:
+    """Add ``spec`` to the registry and return it; a second planner of the same name is
+    refused unless ``replace`` is true."""
+    from uamcts.engine.config import PlannerConfig
+
+    if not isinstance(spec, PlannerSpec):
+        raise TypeError(f"register_planner takes a PlannerSpec, got {type(spec).__name__}")
+    if not spec.name or not isinstance(spec.name, str) or spec.name != spec.name.strip():
+        raise ValueError(f"a planner name must be a non-empty word, got {spec.name!r}")
+    if spec.name in _REGISTRY and not replace:
+        raise ValueError(f"a planner named {spec.name!r} is already registered")
+    if spec.kernel is not None and spec.kernel not in KERNELS:
+        raise ValueError(
+            f"kernel of planner {spec.name!r} must be one of {', '.join(KERNELS)} or None, "
+            f"got {spec.kernel!r}"
+        )
+    unknown = sorted(set(spec.reads) - set(PlannerConfig.parameter_names()))
+    if unknown:
+        raise ValueError(
+            f"planner {spec.name!r} reads unknown configuration fields {unknown}; "
+            f"allowed: {', '.join(PlannerConfig.parameter_names())}"
+        )
+    _REGISTRY[spec.name] = spec
+    if spec.paper and spec.name not in _PAPER_ORDER:
+        _PAPER_ORDER[spec.name] = len(_PAPER_ORDER)
+    return spec
+
+
+def get_planner_spec(name: str, *, what: str = "planner") -> PlannerSpec:
+    """The registered planner ``name``; an unknown name raises :class:`ValueError` that
+    calls the value ``what`` and lists the registered names."""
+    spec = _REGISTRY.get(name) if isinstance(name, str) else None
+    if spec is None:
+        raise ValueError(
+            f"{what} must be one of {', '.join(_REGISTRY)}; got {name!r} (a planner from a "
+            "plugin module needs that module imported first, e.g. --plugin MODULE)"
+        )
+    return spec
+
+
+def planner_names(*, paper: bool = False) -> tuple[str, ...]:
+    """The registered planner names in registration order (``paper=True``: only the
+    paper's four, in the paper's order)."""
+    return tuple(n for n, s in _REGISTRY.items() if s.paper or not paper)
+
+
+def planner_seed_key(name: str) -> int:
+    """A number that identifies a planner in seed sequences, the same in every process:
+    the paper's planners count 0-3 in the paper's order; any other planner takes a
+    checksum of its name (registration order may differ between processes)."""
+    get_planner_spec(name)
+    if name in _PAPER_ORDER:
+        return _PAPER_ORDER[name]
+    return 16 + zlib.crc32(name.encode("utf-8"))
+
+
+def warn_no_kernel(spec: PlannerSpec) -> None:
+    """Say once per planner that it runs without a compiled kernel."""
+    if spec.name in _WARNED:
+        return
+    _WARNED.add(spec.name)
+    warnings.warn(
+        f"planner {spec.name!r} has no compiled kernel: it runs on the numpy strategies "
+        "(the same trees, slower search)",
+        RuntimeWarning,
+        stacklevel=3,
+    )
