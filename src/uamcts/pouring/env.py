@@ -16,8 +16,8 @@ measured after each action. See ``docs/plant.md`` for the defaults and their rea
   truncated after ``max_actions`` actions (default 10) without termination.
 * Reward: 1 at a termination whose measured level lies in
   ``[x_ref - tolerance, x_ref + tolerance]`` (the paper's success criterion), 0 otherwise
-  (overshoot, every non-terminal step, truncation). The planners' own shaped reward ``1 + 1/(k+1)`` lives in the planning
-  problem, not here.
+  (overshoot, every non-terminal step, truncation). The planners' own shaped reward
+  ``1 + 1/(k+1)`` lives in the planning problem, not here.
 """
 
 from __future__ import annotations
