@@ -1,0 +1,50 @@
+"""Plugin modules: code outside the package that registers planners, models or tasks.
+
+A plugin is an importable module that calls :func:`uamcts.register_planner` (or
+:func:`uamcts.models.register_model`) at import. The command line loads the modules
+named by ``--plugin MODULE`` and by the environment variable ``UAMCTS_PLUGINS``
+(comma-separated), before it builds its option lists; experiment workers load the
+same modules before they run an episode. See ``docs/architecture.md``.
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+from collections.abc import Iterable
+
+__all__ = ["ENV_VAR", "load_plugins", "plugin_modules"]
+
+#: Environment variable with comma-separated plugin module names.
+ENV_VAR = "UAMCTS_PLUGINS"
+
+_LOADED: list[str] = []
+
+
+def plugin_modules(extra: Iterable[str] = ()) -> tuple[str, ...]:
+    """The plugin modules of ``UAMCTS_PLUGINS`` followed by ``extra``, each once."""
+    names = [n.strip() for n in os.environ.get(ENV_VAR, "").split(",")]
+    names += [n.strip() for n in extra]
+    out: list[str] = []
+    for n in names:
+        if n and n not in out:
+            out.append(n)
+    return tuple(out)
+
+
+def load_plugins(extra: Iterable[str] = ()) -> tuple[str, ...]:
+    """Import every plugin module of :func:`plugin_modules` (once per process) and
+    return their names. A module that cannot be imported raises :class:`ValueError`
+    naming it and the reason."""
+    names = plugin_modules(extra)
+    for name in names:
+        if name in _LOADED:
+            continue
+        try:
+            importlib.import_module(name)
+        except ImportError as exc:
+            raise ValueError(
+                f"plugin module {name!r} cannot be imported ({exc}); is it on PYTHONPATH?"
+            ) from exc
+        _LOADED.append(name)
+    return names
