@@ -393,3 +393,33 @@ def test_compiled_chunk_sizes_change_no_tree(name, monkeypatch):
         t = info.tree
         trees.append((t.N[: t.size].tobytes(), t.Q[: t.size].tobytes(), info.action_index))
     assert trees[0] == trees[1] == trees[2]
+
+
+class _TwoSteps(Problem):
+    """+1 per step with MDE 1; the transition to 2 is terminal and earns 2."""
+
+    actions = np.array([[1.0]])
+
+    def step(self, states, actions):
+        return states + actions, np.ones(states.shape[0])
+
+    def is_terminal(self, states, actions, next_states, k):
+        return next_states[:, 0] >= 2.0
+
+    def reward(self, states, actions, next_states, k):
+        return np.where(next_states[:, 0] >= 2.0, 2.0, 0.0)
+
+
+@pytest.mark.parametrize("n_rollouts", [1, 3])
+def test_ua0_rollouts_discount_only_the_uncertainty(n_rollouts):
+    # The baseline: G_j = sum_t r_t (undiscounted), U_j = sum_t gamma^t u_t.
+    from uamcts.engine.strategies import UA0Rollout, _rollouts
+
+    ctx = _ctx(_TwoSteps())
+    G, U = _rollouts(ctx, np.array([0.0]), 0, n_rollouts, 0.5, np.random.default_rng(0))
+    assert pytest.approx([2.0] * n_rollouts) == G  # 0 then 2; discounted it would be 1.0
+    assert pytest.approx([1.0 + 0.5] * n_rollouts) == U
+    value = UA0Rollout(n_rollouts, 0.1, 0.5).simulate(
+        ctx, np.array([0.0]), 0, np.random.default_rng(0)
+    )
+    assert value == pytest.approx(2.0)

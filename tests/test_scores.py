@@ -94,3 +94,54 @@ def test_ua0_selection_scores_hand_computed():
     )
     equal = scores.ua0_selection_scores(np.array([1.0, 1.0]), n, 4.0, np.zeros(2), 1.0, 0.1)
     assert equal == pytest.approx([(0.5 + bonus) * 0.5] * 2)
+
+
+def test_keep_probability_of_huge_equal_mdes_is_one_half():
+    # The plain mean of [1e308, 1e308] overflows to inf; theta must still be 1e308.
+    p = scores.keep_probability(np.array([1e308, 1e308]), 10.0)
+    assert p == pytest.approx([0.5, 0.5])
+    q = scores.keep_probability(np.array([1e308, 1.7e308]), 1.0)
+    assert np.all(np.isfinite(q)) and q[0] > q[1]
+
+
+@pytest.mark.parametrize(
+    ("call", "match"),
+    [
+        (lambda: scores.softmax(np.array([0.0, 1.0]), 0.0), r"tau must be > 0"),
+        (lambda: scores.softmax(np.array([0.0, 1.0]), -0.1), r"tau must be > 0"),
+        (lambda: scores.softmax(np.array([0.0, np.nan]), 0.1), r"x must contain only finite"),
+        (lambda: scores.keep_probability(np.array([0.1, 0.2]), -1.0), r"h must be >= 0"),
+        (lambda: scores.keep_probability(np.array([0.1, np.nan]), 1.0), r"mde must contain"),
+        (lambda: scores.keep_probability(np.array([0.1, -0.2]), 1.0), r"mde must be >= 0"),
+        (
+            lambda: scores.ua_uct_scores(np.ones(3), np.ones(2), 4.0, np.ones(3), 1.0, 0.1),
+            r"q, n, mde must have the same length; q has 3, n has 2, mde has 3",
+        ),
+        (
+            lambda: scores.ua_uct_scores(np.ones(2), np.ones(2), 4.0, np.ones(2), 1.0, 0.0),
+            r"tau must be > 0",
+        ),
+        (lambda: scores.uct_scores(np.ones(2), np.ones(2), -1.0, 1.0), r"n_parent must be >= 0"),
+        (lambda: scores.uct_scores(np.ones(2), -np.ones(2), 1.0, 1.0), r"n must be >= 0"),
+        (lambda: scores.uct_scores(np.ones((2, 2)), np.ones(2), 1.0, 1.0), r"q must be a 1-d"),
+        (
+            lambda: scores.ua0_selection_scores(np.ones(2), np.ones(2), 4.0, np.ones(2), 1.0, -1),
+            r"tau must be > 0",
+        ),
+        (lambda: scores.ua0_rollout_weights(np.array([np.inf, 0.0]), 0.1), r"uncertainty must"),
+        (
+            lambda: scores.ua0_weighted_value(np.ones(2), np.ones(3), np.ones(2), [False] * 2),
+            r"must have the same length",
+        ),
+    ],
+)
+def test_public_scores_validate_their_arguments(call, match):
+    with pytest.raises(ValueError, match=match):
+        call()
+
+
+def test_scores_refuse_text():
+    with pytest.raises(TypeError, match="q must be a 1-d array of real numbers"):
+        scores.uct_scores(["a", "b"], np.ones(2), 1.0, 1.0)
+    with pytest.raises(TypeError, match="tau must be a real number"):
+        scores.softmax(np.ones(2), "0.1")

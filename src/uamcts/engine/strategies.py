@@ -138,7 +138,7 @@ class UncertaintyAwareSelection(Selection):
             key = np.where(unvisited & (factor > 0.0), factor, -np.inf)
             if np.isfinite(key).any():
                 return s + _argmax_tiebreak(key, tree.tiebreak[s:e])
-            uct = scores.uct_scores(tree.Q[s:e], n, tree.N[node], self.c_uct)
+            uct = scores._uct(tree.Q[s:e], n, float(tree.N[node]), self.c_uct)
             sc = np.where(factor > 0.0, uct, 0.0)
             finite = np.isfinite(sc)
             sc[finite] = sc[finite] * factor[finite]
@@ -167,7 +167,7 @@ class UA0Selection(Selection):
         if unvisited.any():
             return s + int(unvisited.argmax())
         tree.fill_factor(node, self.tau)
-        vbar = scores.ua0_weighted_value(
+        vbar = scores._ua0_weighted_value(
             tree.Q[s:e], n, tree.weighted_child_visits[s:e], tree.terminal[s:e]
         )
         q = vbar + tree.reward[s:e]
@@ -240,7 +240,7 @@ class SigmoidExpansion(Expansion):
         if cand is None:
             return -1
         mde = cand[2]
-        keep = rng.random(mde.size) < scores.keep_probability(mde, self.h)
+        keep = rng.random(mde.size) < scores._keep_probability(mde, self.h)
         if not keep.any():
             keep[int(mde.argmin())] = True
         start = self._add(tree, node, cand, keep, rng)
@@ -380,7 +380,7 @@ class UA0Rollout(Simulation):
         self, ctx: SearchContext, state: np.ndarray, depth: int, rng: np.random.Generator
     ) -> float:
         G, U = _rollouts(ctx, state, depth, self.n_rollouts, self.gamma, rng)
-        return float(scores.ua0_rollout_weights(U, self.tau) @ G)
+        return float(scores._softmax(-U, self.tau) @ G)
 
 
 # ---------------------------------------------------------------- backup

@@ -15,7 +15,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from uamcts.engine.scores import softmax as _softmax
+from uamcts.engine.scores import _softmax
 
 __all__ = ["ROOT", "Tree"]
 
