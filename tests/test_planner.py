@@ -8,6 +8,7 @@ import pytest
 import uamcts
 from uamcts.engine import scores
 from uamcts.engine.context import SearchContext
+from uamcts.engine.examples import ToyFillProblem, trap_problem
 from uamcts.engine.problem import Problem
 from uamcts.engine.strategies import (
     FullExpansion,
@@ -17,7 +18,6 @@ from uamcts.engine.strategies import (
     UA0Expansion,
 )
 from uamcts.engine.tree import Tree
-from uamcts.examples import ToyFillProblem, trap_problem
 
 
 def _ctx(problem, max_depth=50):

@@ -6,7 +6,7 @@ from hypothesis import strategies as st
 
 import uamcts
 from uamcts.engine import scores
-from uamcts.examples import ToyFillProblem
+from uamcts.engine.examples import ToyFillProblem
 
 
 @st.composite

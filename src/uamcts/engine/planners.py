@@ -1,4 +1,4 @@
-"""The four planners of the paper, registered by name (``docs/defaults.md``).
+"""The four planners of the paper, registered by name (``docs/planners.md``).
 
 They share the loop of Alg. 1 and differ only in the phase strategies below:
 MCTS (eq. 3), UA-MCTS-0 (Kohankhaki et al., AAAI 2024), MCTS-inflated (Sec. VI-A)

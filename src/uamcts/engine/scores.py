@@ -1,7 +1,7 @@
 """Score functions of the four planners, as pure functions of arrays.
 
 Each function implements one formula of the paper (Faroni et al., Sec. IV-A) or of
-the UA-MCTS-0 baseline (Kohankhaki et al., AAAI 2024; ``docs/defaults.md``). They
+the UA-MCTS-0 baseline (Kohankhaki et al., AAAI 2024; ``docs/planners.md``). They
 are exposed so that users and tests can call them directly; each validates its
 arguments once per call and then runs the unchecked internal (``_name``) that the
 planners' hot path calls with arrays it has already checked.

@@ -9,7 +9,7 @@ A planner is the loop of Alg. 1 plus one strategy per phase:
   Alg. 2) and :class:`SigmoidExpansion` (Alg. 3).
 - ``ua-mcts-0``: :class:`UA0Selection`, :class:`UA0Expansion`,
   :class:`UA0Rollout`, :class:`UA0Backup` (the baseline's algorithm as
-  ``docs/defaults.md`` restates it), with the root expanded before the first iteration.
+  ``docs/planners.md`` restates it), with the root expanded before the first iteration.
 
 The registry (:mod:`uamcts.engine.planners`) assembles them into planners.
 """

@@ -1,6 +1,6 @@
 """Containers as bodies of revolution: the geometry behind the simulated pouring plant.
 
-Spec: ``/work/shared/specs/pouring-plant.md`` ("Geometry", first bullet of "Physics").
+The geometry and its physics are described in ``docs/plant.md``.
 
 A container is described by its *inner* radius profile ``r(z)``, piecewise linear in the
 axial coordinate ``z`` (``z = 0`` at the inner bottom, ``z = H`` at the mouth). Every

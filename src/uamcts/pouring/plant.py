@@ -1,6 +1,6 @@
 """The simulated pouring plant: the "true system" that stands in for the robot.
 
-Spec: ``/work/shared/specs/pouring-plant.md``; paper Sec. V (state = level of the receiving
+Paper Sec. V (state = level of the receiving
 container in % of its maximum fill level, action ``u = (alpha, d)``, level measured after
 each action by a camera with about 1 % accuracy). The model and every default are
 documented, with their reasons, in ``docs/plant.md``.

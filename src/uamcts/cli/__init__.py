@@ -1,0 +1,101 @@
+"""The ``uamcts`` command line: one module per command, each adding its own parser.
+
+A command module has ``add_parser(subparsers)``, which adds its subcommand and sets
+``func`` to its ``run(args) -> int``. :func:`main` loads plugin modules first
+(``--plugin MODULE``, ``UAMCTS_PLUGINS``), so that the option lists derive from the
+registries with the plugins' planners and models in them. How to add a command:
+``docs/architecture.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+import warnings
+from collections.abc import Sequence
+
+__all__ = ["COMMANDS", "build_parser", "main"]
+
+#: The command modules, in the order of ``uamcts --help``.
+COMMANDS = (
+    "demo",
+    "table1",
+    "reproduce",
+    "analyze",
+    "sweep",
+    "bench",
+    "perceive",
+    "camera",
+    "ros_episode",
+)
+
+
+def _version() -> str:
+    from uamcts import __version__
+
+    return __version__
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The full parser: the global options and every command of :data:`COMMANDS`."""
+    parser = argparse.ArgumentParser(
+        prog="uamcts", description="Uncertainty-aware MCTS for planning with inaccurate models."
+    )
+    parser.add_argument("--version", action="version", version=f"uamcts {_version()}")
+    parser.add_argument(
+        "--plugin",
+        action="append",
+        default=[],
+        metavar="MODULE",
+        help="import MODULE first, to register its planners or models (repeatable; also "
+        "the comma-separated environment variable UAMCTS_PLUGINS)",
+    )
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for name in COMMANDS:
+        importlib.import_module(f"uamcts.cli.{name}").add_parser(sub)
+    return parser
+
+
+_build_parser = build_parser  # the name older tests and scripts use
+
+
+def _plugins_in(argv: Sequence[str]) -> list[str]:
+    """The ``--plugin`` values before the command (parsed before the full parser exists)."""
+    pre = argparse.ArgumentParser(add_help=False)
+    pre.add_argument("--plugin", action="append", default=[])
+    known, _ = pre.parse_known_args(list(argv))
+    return list(known.plugin)
+
+
+def _one_line_warning(
+    message: Warning | str, category: type[Warning], *args: object, **kwargs: object
+) -> str:
+    return f"uamcts: warning: {message}\n"
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``uamcts`` console script. A bad value ends with one line on
+    stderr and exit status 2."""
+    from uamcts.plugins import load_plugins
+
+    args_in = list(sys.argv[1:] if argv is None else argv)
+    try:
+        plugins = load_plugins(_plugins_in(args_in))
+    except ValueError as exc:
+        print(f"uamcts: error: {exc}", file=sys.stderr)
+        return 2
+    parser = build_parser()
+    args = parser.parse_args(args_in)
+    args.plugins = plugins
+    warnings.formatwarning = _one_line_warning
+    try:
+        return int(args.func(args))
+    except BrokenPipeError:  # the reader of our output went away (``uamcts ... | head``)
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 1
+    except (ValueError, TypeError) as exc:
+        print(f"uamcts: error: {exc}", file=sys.stderr)
+        return 2

@@ -1,0 +1,37 @@
+"""``uamcts analyze``: diagnose reproduction folders (failures, search effort, MDE quality)."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from uamcts.cli._common import add_command
+
+__all__ = ["add_parser", "run"]
+
+
+def add_parser(sub: Any) -> argparse.ArgumentParser:
+    p = add_command(sub, "analyze", "diagnose reproduction folders: failures and MDE quality")
+    p.add_argument("folders", nargs="+", help="output folders of `uamcts reproduce`")
+    p.add_argument(
+        "--compare", action="store_true", help="success rates of the folders side by side"
+    )
+    p.set_defaults(func=run)
+    return p
+
+
+def run(args: argparse.Namespace) -> int:
+    from uamcts.experiments.analysis import compare_runs, diagnose, format_diagnosis, read_run
+
+    if args.compare:
+        print(compare_runs(args.folders))
+        return 0
+    for folder in args.folders:
+        settings, records = read_run(folder)
+        print(
+            f"{folder}: {len(records)} episodes, mde={settings.get('mde')}, "
+            f"model={settings.get('model', 'gp')}"
+        )
+        print(format_diagnosis(diagnose(records), str(settings.get("mde"))))
+        print()
+    return 0

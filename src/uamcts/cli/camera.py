@@ -1,0 +1,52 @@
+"""``uamcts camera``: the camera simulator's example images, robustness and accuracy
+tables (``docs/perception.md``)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Any
+
+from uamcts.cli._common import add_command
+
+__all__ = ["add_parser", "run"]
+
+
+def add_parser(sub: Any) -> argparse.ArgumentParser:
+    p = add_command(
+        sub, "camera", "the camera simulator: example images, robustness and accuracy tables"
+    )
+    p.add_argument("--examples", metavar="DIR", help="write rendered images and params.txt")
+    p.add_argument("--robustness", action="store_true", help="print the robustness table")
+    p.add_argument(
+        "--by-level", action="store_true", help="print the measurement error by true level"
+    )
+    p.add_argument("--n-per-level", type=int, default=5, help="images per level and condition")
+    p.add_argument("--seed", type=int, default=0, help="seed of the rendered scenes' noise")
+    p.set_defaults(func=run)
+    return p
+
+
+def run(args: argparse.Namespace) -> int:
+    from uamcts.pouring import camera
+
+    if not (args.examples or args.robustness or args.by_level):
+        print(
+            "uamcts: error: nothing to do: give --examples DIR, --robustness and/or --by-level",
+            file=sys.stderr,
+        )
+        return 2
+    if args.by_level:
+        print("| true level | mean error | max abs error | no blob |")
+        print("|---|---|---|---|")
+        for lv, mean, mx, none in camera.accuracy_by_level(
+            n_per_level=args.n_per_level, seed=args.seed
+        ):
+            print(f"| {lv:g} | {mean:+.2f} | {mx:.2f} | {none} |")
+    if args.examples:
+        for path in camera.render_example_images(args.examples, seed=args.seed).values():
+            print(f"wrote {path}")
+    if args.robustness:
+        rows = camera.robustness_study(args.n_per_level, args.seed)
+        print(camera.format_robustness_table(rows))
+    return 0

@@ -1,0 +1,97 @@
+"""``uamcts reproduce``: the paper's closed-loop experiment (``docs/results.md``)."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from uamcts.cli._common import add_command, add_planners_option
+
+__all__ = ["add_parser", "run"]
+
+
+def add_parser(sub: Any) -> argparse.ArgumentParser:
+    from uamcts.experiments.reproduce import MEASURES, MODELS, ReproduceSettings
+    from uamcts.pouring.task import MDE_KINDS, REWARDS
+
+    d = ReproduceSettings()
+    p = add_command(
+        sub, "reproduce", "the paper's experiment: planners x models x trials (Tables I, II)"
+    )
+    p.add_argument("--trials", type=int, default=d.trials, help="trials per planner and model")
+    p.add_argument(
+        "--seconds",
+        type=float,
+        default=None,
+        help=f"planning time per decision (the paper's {d.seconds:g} s unless --iterations "
+        "is given alone)",
+    )
+    p.add_argument(
+        "--iterations",
+        type=int,
+        default=None,
+        help="iterations per decision (alone: a machine-independent budget; with --seconds: "
+        "whichever ends first)",
+    )
+    p.add_argument("--seed", type=int, default=d.seed, help="seed of targets, plant, planners")
+    p.add_argument("--data-seed", type=int, default=d.data_seed, help="seed of the GP data")
+    p.add_argument("--jobs", type=int, default=1, help="worker processes (-1: all cores)")
+    p.add_argument("--out", default="runs/reproduce", help="output folder (resumable)")
+    add_planners_option(p)
+    p.add_argument(
+        "--sizes", nargs="+", type=int, default=list(d.sizes), help="GP training-set sizes"
+    )
+    p.add_argument("--h", type=float, default=d.h, help="sigmoid steepness of Alg. 3")
+    p.add_argument("--tau", type=float, default=d.tau, help="softmax temperature (eq. 4)")
+    p.add_argument("--w", type=float, default=d.w, help="MCTS-inflated's inflation factor")
+    p.add_argument("--mde", choices=MDE_KINDS, default=d.mde, help="what the MDE reports")
+    p.add_argument("--reward", choices=REWARDS, default=d.reward, help="reward of eq. 8")
+    p.add_argument(
+        "--measure", choices=MEASURES, default=d.measure, help="how the level is measured"
+    )
+    p.add_argument(
+        "--model",
+        choices=MODELS,
+        default=d.model,
+        help="gp: the fitted GPs (the paper); oracle: the noise-free plant with MDE 0, "
+        "the ceiling of any model",
+    )
+    p.add_argument("--quiet", action="store_true", help="no progress line")
+    p.set_defaults(func=run)
+    return p
+
+
+def run(args: argparse.Namespace) -> int:
+    import logging
+
+    from uamcts.experiments.reproduce import ReproduceSettings, format_table2, run_reproduction
+    from uamcts.experiments.table1 import format_table1
+
+    logging.getLogger("uamcts").setLevel(logging.ERROR)  # fit warnings go to the report
+    # --iterations alone is a pure iteration budget; with neither, the paper's budget.
+    seconds = args.seconds
+    if seconds is None and args.iterations is None:
+        seconds = ReproduceSettings().seconds
+    settings = ReproduceSettings(
+        trials=args.trials,
+        seconds=seconds,
+        iterations=args.iterations,
+        seed=args.seed,
+        data_seed=args.data_seed,
+        planners=tuple(args.planners),
+        sizes=tuple(args.sizes),
+        h=args.h,
+        tau=args.tau,
+        w=args.w,
+        mde=args.mde,
+        reward=args.reward,
+        measure=args.measure,
+        model=args.model,
+    )
+    extra = {"plugins": args.plugins} if args.plugins else {}
+    outcome = run_reproduction(settings, args.out, jobs=args.jobs, progress=not args.quiet, **extra)
+    print(f"\nTable I: GP test MSE, (% level)^2\n{format_table1(outcome.table1)}")
+    print(f"\nTable II\n{format_table2(outcome.table2)}")
+    print(f"\nran {outcome.ran} episodes ({outcome.skipped} resumed) with {outcome.jobs} job(s)")
+    print(f"results in {outcome.out}: results.jsonl, summary.json, summary.csv, report.md")
+    return 130 if outcome.interrupted else 0

@@ -1,0 +1,81 @@
+"""``uamcts table1``: fit the four GPs and print Table I beside the paper's."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+from uamcts.cli._common import add_command
+
+__all__ = ["add_parser", "run"]
+
+
+def add_parser(sub: Any) -> argparse.ArgumentParser:
+    p = add_command(sub, "table1", "fit the four GPs and print Table I beside the paper's")
+    p.add_argument("--seed", type=int, default=0, help="data seed of the simulated pours")
+    p.add_argument(
+        "--seeds", type=int, default=1, help="also show the spread over this many data seeds"
+    )
+    p.add_argument(
+        "--data",
+        help="folder with train_40/20/10/5.csv and test.csv instead of the plant",
+    )
+    p.add_argument("--out", help="write the data sets and fitted models (JSON) to this folder")
+    p.add_argument(
+        "--pour-std",
+        type=float,
+        help="pour-to-pour variability of the plant (relative std of the discharge "
+        "coefficient and the glug cap; the plant's default when not given), for the "
+        "calibration study",
+    )
+    p.set_defaults(func=run)
+    return p
+
+
+def run(args: argparse.Namespace) -> int:
+    import logging
+
+    from uamcts.experiments.table1 import (
+        fit_models,
+        format_table1,
+        load_datasets,
+        save_datasets,
+        table1,
+        table1_over_seeds,
+    )
+    from uamcts.pouring.data import make_paper_datasets
+
+    logging.getLogger("uamcts").setLevel(logging.ERROR)  # warnings are listed below
+    plant_config = None
+    if args.pour_std is not None:
+        from uamcts.pouring.plant import PlantConfig
+
+        plant_config = PlantConfig(discharge_rel_std=args.pour_std, glug_cap_rel_std=args.pour_std)
+    if args.data:
+        train, test = load_datasets(args.data)
+        source = f"pours from {args.data}"
+    else:
+        data = make_paper_datasets(args.seed, plant_config)
+        train, test = data.train, data.test
+        source = f"pours from the simulated plant, data seed {args.seed}"
+        if args.out:
+            for path in save_datasets(data, args.out):
+                print(f"wrote {path}")
+    models = fit_models(train)
+    rows = table1(models, test)
+    spread = None
+    if args.seeds > 1 and not args.data:
+        spread = table1_over_seeds(range(args.seed, args.seed + args.seeds), plant_config)
+    print(f"Table I: GP test MSE on {rows[0].n_test} test pours, (% level)^2 ({source})\n")
+    print(format_table1(rows, spread))
+    warned = [(r.dataset_size, w) for r in rows for w in r.fit_warnings]
+    if warned:
+        print("\nGP fit warnings:")
+        for n, w in warned:
+            print(f"  {n}-point GP: {w}")
+    if args.out:
+        for size, model in models.items():
+            path = model.save(Path(args.out) / f"gp_{size}.json")
+            print(f"wrote {path}")
+    return 0
