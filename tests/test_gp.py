@@ -17,16 +17,15 @@ from sklearn.base import clone
 from sklearn.exceptions import NotFittedError
 from sklearn.gaussian_process import GaussianProcessRegressor
 
-from uamcts.models.base import UncertainRegressor
+from uamcts.models import UncertainRegressor
 from uamcts.models.gp import (
     FORMAT_VERSION,
     KERNELS,
-    MDE_NAMES,
     NOISE_MODES,
     GPModel,
     ModelFileError,
-    mde_transform,
 )
+from uamcts.models.mde import MDE_KINDS, mde_function
 
 RTOL = 1e-9  # required agreement with scikit-learn
 
@@ -207,13 +206,13 @@ def test_mde_transforms_by_hand(fitted: tuple[GPModel, np.ndarray, np.ndarray]) 
     assert np.array_equal(model.predict_mean_mde(Z)[1], var)
 
 
-def test_mde_transform_function() -> None:
+def test_mde_function() -> None:
     var = np.array([0.0, 1.0, 4.0])
     prior = np.array([2.0, 2.0, 8.0])
-    np.testing.assert_array_equal(mde_transform("variance")(var, prior), var)
-    np.testing.assert_array_equal(mde_transform("std")(var, prior), [0.0, 1.0, 2.0])
-    np.testing.assert_array_equal(mde_transform("normalized")(var, prior), [0.0, 0.5, 0.5])
-    assert set(MDE_NAMES) == {"variance", "std", "normalized"}
+    np.testing.assert_array_equal(mde_function("variance")(var, prior), var)
+    np.testing.assert_array_equal(mde_function("std")(var, prior), [0.0, 1.0, 2.0])
+    np.testing.assert_array_equal(mde_function("normalized")(var, prior), [0.0, 0.5, 0.5])
+    assert set(MDE_KINDS) == {"variance", "std", "normalized"}
 
 
 @pytest.mark.parametrize("bad", ["var", "Variance", ""])
@@ -221,14 +220,14 @@ def test_unknown_mde_name_lists_allowed(
     bad: str, fitted: tuple[GPModel, np.ndarray, np.ndarray]
 ) -> None:
     with pytest.raises(ValueError, match="mde must be one of") as info:
-        mde_transform(bad)
-    for name in MDE_NAMES:
+        mde_function(bad)
+    for name in MDE_KINDS:
         assert repr(name) in str(info.value)
     model, X, _ = fitted
     with pytest.raises(ValueError, match="mde must be one of"):
         model.predict_mean_mde(X, mde=bad)
     with pytest.raises(TypeError, match="mde must be one of"):
-        mde_transform(3)  # type: ignore[arg-type]
+        mde_function(3)  # type: ignore[arg-type]
 
 
 def test_variance_small_near_data_and_grows_away(

@@ -1,0 +1,50 @@
+"""Models with uncertainty behind one small interface (``docs/model.md``).
+
+- :mod:`~uamcts.models.protocol`: :class:`UncertainRegressor`, the interface, and
+  :class:`VarianceMDEMixin`, which implements most of it.
+- :mod:`~uamcts.models.mde`: the MDE names and transforms.
+- :mod:`~uamcts.models.registry`: models by name and by file format.
+- :mod:`~uamcts.models.fileformat`: the JSON file format of saved models.
+- :mod:`~uamcts.models.gp`: the Gaussian process, registered as ``"gp"``.
+"""
+
+from uamcts.models.fileformat import ModelFileError
+from uamcts.models.gp import GPModel  # importing the GP registers it
+from uamcts.models.mde import (
+    MDE_KINDS,
+    MDEFunction,
+    check_mde_name,
+    mde_description,
+    mde_function,
+)
+from uamcts.models.protocol import UncertainRegressor, VarianceMDEMixin
+from uamcts.models.registry import (
+    ModelSpec,
+    fit_model,
+    get_model_spec,
+    load_model,
+    model_from_dict,
+    model_names,
+    register_model,
+    unregister_model,
+)
+
+__all__ = [
+    "MDE_KINDS",
+    "GPModel",
+    "MDEFunction",
+    "ModelFileError",
+    "ModelSpec",
+    "UncertainRegressor",
+    "VarianceMDEMixin",
+    "check_mde_name",
+    "fit_model",
+    "get_model_spec",
+    "load_model",
+    "mde_description",
+    "mde_function",
+    "model_from_dict",
+    "model_names",
+    "register_model",
+    "unregister_model",
+]

@@ -8,7 +8,8 @@ leave of the success rate when the model is as good as it can be; the gap
 between that ceiling and a GP's result is what the model costs.
 
 Pours are tabulated once on a level grid for every action of the grid and
-interpolated linearly in the level, so a prediction is as cheap as a GP's.
+interpolated linearly in the level, so a prediction is as cheap as a GP's. The model
+is registered as ``"oracle"`` (``load_model("oracle")`` of :mod:`uamcts.models`).
 """
 
 from __future__ import annotations
@@ -18,6 +19,8 @@ from collections.abc import Sequence
 import numpy as np
 
 from uamcts._validation import check_array, check_real
+from uamcts.models.mde import MDE_KINDS, check_mde_name
+from uamcts.models.registry import ModelSpec, register_model
 from uamcts.pouring.plant import (
     DEFAULT_ALPHA_GRID,
     DEFAULT_D_GRID,
@@ -32,10 +35,12 @@ class NominalPlantModel:
     """Noise-free plant predictions on features ``(level %, alpha rad, d s)``, variance 0.
 
     Only actions of the grid ``alphas x durations`` can be predicted; another action
-    raises :class:`ValueError`.
+    raises :class:`ValueError`. Implements :class:`uamcts.models.UncertainRegressor`;
+    every MDE of an exact model is 0.
     """
 
     n_features = 3
+    mde_kinds: tuple[str, ...] = MDE_KINDS
 
     def __init__(
         self,
@@ -73,9 +78,15 @@ class NominalPlantModel:
             raise ValueError(f"{name}={bad:g} is not on the model's grid {grid.tolist()}")
         return idx
 
-    def predict_mean_var(self, Z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Noise-free next levels (interpolated in the level) and zero variances."""
-        Z = np.asarray(Z, dtype=np.float64)
+    def predict_mean_var(
+        self, Z: np.ndarray, *, check_input: bool = True
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Noise-free next levels (interpolated in the level) and zero variances.
+
+        ``check_input=False`` skips the shape and finiteness checks of ``Z``; the
+        actions are checked against the grid either way.
+        """
+        Z = check_array("Z", Z, shape=(None, 3)) if check_input else np.asarray(Z, np.float64)
         i = self._index(Z[:, 1], self.alphas, "alpha")
         j = self._index(Z[:, 2], self.durations, "d")
         x = np.clip(Z[:, 0], self.levels[0], self.levels[-1])
@@ -92,4 +103,15 @@ class NominalPlantModel:
         self, Z: np.ndarray, mde: str = "variance", *, check_input: bool = True
     ) -> tuple[np.ndarray, np.ndarray]:
         """As :meth:`predict_mean_var`: every MDE of an exact model is zero."""
-        return self.predict_mean_var(Z)
+        if mde not in self.mde_kinds:
+            check_mde_name(mde, self.mde_kinds)
+        return self.predict_mean_var(Z, check_input=check_input)
+
+
+register_model(
+    ModelSpec(
+        name="oracle",
+        help="the noise-free simulated plant, MDE 0 (the best a model could do)",
+        make=NominalPlantModel,
+    )
+)

@@ -1,0 +1,175 @@
+"""The model registry: one :class:`ModelSpec` per model class, found by name or file format.
+
+A spec says how to get a model of its class: fit it on data, rebuild it from a saved
+document, or make it from nothing (a model that needs no data). :func:`fit_model` and
+:func:`load_model` are what the command line, the experiments and the ROS nodes call;
+a package adds its models with :func:`register_model` (``docs/model.md``, "Writing a
+model").
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from uamcts.models.fileformat import ModelFileError, read_document
+
+__all__ = [
+    "ModelSpec",
+    "fit_model",
+    "get_model_spec",
+    "load_model",
+    "model_from_dict",
+    "model_names",
+    "register_model",
+    "unregister_model",
+]
+
+
+@dataclass(frozen=True)
+class ModelSpec:
+    """How to get a model of one class.
+
+    Attributes:
+        name: the registry name (``"gp"``), also accepted by :func:`load_model`
+            when ``make`` is set.
+        help: one line for ``--help`` texts and error messages.
+        fit: ``fit(X, y, seed) -> model``, a model fitted on features ``X`` of shape
+            ``(n, n_features)`` and targets ``y`` of shape ``(n,)``; ``seed`` fixes
+            any randomness of the fit.
+        from_dict: ``from_dict(doc, source) -> model``, the model of a saved document;
+            ``source`` names the document in error messages.
+        make: ``make() -> model``, for a model that needs no data.
+        format: the ``"format"`` string of the documents ``from_dict`` reads; given
+            exactly when ``from_dict`` is.
+    """
+
+    name: str
+    help: str
+    fit: Callable[[np.ndarray, np.ndarray, int], Any] | None = None
+    from_dict: Callable[[Any, str], Any] | None = None
+    make: Callable[[], Any] | None = None
+    format: str | None = None
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name or self.name != self.name.strip():
+            raise ValueError(f"model name must be a non-empty, unpadded string, got {self.name!r}")
+        if not isinstance(self.help, str) or not self.help or "\n" in self.help:
+            raise ValueError(f"model {self.name!r}: help must be one non-empty line")
+        if self.fit is None and self.from_dict is None and self.make is None:
+            raise ValueError(f"model {self.name!r}: give at least one of fit, from_dict, make")
+        if (self.from_dict is None) != (self.format is None):
+            raise ValueError(f"model {self.name!r}: give format exactly when from_dict is given")
+        if self.format is not None and (not isinstance(self.format, str) or not self.format):
+            raise ValueError(f"model {self.name!r}: format must be a non-empty string")
+
+
+_SPECS: dict[str, ModelSpec] = {}
+
+
+def _quoted(names: Any) -> str:
+    return ", ".join(repr(n) for n in names) or "none"
+
+
+def register_model(spec: ModelSpec) -> ModelSpec:
+    """Add ``spec`` to the registry and return it.
+
+    Raises :class:`ValueError` if its name or its format is registered already
+    (registering the same spec again is allowed and does nothing).
+    """
+    if not isinstance(spec, ModelSpec):
+        raise TypeError(f"register_model takes a ModelSpec, got {type(spec).__name__}")
+    old = _SPECS.get(spec.name)
+    if old == spec:
+        return spec
+    if old is not None:
+        raise ValueError(f"a model named {spec.name!r} is registered already ({old.help})")
+    if spec.format is not None:
+        for other in _SPECS.values():
+            if other.format == spec.format:
+                raise ValueError(
+                    f"model {spec.name!r}: format {spec.format!r} is registered already "
+                    f"by model {other.name!r}"
+                )
+    _SPECS[spec.name] = spec
+    return spec
+
+
+def unregister_model(name: str) -> ModelSpec:
+    """Remove the model called ``name`` from the registry and return its spec."""
+    spec = get_model_spec(name)
+    del _SPECS[name]
+    return spec
+
+
+def model_names() -> tuple[str, ...]:
+    """The registered model names, in registration order."""
+    return tuple(_SPECS)
+
+
+def get_model_spec(name: str) -> ModelSpec:
+    """The spec of the model called ``name``; :class:`ValueError` listing the names if none."""
+    spec = _SPECS.get(name) if isinstance(name, str) else None
+    if spec is None:
+        raise ValueError(f"unknown model {name!r}; registered models: {_quoted(_SPECS)}")
+    return spec
+
+
+def fit_model(name: str, X: Any, y: Any, *, seed: int = 0) -> Any:
+    """The model called ``name`` fitted on ``(X, y)`` with randomness seed ``seed``."""
+    spec = get_model_spec(name)
+    if spec.fit is None:
+        can = [s.name for s in _SPECS.values() if s.fit is not None]
+        raise ValueError(f"model {name!r} is not fitted from data; models that are: {_quoted(can)}")
+    return spec.fit(X, y, seed)
+
+
+def model_from_dict(doc: Any, source: str = "<dict>") -> Any:
+    """The model of a saved document, by the spec registered for its ``"format"``.
+
+    Raises :class:`ModelFileError` naming ``source`` if ``doc`` has no format string
+    or one no model registered, or if the model's reader refuses the document.
+    """
+    fmt = doc.get("format") if isinstance(doc, dict) else None
+    if not isinstance(fmt, str):
+        raise ModelFileError(source, 'not a model document: no "format" string at the top level')
+    for spec in _SPECS.values():
+        if spec.format == fmt and spec.from_dict is not None:
+            return spec.from_dict(doc, source)
+    known = [s.format for s in _SPECS.values() if s.format is not None]
+    raise ModelFileError(source, f"unknown format {fmt!r}; known formats: {_quoted(known)}")
+
+
+def load_model(source: str | os.PathLike[str]) -> Any:
+    """The model named ``source`` (a registered name with ``make``) or saved in the file
+    ``source``.
+
+    Raises :class:`ModelFileError` (a :class:`ValueError`) naming the file if it does
+    not exist, is a folder, cannot be read or is not a valid model file of a
+    registered format.
+    """
+    if isinstance(source, str) and source in _SPECS:
+        make = _SPECS[source].make
+        if make is not None:
+            return make()
+    path = Path(source)
+    if not path.exists():
+        names = [s.name for s in _SPECS.values() if s.make is not None]
+        hint = f"load_model takes a model file or one of {_quoted(names)}"
+        spec = _SPECS.get(source) if isinstance(source, str) else None
+        if spec is not None:
+            needs = "data (fit_model)" if spec.fit is not None else "a saved file"
+            hint += f"; model {source!r} needs {needs}"
+        raise ModelFileError(path, f"the file does not exist ({hint})")
+    if path.is_dir():
+        raise ModelFileError(path, "it is a folder, not a model file")
+    try:
+        doc = read_document(path)
+    except OSError as exc:
+        raise ModelFileError(path, exc.strerror or str(exc)) from exc
+    return model_from_dict(doc, os.fspath(path))
