@@ -19,6 +19,7 @@ from uamcts.experiments.reproduce import (
     trial_x_ref,
     wilson_interval,
 )
+from uamcts.models import VarianceMDEMixin
 from uamcts.pouring.task import PouringTask, PouringTaskConfig
 
 
@@ -29,14 +30,14 @@ def test_wilson_interval_hand_computed():
     assert wilson_interval(30, 30) == (pytest.approx(0.88649, abs=1e-5), 1.0)
 
 
-class StepModel:
+class StepModel(VarianceMDEMixin):
     """x_next = x + 10 d (alpha ignored), variance 1."""
 
     n_features = 3
 
-    def predict_mean_var(self, Z):
+    def predict_mean_var_prior(self, Z, *, check_input=True):
         Z = np.asarray(Z)
-        return Z[:, 0] + 10.0 * Z[:, 2], np.ones(len(Z))
+        return Z[:, 0] + 10.0 * Z[:, 2], np.ones(len(Z)), np.ones(len(Z))
 
 
 @dataclass

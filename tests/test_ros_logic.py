@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 
 from uamcts.experiments.episode import run_episode
+from uamcts.models import VarianceMDEMixin
 from uamcts.pouring.perception import NoLiquidFound
 from uamcts.pouring.plant import PouringPlant
 from uamcts.pouring.robot import FAULT_KINDS, PourCompletion, Robot, RobotFault, SimulatedRobot
@@ -57,14 +58,17 @@ class Clock:
         return self.t
 
 
-class LinearModel:
+class LinearModel(VarianceMDEMixin):
     """A cheap stand-in for the GP: level + 25 d (alpha - 1.2), variance 0.5."""
 
     n_features = 3
 
-    def predict_mean_var(self, Z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def predict_mean_var_prior(
+        self, Z: np.ndarray, *, check_input: bool = True
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         Z = np.asarray(Z, dtype=float)
-        return Z[:, 0] + 25.0 * Z[:, 2] * (Z[:, 1] - 1.2), np.full(Z.shape[0], 0.5)
+        n = Z.shape[0]
+        return Z[:, 0] + 25.0 * Z[:, 2] * (Z[:, 1] - 1.2), np.full(n, 0.5), np.ones(n)
 
 
 def _task(x_ref: float = 50.0) -> PouringTask:

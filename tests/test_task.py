@@ -4,20 +4,21 @@ import numpy as np
 import pytest
 
 import uamcts
+from uamcts.models import VarianceMDEMixin
 from uamcts.pouring.task import PouringTask, PouringTaskConfig, action_grid
 
 ALPHAS = (1.0, 1.25, 1.5)
 DURATIONS = (0.1, 0.2)
 
 
-class LinearModel:
+class LinearModel(VarianceMDEMixin):
     """x_next = x + 10 alpha d, variance = alpha (a stand-in for a GP)."""
 
     n_features = 3
 
-    def predict_mean_var(self, Z):
+    def predict_mean_var_prior(self, Z, *, check_input=True):
         Z = np.asarray(Z)
-        return Z[:, 0] + 10.0 * Z[:, 1] * Z[:, 2], Z[:, 1].copy()
+        return Z[:, 0] + 10.0 * Z[:, 1] * Z[:, 2], Z[:, 1].copy(), np.full(len(Z), 4.0)
 
 
 def _task(**kw):
@@ -58,9 +59,9 @@ def test_step_uses_model_and_monotone_option():
     np.testing.assert_allclose(mde, [1.0, 1.5])
 
     class Backflow(LinearModel):
-        def predict_mean_var(self, Z):
-            m, v = super().predict_mean_var(Z)
-            return m - 5.0, v
+        def predict_mean_var_prior(self, Z, *, check_input=True):
+            m, v, p = super().predict_mean_var_prior(Z)
+            return m - 5.0, v, p
 
     raw = PouringTask(Backflow(), PouringTaskConfig(x_ref=50.0, alphas=ALPHAS, durations=DURATIONS))
     clip = PouringTask(
@@ -72,9 +73,14 @@ def test_step_uses_model_and_monotone_option():
 
 
 def test_mde_kind_needs_capable_model():
-    task = _task(mde="std")
-    with pytest.raises(ValueError, match="needs a model with predict_mean_mde"):
-        task.step(np.zeros((1, 1)), task.actions[:1])
+    class NoPrior(LinearModel):
+        mde_kinds = ("variance", "std")
+
+    assert _task(mde="std").step(np.zeros((1, 1)), np.array([[2.0, 0.1]]))[1] == pytest.approx(
+        [np.sqrt(2.0)]
+    )
+    with pytest.raises(ValueError, match="mde='normalized' is not offered by NoPrior"):
+        PouringTask(NoPrior(), PouringTaskConfig(x_ref=50.0, mde="normalized"))
 
 
 @pytest.mark.parametrize(
@@ -97,7 +103,7 @@ def test_config_validation(kw, match):
 
 
 def test_model_validation():
-    with pytest.raises(TypeError, match="model must provide"):
+    with pytest.raises(TypeError, match="model must be a uamcts.models.UncertainRegressor"):
         PouringTask(object(), PouringTaskConfig(x_ref=50, alphas=ALPHAS, durations=DURATIONS))
 
     class TwoFeatures(LinearModel):

@@ -20,7 +20,7 @@ __all__ = ["MeanVarianceRegressor", "UncertainRegressor", "VarianceMDEMixin"]
 @runtime_checkable
 class MeanVarianceRegressor(Protocol):
     """The part of :class:`UncertainRegressor` without MDEs: features in, mean and
-    variance out (what ``uamcts.models.base.UncertainRegressor`` still names)."""
+    variance out."""
 
     @property
     def n_features(self) -> int:

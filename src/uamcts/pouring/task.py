@@ -21,13 +21,13 @@ import numpy as np
 
 from uamcts._validation import check_array, check_int, check_real
 from uamcts.engine.problem import Problem
-from uamcts.models.base import UncertainRegressor
+from uamcts.models import UncertainRegressor
+from uamcts.models.mde import MDE_KINDS
 from uamcts.pouring.plant import DEFAULT_ALPHA_GRID, DEFAULT_D_GRID
 
 __all__ = ["MDE_KINDS", "REWARDS", "PouringTask", "PouringTaskConfig", "action_grid"]
 
 REWARDS = ("paper", "goal-only")
-MDE_KINDS = ("variance", "std", "normalized")
 
 
 def action_grid(alphas: Sequence[float], durations: Sequence[float]) -> np.ndarray:
@@ -98,7 +98,11 @@ class PouringTask(Problem):
 
     def __init__(self, model: UncertainRegressor, config: PouringTaskConfig) -> None:
         if not isinstance(model, UncertainRegressor):
-            raise TypeError("model must provide n_features and predict_mean_var(Z) -> (mean, var)")
+            raise TypeError(
+                "model must be a uamcts.models.UncertainRegressor: n_features, mde_kinds, "
+                "predict_mean_var(Z) and predict_mean_mde(Z, mde); got "
+                f"{type(model).__name__}"
+            )
         if model.n_features != 3:
             raise ValueError(
                 f"model must take 3 features (level, alpha, d), it takes {model.n_features}"
@@ -108,24 +112,18 @@ class PouringTask(Problem):
         self.actions = action_grid(config.alphas, config.durations)
         self.lower = config.x_ref - config.tolerance
         self.upper = config.x_ref + config.tolerance
-        self._has_mde = hasattr(model, "predict_mean_mde")
+        if config.mde not in model.mde_kinds:
+            raise ValueError(
+                f"mde={config.mde!r} is not offered by {type(model).__name__}, which reports "
+                f"{', '.join(model.mde_kinds)}"
+            )
 
     def predict(self, states: np.ndarray, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Raw model mean (% level) and MDE for a batch of transitions."""
         Z = np.empty((states.shape[0], 3))
         Z[:, 0] = states[:, 0]
         Z[:, 1:] = actions
-        if self._has_mde:
-            mean, mde = self.model.predict_mean_mde(  # type: ignore[attr-defined]
-                Z, self.config.mde, check_input=False
-            )
-        else:
-            if self.config.mde != "variance":
-                raise ValueError(
-                    f"mde={self.config.mde!r} needs a model with predict_mean_mde; "
-                    "this model only offers the variance"
-                )
-            mean, mde = self.model.predict_mean_var(Z)
+        mean, mde = self.model.predict_mean_mde(Z, self.config.mde, check_input=False)
         return np.asarray(mean, dtype=np.float64), np.asarray(mde, dtype=np.float64)
 
     def step(self, states: np.ndarray, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
