@@ -103,7 +103,7 @@ def test_config_validation(kw, match):
 
 
 def test_model_validation():
-    with pytest.raises(TypeError, match="model must be a uamcts.models.UncertainRegressor"):
+    with pytest.raises(TypeError, match=r"model must be a uamcts\.models\.UncertainRegressor"):
         PouringTask(object(), PouringTaskConfig(x_ref=50, alphas=ALPHAS, durations=DURATIONS))
 
     class TwoFeatures(LinearModel):
