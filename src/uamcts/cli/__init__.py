@@ -99,3 +99,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (ValueError, TypeError) as exc:
         print(f"uamcts: error: {exc}", file=sys.stderr)
         return 2
+    except OSError as exc:  # a file or folder problem no option check caught
+        where = f": {exc.filename!r}" if exc.filename else ""
+        print(f"uamcts: error: {exc.strerror or exc}{where}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("uamcts: interrupted", file=sys.stderr)
+        return 130

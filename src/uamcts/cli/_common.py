@@ -7,7 +7,15 @@ from typing import Any
 
 from uamcts.engine.registry import planner_names
 
-__all__ = ["Formatter", "add_command", "add_planners_option"]
+__all__ = [
+    "Formatter",
+    "UsageError",
+    "add_command",
+    "add_planners_option",
+    "check_input_file",
+    "check_output_file",
+    "check_output_folder",
+]
 
 
 class Formatter(argparse.HelpFormatter):
@@ -47,3 +55,52 @@ def add_planners_option(p: argparse.ArgumentParser, help_text: str = "planners t
         metavar="NAME",
         help=f"{help_text}: any of {', '.join(planner_names())}",
     )
+
+
+class UsageError(ValueError):
+    """A bad command-line value; the message names the option the user typed."""
+
+
+def check_output_folder(path: str | None, flag: str) -> None:
+    """Refuse an output folder that is a file, cannot be created or is not writable,
+    before anything runs."""
+    import os
+
+    if path is None:
+        return
+    if os.path.exists(path) and not os.path.isdir(path):
+        raise UsageError(f"{flag} {path!r} is a file, not a folder")
+    probe = path
+    while probe and not os.path.exists(probe):
+        probe = os.path.dirname(probe.rstrip(os.sep)) or "."
+    if os.path.exists(probe) and not os.path.isdir(probe):
+        raise UsageError(f"{flag} {path!r} cannot be created: {probe!r} is a file")
+    if not os.access(probe or ".", os.W_OK | os.X_OK):
+        raise UsageError(f"{flag} {path!r} is not writable (no write permission on {probe!r})")
+
+
+def check_output_file(path: str | None, flag: str) -> None:
+    """Refuse an output file whose folder does not exist or that is a folder."""
+    import os
+
+    if path is None:
+        return
+    if os.path.isdir(path):
+        raise UsageError(f"{flag} {path!r} is a folder; give a file name")
+    folder = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(folder):
+        raise UsageError(f"{flag} {path!r}: the folder {folder!r} does not exist")
+    if not os.access(folder, os.W_OK):
+        raise UsageError(f"{flag} {path!r}: the folder {folder!r} is not writable")
+
+
+def check_input_file(path: str | None, flag: str) -> None:
+    """Refuse an input file that does not exist or is a folder."""
+    import os
+
+    if path is None:
+        return
+    if os.path.isdir(path):
+        raise UsageError(f"{flag} {path!r} is a folder, not a file")
+    if not os.path.exists(path):
+        raise UsageError(f"{flag} {path!r} does not exist")

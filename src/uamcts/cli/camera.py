@@ -7,7 +7,7 @@ import argparse
 import sys
 from typing import Any
 
-from uamcts.cli._common import add_command
+from uamcts.cli._common import UsageError, add_command, check_output_folder
 
 __all__ = ["add_parser", "run"]
 
@@ -36,6 +36,9 @@ def run(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
         return 2
+    check_output_folder(args.examples, "--examples")
+    if args.n_per_level < 1:
+        raise UsageError(f"--n-per-level must be an integer >= 1, got {args.n_per_level}")
     if args.by_level:
         print("| true level | mean error | max abs error | no blob |")
         print("|---|---|---|---|")

@@ -6,7 +6,7 @@ import argparse
 import sys
 from typing import Any
 
-from uamcts.cli._common import add_command
+from uamcts.cli._common import UsageError, add_command, check_input_file, check_output_file
 
 __all__ = ["add_parser", "run"]
 
@@ -47,6 +47,16 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
 def run(args: argparse.Namespace) -> int:
     from uamcts.pouring.perception import NoLiquidFound, perceive_image, write_stage_panel
 
+    check_input_file(args.image, "IMAGE")
+    check_input_file(args.full, "--full")
+    check_output_file(args.panel, "--panel")
+    if (args.full is None) == (args.ar_full is None):
+        raise UsageError(
+            "give exactly one of --full IMAGE (the container filled to 100 %) and "
+            "--ar-full VALUE (its bounding box's aspect ratio)"
+        )
+    if args.blur < 1 or args.blur % 2 == 0:
+        raise UsageError(f"--blur must be an odd integer >= 1, got {args.blur}")
     try:
         level, debug = perceive_image(
             args.image,
