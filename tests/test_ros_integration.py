@@ -320,11 +320,11 @@ def _check_record(rec: dict[str, Any], *, limits=((1.5, 2.25), (0.1, 1.5))) -> d
     assert rec["outcome"] in ("success", "missed"), rec
     assert r["n_actions"] >= 1
     # the loop stops exactly when the measured level reaches the goal (or at the limit)
-    assert r["final_measured_level"] >= r["x_ref"] - r["c"] or r["hit_action_limit"]
+    assert r["final_measured_level"] >= r["x_ref"] - r["tolerance"] or r["hit_action_limit"]
     # the camera measures the true level to within a few % (paper: about 1 %)
     assert abs(r["final_true_level"] - r["final_measured_level"]) < 4.0
     assert rec["outcome"] == (
-        "success" if abs(r["final_true_level"] - r["x_ref"]) <= r["c"] else "missed"
+        "success" if abs(r["final_true_level"] - r["x_ref"]) <= r["tolerance"] else "missed"
     )
     for alpha, d in rec["commands"]:
         assert limits[0][0] <= alpha <= limits[0][1] and limits[1][0] <= d <= limits[1][1]
