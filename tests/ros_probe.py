@@ -17,7 +17,9 @@ from typing import Any
 from uamcts.pouring.plant import DEFAULT_ALPHA_GRID, DEFAULT_D_GRID
 from uamcts.ros._node import report_from_msg, report_to_msg
 from uamcts.ros.client import join_name
-from uamcts.ros.core import SUCCEEDED, InputRefused, RobotCore, bgr_to_image_fields
+from uamcts.ros.images import bgr_to_image_fields
+from uamcts.ros.protocol import SUCCEEDED, InputRefused
+from uamcts.ros.robot_core import RobotCore
 from uamcts.ros.runtime import import_ros
 
 ros = import_ros()

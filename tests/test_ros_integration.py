@@ -241,7 +241,6 @@ def loop(master: Master, model_file: str) -> Master:
             str(launch_file()),
             f"model_file:={model_file}",
             "iterations:=200",
-            "seconds:=0",
             "time_scale:=0.02",
             "camera_rate:=10",
             f"state_file:={master.home / 'sim_robot.json'}",
@@ -346,8 +345,8 @@ def test_episode_command_launches_the_loop_and_prints_the_result(
         master,
         "--launch",
         "--ns", "/launched",
-        "--target", "35", "--c", "5", "--seed", "2",
-        "--model-file", model_file, "--iterations", "200", "--seconds", "0",
+        "--target", "35", "--tolerance", "5", "--seed", "2",
+        "--model-file", model_file, "--iterations", "200",
         "--time-scale", "0.02",
         "--launch-arg", "camera_rate:=10",
         "--launch-arg", "state_file:=",
@@ -355,7 +354,7 @@ def test_episode_command_launches_the_loop_and_prints_the_result(
     )  # fmt: skip
     assert out.returncode in (0, 1), out.stdout + out.stderr
     lines = out.stdout.splitlines()
-    assert lines[0].startswith("episode 1: target 35.00 %")
+    assert lines[0] == "episode 1: target 35.00 % (tolerance 5)", lines
     assert any(line.startswith("  pour 1: from level 0.00 %") for line in lines)
     assert any("planner: goal reached" in line for line in lines)
     result = next(line for line in lines if line.startswith("result: "))
@@ -383,7 +382,7 @@ def test_local_planner_drives_the_robot_node_through_run_episode(
 ) -> None:
     out = _episode(
         loop, "--local", "--target", "45", "--seed", "3", "--json",
-        "--model-file", model_file, "--iterations", "200", "--seconds", "0",
+        "--model-file", model_file, "--iterations", "200",
     )  # fmt: skip
     assert out.returncode in (0, 1), out.stdout + out.stderr
     rec = json.loads(out.stdout.strip().splitlines()[-1])
@@ -474,7 +473,7 @@ def probe_nodes(master: Master, model_file: str) -> Master:
         "probe_planner",
         [
             py, "-m", "uamcts.ros.planner_node", "__ns:=/probe_planner", "__name:=planner",
-            f"_model_file:={model_file}", "_iterations:=100", "_seconds:=0",
+            f"_model_file:={model_file}", "_iterations:=100",
             "_alpha_max:=1.75", "_d_max:=0.5", "_max_age:=1.0",
         ],
     )  # fmt: skip
@@ -484,6 +483,16 @@ def probe_nodes(master: Master, model_file: str) -> Master:
     )
     master.wait_nodes(["/probe_planner/planner", "/probe_perception/perception"], 60.0)
     return master
+
+
+def test_planner_node_refuses_the_renamed_tolerance_parameter(master: Master) -> None:
+    p = master.procs.start(
+        "renamed_c",
+        [sys.executable, "-m", "uamcts.ros.planner_node", "__ns:=/renamed", "_c:=2.5"],
+    )
+    assert p.wait(60) == 2
+    log = (master.home / "renamed_c.log").read_text()
+    assert "parameter ~c was renamed ~tolerance" in log, log
 
 
 def _probe(master: Master, scenario: str, ns: str) -> dict[str, Any]:

@@ -1,7 +1,8 @@
 """The robot interface and the ROS nodes' decision logic, without ROS.
 
 Everything here runs on a machine without rospy: the nodes only move messages, the
-decisions are in uamcts.ros.core and are driven here with a fake clock.
+decisions are in uamcts.ros.protocol, .settings, .planner_core, .robot_core and
+.perception_core, and are driven here with a fake clock.
 """
 
 from __future__ import annotations
@@ -22,8 +23,10 @@ from uamcts.pouring.perception import NoLiquidFound
 from uamcts.pouring.plant import PouringPlant
 from uamcts.pouring.robot import FAULT_KINDS, PourCompletion, Robot, RobotFault, SimulatedRobot
 from uamcts.pouring.task import PouringTask, PouringTaskConfig
-from uamcts.ros import core, runtime
-from uamcts.ros.core import (
+from uamcts.ros import images, protocol, runtime
+from uamcts.ros.perception_core import PerceptionCore
+from uamcts.ros.planner_core import PlannerCore, PlanOutcome
+from uamcts.ros.protocol import (
     ABORTED,
     ACTIVE,
     ERROR,
@@ -34,13 +37,10 @@ from uamcts.ros.core import (
     WARN,
     GoalReport,
     InputRefused,
-    PerceptionCore,
-    PlannerCore,
-    PlannerSettings,
-    PlanOutcome,
-    RobotCore,
     RobotReport,
 )
+from uamcts.ros.robot_core import RobotCore
+from uamcts.ros.settings import PLANNER_OPTIONS, PlannerSettings
 
 DOCS = Path(__file__).resolve().parents[1] / "docs" / "ros.md"
 
@@ -164,22 +164,22 @@ def test_sensor_replaces_the_plants_measurement() -> None:
 )
 def test_bad_levels_are_refused_with_a_reason(value, stamp, reason) -> None:
     with pytest.raises(InputRefused) as err:
-        core.check_level(value, stamp, 1000.0, max_age=1.0)
+        protocol.check_level(value, stamp, 1000.0, max_age=1.0)
     assert reason in str(err.value)
 
 
 def test_good_level_and_targets() -> None:
-    assert core.check_level(0.0, 999.5, 1000.0, max_age=1.0) == 0.0
-    assert core.check_level(115.0, 1000.2, 1000.0, max_age=1.0) == 115.0  # small skew ok
-    assert core.check_target(50, 1.0, 1000.0) == 50.0
+    assert protocol.check_level(0.0, 999.5, 1000.0, max_age=1.0) == 0.0
+    assert protocol.check_level(115.0, 1000.2, 1000.0, max_age=1.0) == 115.0  # small skew ok
+    assert protocol.check_target(50, 1.0, 1000.0) == 50.0
     for bad in (0.0, 100.0, -5.0, 150.0, math.nan):
         with pytest.raises(InputRefused, match="target"):
-            core.check_target(bad, 999.0, 1000.0)
+            protocol.check_target(bad, 999.0, 1000.0)
 
 
 def test_command_checks() -> None:
     kw = dict(alpha_range=(1.5, 2.25), d_range=(0.1, 1.5), max_age=5.0, settled_at=990.0)
-    assert core.check_command(2.0, 0.5, 999.0, 1000.0, busy=False, **kw) == (2.0, 0.5)
+    assert protocol.check_command(2.0, 0.5, 999.0, 1000.0, busy=False, **kw) == (2.0, 0.5)
     cases = [  # alpha, d, stamp, now, busy, reason
         (2.0, 0.5, 999.0, 1000.0, True, "executing another pour"),
         (2.5, 0.5, 999.0, 1000.0, False, "alpha 2.5 rad is outside the limits"),
@@ -191,17 +191,17 @@ def test_command_checks() -> None:
     ]
     for alpha, d, stamp, now, busy, reason in cases:
         with pytest.raises(InputRefused) as err:
-            core.check_command(alpha, d, stamp, now, busy=busy, **kw)
+            protocol.check_command(alpha, d, stamp, now, busy=busy, **kw)
         assert reason in str(err.value), (reason, err.value)
 
 
 def test_goal_ids_and_reports() -> None:
-    assert core.format_goal_id(3, 2) == "episode/3/pour/2"
-    assert core.parse_goal_id("episode/3/pour/2") == (3, 2)
+    assert protocol.format_goal_id(3, 2) == "episode/3/pour/2"
+    assert protocol.parse_goal_id("episode/3/pour/2") == (3, 2)
     for bad in ("pour/2", "episode/x/pour/1", ""):
         with pytest.raises(InputRefused):
-            core.parse_goal_id(bad)
-    rep = core.parse_report(
+            protocol.parse_goal_id(bad)
+    rep = protocol.parse_report(
         10.0,
         [
             ("episode/1/pour/0", 5.0, SUCCEEDED, "reset"),
@@ -221,7 +221,7 @@ def test_goal_ids_and_reports() -> None:
     ]
     for stamp, entries in bad_reports:
         with pytest.raises(InputRefused):
-            core.parse_report(stamp, entries)
+            protocol.parse_report(stamp, entries)
     for status, n in ((SUCCEEDED, 2), (ACTIVE, 1), (ABORTED, 1), (PREEMPTED, 1)):
         g = GoalReport(1, 2, status, "", 9.0)
         assert RobotReport(10.0, GoalReport(1, 0, SUCCEEDED, "", 5.0), g).n_pours == n
@@ -410,23 +410,50 @@ def test_planner_never_commands_outside_its_limits() -> None:
 
     task = build_task(s, 50.0, model=LinearModel())
     assert set(map(tuple, task.actions)) <= {(a, d) for a in s.alphas for d in s.durations}
-    planner = build_planner(replace(s, iterations=100, seconds=0), task, 0)
+    planner = build_planner(replace(s, iterations=100, seconds=None), task, 0)
     action, _ = planner.plan(np.array([0.0]))
     assert s.within_limits(float(action[0]), float(action[1]))
 
 
 def test_planner_settings_validation_and_params() -> None:
-    with pytest.raises(ValueError, match="budget"):
-        PlannerSettings(seconds=0, iterations=0)
+    with pytest.raises(ValueError, match="budget is required"):
+        PlannerSettings(seconds=None, iterations=None)
+    # 0 is no budget: refused with what to do instead (as everywhere in the package)
+    with pytest.raises(ValueError, match=r"seconds must be > 0.*leave seconds unset"):
+        PlannerSettings(seconds=0, iterations=100)
+    with pytest.raises(ValueError, match="iterations must be >= 1"):
+        PlannerSettings(iterations=0)
     with pytest.raises(ValueError, match="no grid action"):
         PlannerSettings(alpha_min=1.55, alpha_max=1.6)
     with pytest.raises(ValueError, match="planner must be one of"):
         PlannerSettings(planner="astar")
     with pytest.raises(ValueError, match="max_age"):
         PlannerSettings(max_age=0)
-    params = {"planner": "mcts", "iterations": 50, "seconds": 0}
-    s = PlannerSettings.from_params(lambda name, default: params.get(name, default))
-    assert (s.planner, s.iterations, s.seconds, s.h) == ("mcts", 50, 0.0, 10.0)
+    with pytest.raises(ValueError, match="tolerance"):
+        PlannerSettings(tolerance=0)
+    defaults = PlannerSettings()
+    assert (defaults.seconds, defaults.iterations, defaults.budget) == (0.5, None, "0.5 s")
+    assert PlannerSettings(iterations=9).budget == "0.5 s or 9 iterations"
+
+    def getter(params):
+        return lambda name, default: params.get(name, default)
+
+    # ~iterations alone is a pure iteration budget; neither: the default time budget
+    s = PlannerSettings.from_params(getter({"planner": "mcts", "iterations": 50}))
+    assert (s.planner, s.iterations, s.seconds, s.h) == ("mcts", 50, None, 10.0)
+    s = PlannerSettings.from_params(getter({"iterations": 50, "seconds": 0.2}))
+    assert (s.iterations, s.seconds) == (50, 0.2)
+    assert PlannerSettings.from_params(getter({"tolerance": 4})).tolerance == 4.0
+    assert PlannerSettings.from_params(getter({})) == defaults
+    with pytest.raises(ValueError, match="seconds must be > 0"):
+        PlannerSettings.from_params(getter({"seconds": 0}))
+
+
+def test_the_old_tolerance_parameter_is_refused_by_name() -> None:
+    params = {"c": 2.5}
+    with pytest.raises(ValueError, match=r"^parameter ~c was renamed ~tolerance$"):
+        PlannerSettings.from_params(lambda name, default: params.get(name, default))
+    assert "c" not in PlannerSettings.names() and "tolerance" in PlannerSettings.names()
 
 
 def test_plan_function_of_a_model_file(tmp_path) -> None:
@@ -437,7 +464,7 @@ def test_plan_function_of_a_model_file(tmp_path) -> None:
     data = make_paper_datasets(0, sizes=(10,), n_test=1).train[10]
     path = tmp_path / "gp.json"
     GPModel(n_restarts_optimizer=0).fit(data.features(), data.targets()).save(path)
-    s = PlannerSettings(model_file=str(path), iterations=50, seconds=0, d_max=1.0)
+    s = PlannerSettings(model_file=str(path), iterations=50, seconds=None, d_max=1.0)
     assert isinstance(load_model(s), GPModel)
     out = make_plan_fn(s, 40.0, 0)(10.0)
     assert s.within_limits(out.alpha, out.d) and out.iterations == 50 and out.mde >= 0
@@ -476,13 +503,13 @@ def test_robot_core_accepts_once_and_reports() -> None:
 # -- images and perception ---------------------------------------------------------------------
 def test_image_conversion_roundtrip_and_broken_images() -> None:
     img = np.arange(4 * 5 * 3, dtype=np.uint8).reshape(4, 5, 3)
-    h, w, enc, step, data = core.bgr_to_image_fields(img)
+    h, w, enc, step, data = images.bgr_to_image_fields(img)
     assert (h, w, enc, step) == (4, 5, "bgr8", 15)
-    assert np.array_equal(core.image_to_bgr(h, w, enc, step, data), img)
-    rgb = core.image_to_bgr(h, w, "rgb8", step, data)
+    assert np.array_equal(images.image_to_bgr(h, w, enc, step, data), img)
+    rgb = images.image_to_bgr(h, w, "rgb8", step, data)
     assert np.array_equal(rgb, img[:, :, ::-1])
     padded = b"".join(data[i * 15 : (i + 1) * 15] + b"\0" for i in range(4))
-    assert np.array_equal(core.image_to_bgr(4, 5, "bgr8", 16, padded), img)
+    assert np.array_equal(images.image_to_bgr(4, 5, "bgr8", 16, padded), img)
     for args, reason in (
         ((4, 5, "bgr8", 15, data[:-1]), "bytes of data"),
         ((4, 5, "mono8", 15, data), "encoding 'mono8'"),
@@ -490,7 +517,7 @@ def test_image_conversion_roundtrip_and_broken_images() -> None:
         ((0, 5, "bgr8", 15, b""), "empty"),
     ):
         with pytest.raises(InputRefused, match="broken image") as err:
-            core.image_to_bgr(*args)
+            images.image_to_bgr(*args)
         assert reason in str(err.value)
 
 
@@ -509,7 +536,7 @@ def test_perception_pauses_instead_of_guessing() -> None:
     meter = FakeMeter()
     pc = PerceptionCore(meter)
     robot = RobotCore((1.5, 2.25), (0.1, 1.5), 5.0, clock)
-    fields = core.bgr_to_image_fields(np.zeros((8, 8, 3), dtype=np.uint8))
+    fields = images.bgr_to_image_fields(np.zeros((8, 8, 3), dtype=np.uint8))
     meter.value = NoLiquidFound("nothing")
     # no robot report yet: an empty view is not known to be an empty container
     r = pc.process(*fields, clock.tick(0.1))
@@ -543,18 +570,20 @@ def test_perception_with_the_real_meter_and_camera() -> None:
 
     sim = CameraSimulator(None, seed=3)
     pc = PerceptionCore(nominal_meter())
-    r = pc.process(*core.bgr_to_image_fields(sim.render(40.0)), 5.0)
+    r = pc.process(*images.bgr_to_image_fields(sim.render(40.0)), 5.0)
     assert r.level is not None and abs(r.level - 40.0) < 3.0
-    r = pc.process(*core.bgr_to_image_fields(sim.render(0.0)), 5.0)
+    r = pc.process(*images.bgr_to_image_fields(sim.render(0.0)), 5.0)
     assert r.level is None and "no liquid found" in r.message
 
 
 # -- ROS is optional ---------------------------------------------------------------------------
 def test_the_package_imports_without_rospy() -> None:
     code = (
-        "import sys, uamcts, uamcts.ros, uamcts.ros.core, uamcts.ros.client, "
-        "uamcts.ros.episode, uamcts.ros.planner_node, uamcts.ros.sim_robot_node, "
-        "uamcts.ros.perception_node, uamcts.pouring.robot, uamcts.cli\n"
+        "import sys, uamcts, uamcts.ros, uamcts.ros.protocol, uamcts.ros.settings, "
+        "uamcts.ros.planner_core, uamcts.ros.robot_core, uamcts.ros.perception_core, "
+        "uamcts.ros.images, uamcts.ros.client, uamcts.ros.episode, uamcts.ros.command, "
+        "uamcts.ros.planner_node, uamcts.ros.sim_robot_node, uamcts.ros.perception_node, "
+        "uamcts.pouring.robot, uamcts.cli\n"
         "assert 'rospy' not in sys.modules, 'rospy imported'\n"
         "uamcts.cli._build_parser().parse_args(['ros-episode', '--target', '40'])\n"
     )
@@ -609,6 +638,84 @@ def test_episode_command_usage(capsys) -> None:
     assert main(["ros-episode", "--target", "120"]) == 2
     assert "target must be in (0, 100)" in capsys.readouterr().err
     assert main(["ros-episode", "--seconds", "0", "--iterations", "0"]) == 2
+    capsys.readouterr()
+    # --seconds 0 is refused, as by the other commands: no time limit is --iterations alone
+    assert main(["ros-episode", "--seconds", "0"]) == 2
+    assert "seconds must be > 0" in capsys.readouterr().err
+    assert main(["ros-episode", "--tolerance", "0"]) == 2
+    assert "tolerance must be" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["ros-episode", "--c", "3"])  # renamed --tolerance
+    assert "--c" in capsys.readouterr().err
+
+
+def test_episode_options_show_the_planner_defaults_and_names(capsys) -> None:
+    from uamcts.engine.registry import planner_names
+    from uamcts.ros.command import main
+
+    with pytest.raises(SystemExit) as exit_:
+        main(["--help"])
+    assert exit_.value.code == 0
+    text = " ".join(capsys.readouterr().out.split())
+    defaults = PlannerSettings()
+    for opt in PLANNER_OPTIONS:
+        assert opt.flag in text, opt.flag
+    for name in ("h", "tau", "w", "max_actions", "seconds", "tolerance"):
+        assert f"(planner default: {getattr(defaults, name):g})" in text, name
+    assert "goal tolerance, % level" in text
+    assert "{" + ",".join(planner_names()) + "}" in text
+
+
+def test_episode_options_are_planner_parameters_and_launch_arguments() -> None:
+    """One table: option --NAME -> parameter ~NAME -> launch argument NAME, which sets the
+    parameter only when given (so that the node's defaults apply)."""
+    from uamcts.ros.launcher import launch_args
+
+    names = PlannerSettings.names()
+    launch = ET.parse(runtime.launch_file()).getroot()
+    planner = next(n for n in launch.findall(".//node") if n.get("name") == "planner")
+    params = {p.get("name"): p for p in planner.findall("param")}
+    args = {a.get("name"): a for a in launch.findall("arg")}
+    for opt in PLANNER_OPTIONS:
+        assert opt.name in names and opt.name in args, opt.name
+        assert args[opt.name].get("default") == "", opt.name
+        assert params[opt.name].get("value") == f"$(arg {opt.name})"
+        assert params[opt.name].get("unless") == f"$(eval arg('{opt.name}') == '')"
+    for p in params.values():
+        assert p.get("name") in names, p.get("name")
+    ns = _namespace(ns="/x", iterations=200, tolerance=5.0, planner=None)
+    assert launch_args(ns) == ["ns:=x", "iterations:=200", "tolerance:=5.0"]
+
+
+def _namespace(**given):
+    import argparse
+
+    base = {o.name: None for o in PLANNER_OPTIONS}
+    base.update(time_scale=None, seed=None, local=False, launch_arg=None)
+    return argparse.Namespace(**{**base, **given})
+
+
+def test_print_env_output_is_safe_to_eval(tmp_path, monkeypatch) -> None:
+    """A path with shell syntax in it is printed quoted: eval-ing the output runs nothing
+    and exports the paths unchanged."""
+    from uamcts.ros import launcher
+
+    evil = tmp_path / "$(touch PWNED)" / "it's `touch PWNED2`"
+    monkeypatch.setattr(launcher, "launch_dir", lambda: evil / "launch")
+    monkeypatch.setattr(sys, "executable", str(evil / "python"))
+    text = launcher.print_env()
+    env = {"PATH": os.environ.get("PATH", "/usr/bin:/bin"), "ROS_PACKAGE_PATH": "$(touch PWNED3)"}
+    script = text + '\nprintf "%s\\n" "$ROS_PACKAGE_PATH" "$UAMCTS_PYTHON" "$ROS_IP"'
+    r = subprocess.run(
+        ["bash", "-c", script], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=30
+    )
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.splitlines() == [
+        f"{evil / 'launch'}:$(touch PWNED3)",
+        str(evil / "python"),
+        "127.0.0.1",
+    ]
+    assert not list(tmp_path.rglob("PWNED*")), list(tmp_path.rglob("*"))
 
 
 # -- the launch package and the documentation --------------------------------------------------
@@ -630,13 +737,13 @@ def test_docs_table_names_every_topic_and_parameter() -> None:
     table = [line for line in text.splitlines() if line.startswith("| ")]
     body = "\n".join(table)
     for topic in (
-        core.TARGET_TOPIC,
-        core.LEVEL_TOPIC,
-        core.COMMAND_TOPIC,
-        core.STATUS_TOPIC,
-        core.IMAGE_TOPIC,
-        core.JOINT_TOPIC,
-        core.DIAGNOSTICS_TOPIC,
+        protocol.TARGET_TOPIC,
+        protocol.LEVEL_TOPIC,
+        protocol.COMMAND_TOPIC,
+        protocol.STATUS_TOPIC,
+        protocol.IMAGE_TOPIC,
+        protocol.JOINT_TOPIC,
+        protocol.DIAGNOSTICS_TOPIC,
         "~reset",
         "~ground_truth",
     ):
@@ -650,16 +757,44 @@ def test_docs_table_names_every_topic_and_parameter() -> None:
         assert f"`{arg.get('name')}`" in text, arg.get("name")
 
 
+def test_docs_table_shows_the_planner_defaults() -> None:
+    import re
+
+    defaults = PlannerSettings()
+    checked = set()
+    for line in DOCS.read_text().splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) != 6 or cells[3] != "planner" or not cells[1].startswith("param"):
+            continue
+        names = re.findall(r"`~(\w+)`", cells[0])
+        shown = re.findall(r"`([^`]*)`", cells[2]) or [cells[2]]
+        for name, text in zip(names, shown, strict=True):
+            if name not in PlannerSettings.names():
+                continue  # set by the node itself, not a setting
+            value = getattr(defaults, name)
+            if value is None:
+                assert text == "unset", name
+            elif isinstance(value, str):
+                assert text.strip('"') == value, name
+            else:
+                assert float(text) == pytest.approx(value, abs=1e-3), name
+            checked.add(name)
+    assert checked == set(PlannerSettings.names())
+
+
 def test_episode_progress_prints_a_pour_after_the_end_of_the_one_before(capsys):
     """The planner may send pour 2 before the robot's report of pour 1's end reaches the
     episode: pour 2's line waits for that end (or for a grace period), so the lines
     read in the order things happened; at the end of an episode nothing stays held."""
     import argparse
 
-    from uamcts.ros import episode as ep
+    from uamcts.ros.watcher import Progress, Seen
+
+    def seen(cmds, reports, plans):
+        return Seen(commands=list(cmds), reports=list(reports), plans=dict(plans))
 
     args = argparse.Namespace(json=False)
-    progress = ep._Progress(args, 1)
+    progress = Progress(args, 1)
     reset = GoalReport(1, 0, SUCCEEDED, "reset", 1.0)
     cmd1, cmd2 = (10.0, 1.75, 0.5), (20.0, 2.0, 0.3)
     plans = {
@@ -668,18 +803,18 @@ def test_episode_progress_prints_a_pour_after_the_end_of_the_one_before(capsys):
     }
     active1 = RobotReport(11.0, reset, GoalReport(1, 1, ACTIVE, "executing", 10.0))
     done1 = RobotReport(15.0, reset, GoalReport(1, 1, SUCCEEDED, "poured 108 ml", 10.0))
-    progress.update([cmd1], [active1], plans)
+    progress.update(seen([cmd1], [active1], plans))
     # pour 2's command and plan arrive before the report that pour 1 is done
-    progress.update([cmd1, cmd2], [active1], plans)
+    progress.update(seen([cmd1, cmd2], [active1], plans))
     out = capsys.readouterr().out.splitlines()
     assert [line.split(":")[0] for line in out] == ["  pour 1"]
-    progress.update([cmd1, cmd2], [active1, done1], plans)
+    progress.update(seen([cmd1, cmd2], [active1, done1], plans))
     out = capsys.readouterr().out.splitlines()
     assert [line.split(":")[0] for line in out] == ["  pour 1 done", "  pour 2"]
     # a command whose predecessor never reports an end is printed at the episode's end
     cmd3 = (30.0, 2.25, 0.9)
     plans["30.0"] = {"command_pour": "3", "level_before": "44.0", "predicted_level": "78.0"}
-    progress.update([cmd1, cmd2, cmd3], [active1, done1], plans)
+    progress.update(seen([cmd1, cmd2, cmd3], [active1, done1], plans))
     assert capsys.readouterr().out == ""
-    progress.flush([cmd1, cmd2, cmd3], [active1, done1], plans)
+    progress.flush(seen([cmd1, cmd2, cmd3], [active1, done1], plans))
     assert capsys.readouterr().out.startswith("  pour 3: from level 44.00 %")

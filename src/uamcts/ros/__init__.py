@@ -12,12 +12,15 @@ such a system, on rospy from Debian's packages (no catkin workspace needed):
   :class:`~uamcts.pouring.perception.LevelMeter`.
 - :mod:`uamcts.ros.client`: :class:`~uamcts.ros.client.RosRobot`, a
   :class:`~uamcts.pouring.robot.Robot` that drives a robot node over ROS.
-- :mod:`uamcts.ros.episode`: the ``uamcts ros-episode`` command.
+- :mod:`uamcts.ros.command`: the ``uamcts ros-episode`` command (also importable from
+  :mod:`uamcts.ros.episode`).
 - ``launch/sim_loop.launch``: the whole closed loop in simulation.
 
 Every topic, type and parameter is in ``docs/ros.md``. ROS is optional: this package and
-:mod:`uamcts.ros.core` (the nodes' decision logic) import without rospy; everything that
-needs ROS calls :func:`uamcts.ros.runtime.import_ros`, which raises
+the nodes' decision logic (:mod:`~uamcts.ros.protocol`, :mod:`~uamcts.ros.settings`,
+:mod:`~uamcts.ros.planner_core`, :mod:`~uamcts.ros.robot_core`,
+:mod:`~uamcts.ros.perception_core`, :mod:`~uamcts.ros.images`) import without rospy; everything
+that needs ROS calls :func:`uamcts.ros.runtime.import_ros`, which raises
 :class:`~uamcts.ros.runtime.RosUnavailableError` with the install command when rospy is
 missing.
 """

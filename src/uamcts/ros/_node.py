@@ -5,29 +5,36 @@ from __future__ import annotations
 import math
 import sys
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
-from uamcts.ros.core import (
+from uamcts.ros.protocol import (
+    DIAGNOSTICS_TOPIC,
     ERROR,
     WARN,
     Event,
     GoalReport,
     InputRefused,
     RobotReport,
+    format_goal_id,
     parse_report,
 )
 from uamcts.ros.runtime import RosModules, RosUnavailableError, import_ros
 
+Getter = Callable[[str, Any], Any]
+"""``get(name, default)``: a node's private parameter ``~name``, or ``default`` if unset."""
+
 __all__ = [
     "LogThrottle",
     "diagnostic_array",
+    "diagnostics_publisher",
     "finite_or_nan",
     "private_getter",
     "report_from_msg",
     "report_to_msg",
     "ros_or_exit",
     "stamp_of",
+    "start_node",
     "to_time",
 ]
 
@@ -39,6 +46,21 @@ def ros_or_exit() -> RosModules:
     except RosUnavailableError as exc:
         print(f"uamcts: {exc}", file=sys.stderr)
         raise SystemExit(2) from None
+
+
+def start_node(name: str, argv: Sequence[str] | None) -> tuple[RosModules, Getter]:
+    """:func:`ros_or_exit`, ``rospy.init_node(name)`` (``argv``: the node's command line, or
+    ``sys.argv``) and the getter of the node's private parameters."""
+    ros = ros_or_exit()
+    ros.rospy.init_node(name, argv=None if argv is None else list(argv))
+    return ros, private_getter(ros)
+
+
+def diagnostics_publisher(ros: RosModules) -> Any:
+    """The node's publisher of its status on ``diagnostics``."""
+    return ros.rospy.Publisher(
+        DIAGNOSTICS_TOPIC, ros.diagnostic_msgs.DiagnosticArray, queue_size=20
+    )
 
 
 def stamp_of(msg: Any) -> float:
@@ -53,7 +75,7 @@ def to_time(ros: RosModules, t: float) -> Any:
 
 def report_from_msg(msg: Any) -> RobotReport:
     """Parse an ``actionlib_msgs/GoalStatusArray`` (``pour_status``); raises
-    :class:`~uamcts.ros.core.InputRefused` if it breaks the protocol."""
+    :class:`~uamcts.ros.protocol.InputRefused` if it breaks the protocol."""
     try:
         entries = [
             (s.goal_id.id, s.goal_id.stamp.to_sec(), int(s.status), s.text) for s in msg.status_list
@@ -72,8 +94,6 @@ def report_to_msg(ros: RosModules, report: RobotReport) -> Any:
     msg.header.frame_id = ""
 
     def one(g: GoalReport) -> Any:
-        from uamcts.ros.core import format_goal_id
-
         s = am.GoalStatus()
         s.goal_id.id = format_goal_id(g.episode, g.pour)
         s.goal_id.stamp = to_time(ros, g.goal_stamp)
@@ -136,7 +156,7 @@ class LogThrottle:
             rospy.loginfo(text)
 
 
-def private_getter(ros: RosModules) -> Callable[[str, Any], Any]:
+def private_getter(ros: RosModules) -> Getter:
     """``get(name, default)`` of the node's private parameters."""
 
     def get(name: str, default: Any) -> Any:

@@ -27,7 +27,7 @@ from typing import Any, TypeVar
 
 from uamcts.pouring.plant import DEFAULT_ALPHA_GRID, DEFAULT_D_GRID, SeedLike
 from uamcts.pouring.robot import PourCompletion, Robot, RobotFault
-from uamcts.ros.core import (
+from uamcts.ros.protocol import (
     ABORTED,
     ACTIVE,
     COMMAND_TOPIC,

@@ -2,19 +2,9 @@
 
 Run: ``python -m uamcts.ros.perception_node [__name:=perception] [_meter:=simulated ...]``.
 
-Subscribes ``camera/image_raw`` (``sensor_msgs/Image``, ``bgr8`` or ``rgb8``) and
-``pour_status`` (the robot's report); publishes ``level`` (``geometry_msgs/PointStamped``:
-``point.z`` = level in %, ``header`` = the image's, so the stamp is the capture time) and its
-status on ``diagnostics``. A broken image or one without liquid gives no level and an ERROR
-status with the reason: the loop pauses (the planner waits for a measurement) instead of
-guessing. Right after a reset the container is known to be empty, and an image without
-liquid reads 0 % (``~empty_after_reset``).
-
-The meter: ``~meter: simulated`` (default) is :func:`~uamcts.pouring.camera.nominal_meter`,
-set up and calibrated for the simulated camera; ``~meter: manual`` builds a
-:class:`~uamcts.pouring.perception.LevelMeter` from ``~roi`` ``[x, y, w, h]``, ``~hsv_low``,
-``~hsv_high`` ``[H, S, V]``, ``~ar_full``, ``~ar_empty``, ``~blur_ksize`` and ``~min_area``
-(a real camera, calibrated with ``uamcts perceive``).
+The node moves messages and builds the meter (:func:`build_meter`: ``~meter`` ``simulated``
+or ``manual``); what it publishes is :class:`~uamcts.ros.perception_core.PerceptionCore`'s.
+Topics and parameters: ``docs/ros.md``.
 """
 
 from __future__ import annotations
@@ -27,13 +17,13 @@ from typing import Any
 from uamcts.ros._node import (
     LogThrottle,
     diagnostic_array,
-    private_getter,
+    diagnostics_publisher,
     report_from_msg,
-    ros_or_exit,
     stamp_of,
+    start_node,
 )
-from uamcts.ros.core import (
-    DIAGNOSTICS_TOPIC,
+from uamcts.ros.perception_core import PerceptionCore
+from uamcts.ros.protocol import (
     ERROR,
     IMAGE_TOPIC,
     LEVEL_TOPIC,
@@ -42,14 +32,14 @@ from uamcts.ros.core import (
     WARN,
     Event,
     InputRefused,
-    PerceptionCore,
 )
 
 __all__ = ["build_meter", "main"]
 
 
 def build_meter(get: Any) -> Any:
-    """The LevelMeter the parameters describe (see the module docstring)."""
+    """The LevelMeter the parameters describe (``~meter`` and the ``manual`` meter's
+    parameters in ``docs/ros.md``)."""
     from uamcts.pouring.perception import LevelMeter
 
     kind = str(get("meter", "simulated"))
@@ -74,10 +64,8 @@ def build_meter(get: Any) -> Any:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    ros = ros_or_exit()
+    ros, get = start_node("perception", argv)
     rospy = ros.rospy
-    rospy.init_node("perception", argv=None if argv is None else list(argv))
-    get = private_getter(ros)
     try:
         meter = build_meter(get)
         core = PerceptionCore(
@@ -94,9 +82,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     name = rospy.get_name()
     gm = ros.geometry_msgs
     level_pub = rospy.Publisher(LEVEL_TOPIC, gm.PointStamped, queue_size=5)
-    diag_pub = rospy.Publisher(
-        DIAGNOSTICS_TOPIC, ros.diagnostic_msgs.DiagnosticArray, queue_size=20
-    )
+    diag_pub = diagnostics_publisher(ros)
     state: dict[str, Any] = {
         "level": OK,
         "message": "waiting for images",

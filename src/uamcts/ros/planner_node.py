@@ -2,14 +2,10 @@
 
 Run: ``python -m uamcts.ros.planner_node [__name:=planner] [_planner:=ua-mcts-1 ...]``.
 
-Subscribes ``target_level`` and ``level`` (``geometry_msgs/PointStamped``, value in
-``point.z``) and ``pour_status`` (``actionlib_msgs/GoalStatusArray``, the robot's report);
-publishes ``pour_command`` (``geometry_msgs/Vector3Stamped``: ``vector.x`` = alpha rad,
-``vector.y`` = d s, ``header.stamp`` = the stamp of the measurement planned from) and its
-status on ``diagnostics``. Parameters (``~planner``, ``~seconds``, ``~iterations``, ``~h``,
-``~tau``, ``~w``, ``~model_file``, the limits, ``~max_age``, ...) are the fields of
-:class:`~uamcts.ros.core.PlannerSettings`, read at start and again at each new episode or
-target. The decisions are :class:`~uamcts.ros.core.PlannerCore`'s; see ``docs/ros.md``.
+The node moves messages; its parameters are the fields of
+:class:`~uamcts.ros.settings.PlannerSettings` (read at start and again at each new episode
+or target) and its decisions are :class:`~uamcts.ros.planner_core.PlannerCore`'s. Topics and
+parameters: ``docs/ros.md``.
 """
 
 from __future__ import annotations
@@ -23,32 +19,29 @@ from typing import Any
 from uamcts.ros._node import (
     LogThrottle,
     diagnostic_array,
-    private_getter,
+    diagnostics_publisher,
     report_from_msg,
-    ros_or_exit,
     stamp_of,
+    start_node,
     to_time,
 )
-from uamcts.ros.core import (
+from uamcts.ros.planner_core import PlannerCore
+from uamcts.ros.planning import load_model, make_plan_fn
+from uamcts.ros.protocol import (
     COMMAND_TOPIC,
-    DIAGNOSTICS_TOPIC,
     LEVEL_TOPIC,
     STATUS_TOPIC,
     TARGET_TOPIC,
     InputRefused,
-    PlannerCore,
-    PlannerSettings,
 )
-from uamcts.ros.planning import load_model, make_plan_fn
+from uamcts.ros.settings import PlannerSettings
 
 __all__ = ["main"]
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    ros = ros_or_exit()
+    ros, get = start_node("planner", argv)
     rospy = ros.rospy
-    rospy.init_node("planner", argv=None if argv is None else list(argv))
-    get = private_getter(ros)
     try:
         settings = PlannerSettings.from_params(get)
     except (TypeError, ValueError) as exc:
@@ -61,8 +54,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         rospy.logfatal(f"cannot load the model: {exc}")
         return 2
     rospy.loginfo(
-        f"planner {settings.planner}, budget seconds={settings.seconds:g} "
-        f"iterations={settings.iterations}, model {settings.model_file or '(fitted)'} "
+        f"planner {settings.planner}, budget {settings.budget} per decision, model "
+        f"{settings.model_file or '(fitted)'} "
         f"ready in {time.perf_counter() - t0:.2f} s; limits alpha [{settings.alpha_min:g}, "
         f"{settings.alpha_max:g}] rad, d [{settings.d_min:g}, {settings.d_max:g}] s"
     )
@@ -79,9 +72,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     name = rospy.get_name()
 
     cmd_pub = rospy.Publisher(COMMAND_TOPIC, gm.Vector3Stamped, queue_size=1)
-    diag_pub = rospy.Publisher(
-        DIAGNOSTICS_TOPIC, ros.diagnostic_msgs.DiagnosticArray, queue_size=20
-    )
+    diag_pub = diagnostics_publisher(ros)
     reload = {"wanted": False}
 
     def on_target(msg: Any) -> None:

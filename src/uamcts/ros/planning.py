@@ -17,7 +17,8 @@ import numpy as np
 
 from uamcts.engine.planner import Planner, make_planner
 from uamcts.pouring.task import PouringTask, PouringTaskConfig
-from uamcts.ros.core import PlanFn, PlannerSettings, PlanOutcome
+from uamcts.ros.planner_core import PlanFn, PlanOutcome
+from uamcts.ros.settings import PlannerSettings
 
 __all__ = ["build_planner", "build_task", "load_model", "make_plan_fn"]
 
@@ -73,7 +74,7 @@ def build_task(settings: PlannerSettings, x_ref: float, model: Any = None) -> Po
         load_model(settings) if model is None else model,
         PouringTaskConfig(
             x_ref=x_ref,
-            tolerance=settings.c,
+            tolerance=settings.tolerance,
             n_max=settings.n_max,
             alphas=settings.alphas,
             durations=settings.durations,
@@ -92,8 +93,8 @@ def build_planner(settings: PlannerSettings, task: PouringTask, episode: int) ->
         tau=settings.tau,
         h=settings.h,
         w=settings.w,
-        iterations=settings.iterations or None,
-        seconds=settings.seconds or None,
+        iterations=settings.iterations,
+        seconds=settings.seconds,
     )
 
 

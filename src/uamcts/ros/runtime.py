@@ -1,18 +1,10 @@
 """Finding ROS 1 for the running Python, and the files of the launch package.
 
-Debian ships ROS 1 (``ros-core``, ``python3-rospy``, the message packages) for its own
-``/usr/bin/python3``, in ``/usr/lib/python3/dist-packages``. A virtual environment does not
-see that folder. :func:`import_ros` first tries a plain ``import rospy``; if that fails it
-*appends* the ROS locations (``$UAMCTS_ROS_PYTHONPATH``, default
-``/usr/lib/python3/dist-packages``) to ``sys.path``, after the environment's own
-site-packages, and tries again. The environment's packages (numpy, OpenCV, ...) therefore
-still win; only what the environment lacks (rospy, genpy, the message modules, PyYAML,
-netifaces) comes from Debian. No ``.pth`` file of that folder is executed. Debian's
-bookworm Python is 3.11, so compiled modules found there fit a 3.11 environment; the ROS
-modules themselves are pure Python.
-
-Nothing here runs at ``import uamcts``: only the nodes, the robot client and the
-``ros-episode`` command call :func:`import_ros`.
+:func:`import_ros` imports rospy and the message modules, appending Debian's folder
+(:data:`DEBIAN_DIST_PACKAGES`, or ``$UAMCTS_ROS_PYTHONPATH``) *after* the environment's own
+site-packages when a plain import fails; :func:`launch_environment` is what roslaunch needs
+to find the package ``uamcts_ros``. Nothing here runs at ``import uamcts``. Why and how:
+``docs/ros.md`` ("Enabling ROS").
 """
 
 from __future__ import annotations

@@ -2,20 +2,9 @@
 
 Run: ``python -m uamcts.ros.sim_robot_node [__name:=sim_robot] [_time_scale:=1.0 ...]``.
 
-Subscribes ``pour_command`` (``geometry_msgs/Vector3Stamped``); publishes ``pour_status``
-(``actionlib_msgs/GoalStatusArray``, latched: the robot's report), ``robot_state``
-(``sensor_msgs/JointState`` of the tilt joint ``bottle_tilt``), ``camera/image_raw``
-(``sensor_msgs/Image``, ``bgr8``, rendered by the camera simulator at the true level, only
-while the robot stands still) and ``diagnostics``. Services ``~reset`` (``std_srvs/Trigger``:
-full bottle, empty container, a new episode) and ``~ground_truth`` (``std_srvs/Trigger``: the
-hidden state as JSON in the response message; simulation only).
-
-A pour takes ``time_scale`` times its simulated duration (``2 alpha / omega + d``); the tilt
-is published along the motion. With ``~state_file`` the world (plant volumes, random state,
-episode, goals) is saved after every change, so a restarted node resumes the episode; a pour
-that was interrupted by the restart is reported PREEMPTED and has poured nothing.
-``~camera_fault`` (``""``, ``"no_liquid"``, ``"broken"``) simulates a camera that sees no
-liquid or sends broken images, for tests of the loop's pause.
+The node moves messages and runs the simulated world (plant, camera, ``~state_file`` for
+restarts); what it accepts and reports is :class:`~uamcts.ros.robot_core.RobotCore`'s.
+Topics, services and parameters: ``docs/ros.md``.
 """
 
 from __future__ import annotations
@@ -36,15 +25,15 @@ from uamcts.pouring.robot import RobotFault, SimulatedRobot
 from uamcts.ros._node import (
     LogThrottle,
     diagnostic_array,
-    private_getter,
+    diagnostics_publisher,
     report_to_msg,
-    ros_or_exit,
     stamp_of,
+    start_node,
 )
-from uamcts.ros.core import (
+from uamcts.ros.images import bgr_to_image_fields
+from uamcts.ros.protocol import (
     ABORTED,
     COMMAND_TOPIC,
-    DIAGNOSTICS_TOPIC,
     ERROR,
     IMAGE_TOPIC,
     JOINT_TOPIC,
@@ -55,9 +44,8 @@ from uamcts.ros.core import (
     WARN,
     Event,
     InputRefused,
-    RobotCore,
-    bgr_to_image_fields,
 )
+from uamcts.ros.robot_core import RobotCore
 
 __all__ = ["CAMERA_FAULTS", "main"]
 
@@ -98,10 +86,8 @@ def _time_scale(value: Any, default: float) -> float:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    ros = ros_or_exit()
+    ros, get = start_node("sim_robot", argv)
     rospy = ros.rospy
-    rospy.init_node("sim_robot", argv=None if argv is None else list(argv))
-    get = private_getter(ros)
     try:
         from uamcts._validation import check_int, check_real
 
@@ -157,9 +143,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     image_pub = rospy.Publisher(IMAGE_TOPIC, sm.Image, queue_size=1)
     joint_pub = rospy.Publisher(JOINT_TOPIC, sm.JointState, queue_size=10)
-    diag_pub = rospy.Publisher(
-        DIAGNOSTICS_TOPIC, ros.diagnostic_msgs.DiagnosticArray, queue_size=20
-    )
+    diag_pub = diagnostics_publisher(ros)
     queue: list[tuple[float, float, float]] = []
     tilt = {"value": 0.0}
 

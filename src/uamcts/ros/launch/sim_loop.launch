@@ -17,20 +17,22 @@
   <arg name="respawn" default="false" doc="restart a node that dies"/>
   <arg name="respawn_delay" default="1.0" doc="seconds before a respawn"/>
 
-  <!-- planner -->
+  <!-- planner: an empty argument leaves its parameter unset, so the node's default applies
+       (docs/ros.md) -->
   <arg name="with_planner" default="true" doc="start the planner node"/>
-  <arg name="planner" default="ua-mcts-1" doc="mcts, ua-mcts-0, mcts-inflated or ua-mcts-1"/>
-  <arg name="seconds" default="0.5" doc="planning time per decision, s (0: none)"/>
-  <arg name="iterations" default="0" doc="iterations per decision (0: none)"/>
-  <arg name="h" default="10.0" doc="sigmoid steepness of Alg. 3"/>
-  <arg name="tau" default="0.1" doc="softmax temperature of eq. 4"/>
-  <arg name="w" default="2.0" doc="MCTS-inflated factor"/>
+  <arg name="planner" default="" doc="a registered planner name"/>
+  <arg name="seconds" default=""
+       doc="planning time per decision, s &gt; 0 (unset with iterations set: no time limit)"/>
+  <arg name="iterations" default="" doc="iterations per decision, &gt;= 1 (unset: no limit)"/>
+  <arg name="h" default="" doc="sigmoid steepness of Alg. 3"/>
+  <arg name="tau" default="" doc="softmax temperature of eq. 4"/>
+  <arg name="w" default="" doc="MCTS-inflated factor"/>
   <arg name="model_file" default="" doc="GP model JSON; oracle; empty: fit on simulated pours"/>
-  <arg name="c" default="2.5" doc="goal tolerance, % level"/>
-  <arg name="max_actions" default="10" doc="pours per episode at most"/>
-  <arg name="max_age" default="1.0" doc="oldest measurement planned from, s"/>
-  <arg name="command_timeout" default="30.0" doc="wait for the robot's answer, s"/>
-  <arg name="planner_seed" default="0" doc="seed of the planner's generator"/>
+  <arg name="tolerance" default="" doc="goal tolerance, % level"/>
+  <arg name="max_actions" default="" doc="pours per episode at most"/>
+  <arg name="max_age" default="" doc="oldest measurement planned from, s"/>
+  <arg name="command_timeout" default="" doc="wait for the robot's answer, s"/>
+  <arg name="planner_seed" default="" doc="seed of the planner's generator"/>
 
   <!-- simulated robot and camera -->
   <arg name="seed" default="-1" doc="plant seed at each reset (-1: from the episode number)"/>
@@ -62,18 +64,22 @@
     <node if="$(arg with_planner)" pkg="uamcts_ros" type="planner_node" name="planner"
           launch-prefix="$(arg python)"
           output="$(arg output)" respawn="$(arg respawn)" respawn_delay="$(arg respawn_delay)">
-      <param name="planner" value="$(arg planner)"/>
-      <param name="seconds" value="$(arg seconds)"/>
-      <param name="iterations" value="$(arg iterations)"/>
-      <param name="h" value="$(arg h)"/>
-      <param name="tau" value="$(arg tau)"/>
-      <param name="w" value="$(arg w)"/>
-      <param name="model_file" type="str" value="$(arg model_file)"/>
-      <param name="c" value="$(arg c)"/>
-      <param name="max_actions" value="$(arg max_actions)"/>
-      <param name="max_age" value="$(arg max_age)"/>
-      <param name="command_timeout" value="$(arg command_timeout)"/>
-      <param name="seed" value="$(arg planner_seed)"/>
+      <param name="planner" type="str" value="$(arg planner)"
+             unless="$(eval arg('planner') == '')"/>
+      <param name="seconds" value="$(arg seconds)" unless="$(eval arg('seconds') == '')"/>
+      <param name="iterations" value="$(arg iterations)" unless="$(eval arg('iterations') == '')"/>
+      <param name="h" value="$(arg h)" unless="$(eval arg('h') == '')"/>
+      <param name="tau" value="$(arg tau)" unless="$(eval arg('tau') == '')"/>
+      <param name="w" value="$(arg w)" unless="$(eval arg('w') == '')"/>
+      <param name="model_file" type="str" value="$(arg model_file)"
+             unless="$(eval arg('model_file') == '')"/>
+      <param name="tolerance" value="$(arg tolerance)" unless="$(eval arg('tolerance') == '')"/>
+      <param name="max_actions" value="$(arg max_actions)"
+             unless="$(eval arg('max_actions') == '')"/>
+      <param name="max_age" value="$(arg max_age)" unless="$(eval arg('max_age') == '')"/>
+      <param name="command_timeout" value="$(arg command_timeout)"
+             unless="$(eval arg('command_timeout') == '')"/>
+      <param name="seed" value="$(arg planner_seed)" unless="$(eval arg('planner_seed') == '')"/>
     </node>
   </group>
 </launch>
