@@ -664,6 +664,12 @@ def test_episode_options_show_the_planner_defaults_and_names(capsys) -> None:
         assert f"(planner default: {getattr(defaults, name):g})" in text, name
     assert "goal tolerance, % level" in text
     assert "{" + ",".join(planner_names()) + "}" in text
+    import argparse
+
+    from uamcts.ros.command import add_ros_parser
+
+    parser = add_ros_parser(argparse.ArgumentParser().add_subparsers())
+    assert all(a.help for a in parser._actions), [a.dest for a in parser._actions if not a.help]
 
 
 def test_episode_options_are_planner_parameters_and_launch_arguments() -> None:

@@ -11,7 +11,15 @@ from dataclasses import dataclass
 from typing import Any
 
 from uamcts.ros.images import image_to_bgr
-from uamcts.ros.protocol import ERROR, OK, PREEMPTED, SUCCEEDED, InputRefused, RobotReport
+from uamcts.ros.protocol import (
+    ERROR,
+    LEVEL_MAX,
+    OK,
+    PREEMPTED,
+    SUCCEEDED,
+    InputRefused,
+    RobotReport,
+)
 
 __all__ = ["PerceptionCore", "PerceptionResult"]
 
@@ -37,7 +45,7 @@ class PerceptionCore:
     (``empty_after_reset``). Levels are clipped to ``[0, level_max]``.
     """
 
-    def __init__(self, meter: Any, *, level_max: float = 115.0, empty_after_reset: bool = True):
+    def __init__(self, meter: Any, *, level_max: float = LEVEL_MAX, empty_after_reset: bool = True):
         self.meter = meter
         self.level_max = float(level_max)
         self.empty_after_reset = bool(empty_after_reset)

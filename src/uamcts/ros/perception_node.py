@@ -26,6 +26,7 @@ from uamcts.ros.perception_core import PerceptionCore
 from uamcts.ros.protocol import (
     ERROR,
     IMAGE_TOPIC,
+    LEVEL_MAX,
     LEVEL_TOPIC,
     OK,
     STATUS_TOPIC,
@@ -70,7 +71,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         meter = build_meter(get)
         core = PerceptionCore(
             meter,
-            level_max=float(get("level_max", 115.0)),
+            level_max=float(get("level_max", LEVEL_MAX)),
             empty_after_reset=bool(get("empty_after_reset", True)),
         )
     except (ImportError, TypeError, ValueError) as exc:

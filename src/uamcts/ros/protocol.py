@@ -22,6 +22,7 @@ __all__ = [
     "FUTURE_TOLERANCE_S",
     "IMAGE_TOPIC",
     "JOINT_TOPIC",
+    "LEVEL_MAX",
     "LEVEL_NAMES",
     "LEVEL_TOPIC",
     "OK",
@@ -77,6 +78,9 @@ DIAGNOSTICS_TOPIC = "diagnostics"
 RESET_SERVICE = "sim_robot/reset"
 TRUTH_SERVICE = "sim_robot/ground_truth"
 TILT_JOINT = "bottle_tilt"
+
+LEVEL_MAX = 115.0
+"""Default highest level (%) of a measurement: the planner refuses, the perception clips above."""
 
 FUTURE_TOLERANCE_S = 0.5
 """A stamp up to this much later than the receiver's clock is accepted (clock jitter between
@@ -245,7 +249,7 @@ def _finite(what: str, value: Any) -> float:
 
 
 def check_level(
-    value: Any, stamp: Any, now: float, *, max_age: float, level_max: float = 115.0
+    value: Any, stamp: Any, now: float, *, max_age: float, level_max: float = LEVEL_MAX
 ) -> float:
     """A measured level (%) that may be planned from, or :class:`InputRefused`."""
     v = _finite("level", value)

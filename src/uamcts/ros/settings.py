@@ -18,6 +18,7 @@ from uamcts.engine.config import PlannerConfig, check_budget
 from uamcts.engine.registry import get_planner_spec
 from uamcts.pouring.plant import DEFAULT_ALPHA_GRID, DEFAULT_D_GRID
 from uamcts.pouring.task import MDE_KINDS, PouringTaskConfig
+from uamcts.ros.protocol import LEVEL_MAX
 
 __all__ = [
     "PLANNER_OPTIONS",
@@ -70,7 +71,7 @@ class PlannerSettings:
     d_min: float = DEFAULT_D_GRID[0]
     d_max: float = DEFAULT_D_GRID[-1]
     max_age: float = 1.0
-    level_max: float = 115.0
+    level_max: float = LEVEL_MAX
     seed: int = 0
     command_timeout: float = 30.0
     max_rejections: int = 3
