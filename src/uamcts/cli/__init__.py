@@ -85,6 +85,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ValueError as exc:
         print(f"uamcts: error: {exc}", file=sys.stderr)
         return 2
+    if plugins:  # child processes (experiment workers, launched ROS nodes) load them too
+        import os
+
+        from uamcts.plugins import ENV_VAR
+
+        os.environ[ENV_VAR] = ",".join(plugins)
     parser = build_parser()
     args = parser.parse_args(args_in)
     args.plugins = plugins

@@ -9,6 +9,6 @@ __all__ = ["add_parser"]
 
 
 def add_parser(sub: Any) -> argparse.ArgumentParser:
-    from uamcts.ros.episode import add_ros_parser
+    from uamcts.ros.command import add_ros_parser
 
     return add_ros_parser(sub)

@@ -49,9 +49,13 @@ def ros_or_exit() -> RosModules:
 
 
 def start_node(name: str, argv: Sequence[str] | None) -> tuple[RosModules, Getter]:
-    """:func:`ros_or_exit`, ``rospy.init_node(name)`` (``argv``: the node's command line, or
-    ``sys.argv``) and the getter of the node's private parameters."""
+    """:func:`ros_or_exit`, the plugin modules of ``UAMCTS_PLUGINS`` (their planners and
+    models become valid parameter values), ``rospy.init_node(name)`` (``argv``: the node's
+    command line, or ``sys.argv``) and the getter of the node's private parameters."""
+    from uamcts.plugins import load_plugins
+
     ros = ros_or_exit()
+    load_plugins()
     ros.rospy.init_node(name, argv=None if argv is None else list(argv))
     return ros, private_getter(ros)
 

@@ -28,32 +28,30 @@ _MODELS: dict[tuple[Any, ...], Any] = {}
 
 
 def load_model(settings: PlannerSettings) -> Any:
-    """The model of ``settings.model_file``: a :class:`~uamcts.models.gp.GPModel` file,
-    ``"oracle"`` (:class:`~uamcts.pouring.oracle.NominalPlantModel`), or ``""`` (a GP
-    fitted on ``train_size`` simulated pours of data seed ``data_seed``)."""
-    path = settings.model_file.strip()
-    if path == "oracle":
-        key: tuple[Any, ...] = ("oracle",)
-    elif path:
+    """The model of ``settings.model_file``: a saved model file of any registered model
+    (:func:`uamcts.models.load_model`), the name of a registered model that needs no data
+    (``"oracle"``, the noise-free plant, simulation only), or ``""`` (a GP fitted on
+    ``train_size`` simulated pours of data seed ``data_seed``). Cached per file and
+    modification time."""
+    from uamcts.models import fit_model, get_model_spec, model_names
+    from uamcts.models import load_model as load_model_file
+
+    source = settings.model_file.strip()
+    if source in model_names() and get_model_spec(source).make is not None:
+        key: tuple[Any, ...] = ("name", source)
+    elif source:
         try:
-            mtime = os.stat(path).st_mtime_ns
+            mtime = os.stat(source).st_mtime_ns
         except OSError as exc:
-            raise ValueError(f"model_file {path!r} cannot be read: {exc}") from exc
-        key = ("file", os.path.abspath(path), mtime)
+            raise ValueError(f"model_file {source!r} cannot be read: {exc}") from exc
+        key = ("file", os.path.abspath(source), mtime)
     else:
         key = ("fit", settings.data_seed, settings.train_size)
     if key not in _MODELS:
         _MODELS.clear()
-        if key[0] == "oracle":
-            from uamcts.pouring.oracle import NominalPlantModel
-
-            _MODELS[key] = NominalPlantModel()
-        elif key[0] == "file":
-            from uamcts.models.gp import GPModel
-
-            _MODELS[key] = GPModel.load(path)
+        if key[0] in ("name", "file"):
+            _MODELS[key] = load_model_file(source)
         else:
-            from uamcts.models.gp import GPModel
             from uamcts.pouring.data import make_paper_datasets
 
             log.info(
@@ -64,7 +62,7 @@ def load_model(settings: PlannerSettings) -> Any:
             data = make_paper_datasets(
                 settings.data_seed, sizes=(settings.train_size,), n_test=1
             ).train[settings.train_size]
-            _MODELS[key] = GPModel().fit(data.features(), data.targets())
+            _MODELS[key] = fit_model("gp", data.features(), data.targets())
     return _MODELS[key]
 
 
