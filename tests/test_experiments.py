@@ -1,6 +1,9 @@
 """Episode runner, reproduction bookkeeping (resume, settings, jobs) and statistics."""
 
 import json
+import os
+import subprocess
+import sys
 import warnings
 from dataclasses import dataclass
 
@@ -8,8 +11,12 @@ import numpy as np
 import pytest
 
 import uamcts
+from uamcts.experiments.analysis import read_run
+from uamcts.experiments.backend import WorkerDiedError
 from uamcts.experiments.episode import run_episode
 from uamcts.experiments.reproduce import (
+    FolderLockedError,
+    OutputFolderError,
     ReproduceSettings,
     SettingsMismatchError,
     effective_jobs,
@@ -19,6 +26,7 @@ from uamcts.experiments.reproduce import (
     trial_x_ref,
     wilson_interval,
 )
+from uamcts.experiments.store import folder_lock
 from uamcts.pouring.task import PouringTask, PouringTaskConfig
 
 
@@ -193,22 +201,202 @@ def test_reproduction_writes_outputs_resumes_and_extends(tmp_path, capsys):
         run_reproduction(ReproduceSettings(trials=2, tau=0.5, **SMALL), out, progress=False)
 
 
-def test_half_written_last_line_is_dropped_and_rerun(tmp_path):
+def test_torn_last_line_is_left_by_readers_and_moved_by_the_writer(tmp_path):
     out = tmp_path / "run"
     run_reproduction(ReproduceSettings(trials=1, **SMALL), out, progress=False, report=False)
     path = out / "results.jsonl"
-    full = path.read_text()
-    lines = full.splitlines()
-    path.write_text(lines[0] + "\n" + lines[1][: len(lines[1]) // 2])
+    lines = path.read_text().splitlines()
+    torn = lines[1][: len(lines[1]) // 2]
+    path.write_text(lines[0] + "\n" + torn)
+    before = path.read_bytes()
+    # Readers skip the torn line and leave the file alone.
     with pytest.warns(RuntimeWarning, match="half-written last line"):
+        assert len(load_results(path)) == 1
+    with pytest.warns(RuntimeWarning, match="half-written last line"):
+        _, recs = read_run(out)
+    assert len(recs) == 1 and path.read_bytes() == before
+    # The writer moves the torn bytes to results.jsonl.torn (appending), says so once,
+    # and runs the episode again.
+    (out / "results.jsonl.torn").write_text("older\n")
+    said = []
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
         res = run_reproduction(
-            ReproduceSettings(trials=1, **SMALL), out, progress=False, report=False
-        )
+            ReproduceSettings(trials=1, **SMALL), out, progress=False, report=False,
+            on_message=said.append,
+        )  # fmt: skip
     assert res.ran == 1 and res.skipped == 1
+    assert [m for m in said if "half-written" in m and "results.jsonl.torn" in m] == [said[0]]
+    assert (out / "results.jsonl.torn").read_text() == "older\n" + torn + "\n"
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         recs = load_results(path)
     assert _strip(recs) == _strip([json.loads(x) for x in lines])
+
+
+def test_last_record_without_newline_is_completed(tmp_path):
+    out = tmp_path / "run"
+    run_reproduction(ReproduceSettings(trials=1, **SMALL), out, progress=False, report=False)
+    path = out / "results.jsonl"
+    lines = path.read_text().splitlines()
+    path.write_text(lines[0])  # a complete record whose newline did not make it
+    res = run_reproduction(ReproduceSettings(trials=1, **SMALL), out, progress=False, report=False)
+    assert res.ran == 1 and not (out / "results.jsonl.torn").exists()
+    assert _strip(load_results(path)) == _strip([json.loads(x) for x in lines])
+
+
+def test_one_writer_per_folder(tmp_path):
+    out = tmp_path / "run"
+    out.mkdir()
+    holder = subprocess.Popen(
+        [sys.executable, "-c", HOLD_LOCK, str(out)],
+        stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    try:
+        assert holder.stdout.readline().strip() == "locked"
+        with pytest.raises(
+            FolderLockedError, match=rf"being written by another run \(pid {holder.pid}: "
+        ):
+            run_reproduction(ReproduceSettings(trials=1, **SMALL), out, progress=False)
+        assert sorted(p.name for p in out.iterdir()) == ["writer.lock"]
+    finally:
+        holder.kill()  # the lock goes with the process
+        holder.wait()
+    res = run_reproduction(ReproduceSettings(trials=1, **SMALL), out, progress=False, report=False)
+    assert res.ran == 2
+    # In one process too: a second writer is refused while the first holds the folder.
+    with folder_lock(out), pytest.raises(FolderLockedError, match=f"pid {os.getpid()}: "):
+        run_reproduction(ReproduceSettings(trials=1, **SMALL), out, progress=False)
+
+
+HOLD_LOCK = """
+import sys
+from pathlib import Path
+from uamcts.experiments.store import folder_lock
+with folder_lock(Path(sys.argv[1])):
+    print("locked", flush=True)
+    sys.stdin.read()
+"""
+
+
+def _tree(folder):
+    return sorted(
+        (str(p.relative_to(folder)), p.read_bytes() if p.is_file() else None)
+        for p in folder.rglob("*")
+        if p.name != "writer.lock"
+    )
+
+
+_OTHER = json.dumps(ReproduceSettings(tau=0.5, **SMALL).to_dict())
+
+
+@pytest.mark.parametrize(
+    "name, text, error, match",
+    [
+        (None, "x", OutputFolderError, "is a file, not a folder"),
+        ("settings.json", "[1, 2]", SettingsMismatchError, "not a JSON object"),
+        ("settings.json", "{", SettingsMismatchError, "not valid JSON"),
+        ("settings.json", _OTHER, SettingsMismatchError, r"tau: was 0\.5, now 0\.1"),
+        ("results.jsonl", '{"settings_id": "x"}\n', SettingsMismatchError, "other settings"),
+        ("results.jsonl", 'not json\n{"a": 1}\n', ValueError, "line 1: not a JSON record"),
+    ],
+)
+def test_everything_is_checked_before_anything_is_written(tmp_path, name, text, error, match):
+    out = tmp_path / "run"
+    if name is None:  # --out names an existing file
+        out.write_text(text)
+    else:
+        out.mkdir()
+        (out / name).write_text(text)
+    before = out.read_bytes() if name is None else _tree(out)
+    with pytest.raises(error, match=match):
+        run_reproduction(ReproduceSettings(trials=1, **SMALL), out, progress=False)
+    assert (out.read_bytes() if name is None else _tree(out)) == before
+
+
+def test_summary_counts_each_episode_once(tmp_path):
+    out = tmp_path / "run"
+    run_reproduction(ReproduceSettings(trials=2, **SMALL), out, progress=False, report=False)
+    path = out / "results.jsonl"
+    lines = path.read_text().splitlines()
+    dup = json.loads(lines[0])
+    dup["success"] = not dup["success"]  # a later duplicate must not count
+    path.write_text("\n".join([*lines, json.dumps(dup), lines[1]]) + "\n")
+    res = run_reproduction(ReproduceSettings(trials=2, **SMALL), out, progress=False, report=False)
+    assert res.ran == 0 and res.skipped == 4 and len(res.records) == 4
+    assert [r["trials"] for r in res.table2] == [2, 2]
+    recs = load_results(path)
+    assert summarize(recs, SMALL["planners"], SMALL["sizes"]) == res.table2
+
+
+def test_legacy_folder_with_c_resumes_without_rerunning(tmp_path):
+    out = tmp_path / "run"
+    s = ReproduceSettings(trials=2, **SMALL)
+    run_reproduction(s, out, progress=False, report=False)
+    # A folder as it was written before the goal tolerance was renamed from ``c``.
+    doc = json.loads((out / "settings.json").read_text())
+    doc["c"] = doc.pop("tolerance")
+    (out / "settings.json").write_text(json.dumps(doc))
+    path = out / "results.jsonl"
+    recs = [json.loads(x) for x in path.read_text().splitlines()]
+    for r in recs:
+        r["c"] = r.pop("tolerance")
+    path.write_text("".join(json.dumps(r) + "\n" for r in recs))
+    res = run_reproduction(s, out, progress=False, report=False)
+    assert res.ran == 0 and res.skipped == 4
+    assert all(r["tolerance"] == s.tolerance and "c" not in r for r in res.records)
+    assert "tolerance" in json.loads((out / "settings.json").read_text())
+
+
+class _DyingBackend:
+    """Runs the first task, then reports a dead worker."""
+
+    def execute(self, tasks, fn, n_jobs):
+        yield fn(*tasks[0])
+        raise WorkerDiedError("TerminatedWorkerError: killed")
+
+
+def test_worker_death_keeps_what_was_recorded(tmp_path):
+    said = []
+    res = run_reproduction(
+        ReproduceSettings(trials=2, **SMALL), tmp_path / "run", progress=False, report=False,
+        on_message=said.append, backend=_DyingBackend(),
+    )  # fmt: skip
+    assert res.interrupted and res.ran == 1 and len(res.records) == 1
+    assert any("a worker process died (TerminatedWorkerError: killed)" in m for m in said)
+
+
+PLUGIN = """
+from dataclasses import replace
+from uamcts.engine.registry import get_planner_spec, register_planner
+register_planner(
+    replace(get_planner_spec("mcts"), name="plugin-mcts", label="plugin MCTS", paper=False),
+    replace=True,
+)
+"""
+
+
+def test_workers_load_the_plugins(tmp_path, monkeypatch):
+    from joblib.externals.loky import get_reusable_executor
+
+    from uamcts import plugins
+    from uamcts.engine import registry
+
+    name = f"uamcts_test_plugin_{os.getpid()}"
+    (tmp_path / f"{name}.py").write_text(PLUGIN)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setattr(registry, "_REGISTRY", dict(registry._REGISTRY))
+    monkeypatch.setattr(plugins, "_LOADED", [])
+    get_reusable_executor().shutdown(wait=True)  # new workers: this sys.path, no plugin yet
+    plugins.load_plugins([name])
+    s = ReproduceSettings(trials=1, iterations=40, seconds=None, planners=("plugin-mcts", "mcts"),
+                          sizes=(5,))  # fmt: skip
+    res = run_reproduction(s, tmp_path / "run", jobs=2, progress=False, report=False,
+                           plugins=[name])  # fmt: skip
+    assert res.ran == 2 and not res.interrupted
+    by = {r["planner"]: r for r in res.records}
+    # The same planner under another name: its own seed, the same kind of search.
+    assert by["plugin-mcts"]["steps"][0]["iterations"] == 40
 
 
 def test_corrupt_line_in_the_middle_is_an_error(tmp_path):
@@ -230,11 +418,11 @@ def test_results_independent_of_jobs(tmp_path):
 
 def test_summarize_counts():
     recs = [
-        {"planner": "mcts", "dataset_size": 5, "success": s, "success_measured": s,
+        {"planner": "mcts", "dataset_size": 5, "trial": t, "success": s, "success_measured": s,
          "n_actions": n, "hit_action_limit": False}
-        for s, n in [(True, 1), (False, 3), (True, 2)]
+        for t, (s, n) in enumerate([(True, 1), (False, 3), (True, 2)])
     ]  # fmt: skip
-    (row,) = summarize(recs, ["mcts"], [5])
+    (row,) = summarize([*recs, {**recs[1], "success": True}], ["mcts"], [5])
     assert row["success_rate"] == pytest.approx(2 / 3)
     assert row["actions_mean"] == pytest.approx(2.0)
     assert row["actions_std"] == pytest.approx(np.std([1, 3, 2]))

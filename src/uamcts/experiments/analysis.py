@@ -4,7 +4,8 @@ For each (planner, dataset size) of a ``results.jsonl``: how episodes fail
 (overshoot, undershoot, action limit), the search effort per decision, and how
 well the model's uncertainty predicted its actual error on the executed
 actions: the correlation between the predicted standard deviation and the
-absolute error, and the share of errors within two standard deviations.
+absolute error, and the share of errors within two standard deviations. It reads
+the folders and writes nothing. What the diagnostics showed: ``docs/results.md``.
 """
 
 from __future__ import annotations
@@ -17,6 +18,8 @@ from typing import Any
 import numpy as np
 
 from uamcts.engine.registry import planner_names
+from uamcts.experiments.stats import group_episodes, summarize
+from uamcts.experiments.store import RESULTS, SETTINGS, load_results
 
 __all__ = ["compare_runs", "diagnose", "format_diagnosis", "read_run"]
 
@@ -24,21 +27,22 @@ __all__ = ["compare_runs", "diagnose", "format_diagnosis", "read_run"]
 def read_run(folder: str | Path) -> tuple[dict[str, Any], list[dict[str, Any]]]:
     """Settings and episode records of a reproduction folder."""
     folder = Path(folder)
-    settings = json.loads((folder / "settings.json").read_text())
-    from uamcts.experiments.reproduce import load_results
+    settings = json.loads((folder / SETTINGS).read_text())
+    return settings, load_results(folder / RESULTS)
 
-    return settings, load_results(folder / "results.jsonl")
+
+def _planner_rank(name: str) -> tuple[int, str]:
+    """Registration order, then planners this process does not know, by name."""
+    names = planner_names()
+    return (names.index(name) if name in names else len(names), name)
 
 
 def diagnose(records: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
-    """One row of diagnostics per (planner, dataset size)."""
-    groups: dict[tuple[str, int], list[dict[str, Any]]] = {}
-    for r in records:
-        groups.setdefault((r["planner"], int(r["dataset_size"])), []).append(r)
+    """One row of diagnostics per (planner, dataset size), each episode once."""
+    groups = group_episodes(records)
     rows = []
-    order = {name: i for i, name in enumerate(planner_names())}
     for (planner, size), recs in sorted(
-        groups.items(), key=lambda kv: (-kv[0][1], order.get(kv[0][0], 9))
+        groups.items(), key=lambda kv: (-kv[0][1], _planner_rank(kv[0][0]))
     ):
         steps = [s for r in recs for s in r["steps"]]
         err = np.array([s["true_level"] - s["predicted_level"] for s in steps])
@@ -96,14 +100,11 @@ def format_diagnosis(rows: Sequence[dict[str, Any]], mde_name: str = "variance")
 
 def compare_runs(folders: Sequence[str | Path]) -> str:
     """Success rate (and mean actions) per planner and size, one column per run folder."""
-    from uamcts.experiments.reproduce import summarize
-
     cols = []
     keys: list[tuple[int, str]] = []
     for f in folders:
         _, records = read_run(f)
-        planners = [p for p in ("mcts", "ua-mcts-0", "mcts-inflated", "ua-mcts-1")
-                    if any(r["planner"] == p for r in records)]  # fmt: skip
+        planners = sorted({r["planner"] for r in records}, key=_planner_rank)
         sizes = sorted({int(r["dataset_size"]) for r in records}, reverse=True)
         rows = summarize(records, planners, sizes)
         cols.append({(r["dataset_size"], r["planner"]): r for r in rows})
@@ -111,9 +112,7 @@ def compare_runs(folders: Sequence[str | Path]) -> str:
             k = (r["dataset_size"], r["planner"])
             if k not in keys:
                 keys.append(k)
-    keys.sort(
-        key=lambda k: (-k[0], ("mcts", "ua-mcts-0", "mcts-inflated", "ua-mcts-1").index(k[1]))
-    )
+    keys.sort(key=lambda k: (-k[0], _planner_rank(k[1])))
     names = [Path(f).name for f in folders]
     width = max(18, *(len(n) + 2 for n in names))
     head = f"{'size':>4} {'planner':<14}" + "".join(f"{n:>{width}}" for n in names)

@@ -3,7 +3,8 @@
 From a full bottle and an empty container with target ``x_ref``: plan from the
 measured level, execute the action, measure, and repeat until the measured level
 is at least ``x_ref - tolerance`` or ``max_actions`` actions were taken. Success: the
-final level lies within ``x_ref +- tolerance``. Every step is recorded.
+final level lies within ``x_ref +- tolerance``. Every step is recorded. The
+choices behind these rules: ``docs/defaults.md`` ("Experiment").
 """
 
 from __future__ import annotations

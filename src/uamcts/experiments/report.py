@@ -1,4 +1,6 @@
-"""The reproduction report: Table I and Table II beside the paper's, and the figures."""
+"""The reproduction report: ``report.md`` with Table I and Table II beside the paper's,
+and the figures (the paper's Figs. 3 and 4). How to read them: ``docs/results.md``.
+"""
 
 from __future__ import annotations
 
@@ -9,18 +11,24 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from uamcts.experiments.paper import TABLE1_MSE
-from uamcts.models.gp import GPModel
+from uamcts.experiments.settings import ReproduceSettings
 from uamcts.pouring.plant import default_alpha_grid, default_d_grid
 
 if TYPE_CHECKING:
-    from uamcts.experiments.reproduce import ReproductionOutcome
+    from uamcts.experiments.outcome import ReproductionOutcome
+    from uamcts.models.gp import GPModel
 
 __all__ = ["command_line", "write_report"]
 
 
-def command_line(settings: Any) -> str:
+#: Settings with a command-line option of their own, given when not the default.
+_OPTIONS = ("h", "tau", "w", "mde", "reward", "measure", "model")
+
+
+def command_line(settings: ReproduceSettings) -> str:
     """The ``uamcts reproduce`` command that produces these settings."""
     s = settings
+    default = ReproduceSettings()
     parts = ["uamcts reproduce", f"--trials {s.trials}"]
     if s.seconds is not None:
         parts.append(f"--seconds {s.seconds:g}")
@@ -29,18 +37,10 @@ def command_line(settings: Any) -> str:
     parts += [f"--seed {s.seed}", f"--data-seed {s.data_seed}"]
     parts.append("--planners " + " ".join(s.planners))
     parts.append("--sizes " + " ".join(str(x) for x in s.sizes))
-    for flag, name, default in (
-        ("--h", "h", 10.0),
-        ("--tau", "tau", 0.1),
-        ("--w", "w", 2.0),
-        ("--mde", "mde", "variance"),
-        ("--reward", "reward", "paper"),
-        ("--measure", "measure", "direct"),
-        ("--model", "model", "gp"),
-    ):
+    for name in _OPTIONS:
         value = getattr(s, name)
-        if value != default:
-            parts.append(f"{flag} {value}")
+        if value != getattr(default, name):
+            parts.append(f"--{name} {value}")
     return " ".join(parts)
 
 
@@ -138,13 +138,10 @@ def _fig_actions(
     return path.name
 
 
-def write_report(
-    outcome: ReproductionOutcome,
-    records: Sequence[dict[str, Any]],
-    models: Mapping[int, GPModel],
-) -> Path:
+def write_report(outcome: ReproductionOutcome, models: Mapping[int, GPModel]) -> Path:
     """Write ``report.md`` (and its PNG figures) into the outcome's folder."""
     s = outcome.settings
+    records = outcome.records
     out = outcome.out
     lines = ["# uamcts reproduction report", ""]
     lines += [

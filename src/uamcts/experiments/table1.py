@@ -1,4 +1,7 @@
-"""Table I: the GP models of the pouring data and their test MSE (Sec. V-C)."""
+"""Table I: the GP models of the pouring data and their test MSE (Sec. V-C).
+
+The data sets and their seeds: ``docs/defaults.md``; the numbers: ``docs/results.md``.
+"""
 
 from __future__ import annotations
 
@@ -24,6 +27,7 @@ from uamcts.pouring.plant import PlantConfig
 __all__ = [
     "ModelRow",
     "fit_models",
+    "fit_paper_models",
     "format_table1",
     "load_datasets",
     "save_datasets",
@@ -60,6 +64,16 @@ def fit_models(
     """Fit one GP per training set (features ``(x, alpha, d)``, target ``x_{k+1}``)."""
     params = dict(gp_params or {})
     return {size: GPModel(**params).fit(ds.features(), ds.targets()) for size, ds in train.items()}
+
+
+def fit_paper_models(
+    data_seed: int, sizes: Sequence[int]
+) -> tuple[PaperDatasets, dict[int, GPModel]]:
+    """The paper's data sets of ``data_seed`` and a GP fitted on each of ``sizes``: the
+    models of the reproduction and of the benchmark. The data sets are drawn for every
+    paper size, so that the nested subsets are the same whichever sizes are fitted."""
+    data = make_paper_datasets(data_seed, sizes=tuple(sorted(set(DATASET_SIZES))))
+    return data, fit_models({s: data.train[s] for s in sizes})
 
 
 def table1(models: Mapping[int, GPModel], test: PourDataset) -> list[ModelRow]:

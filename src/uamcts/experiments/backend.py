@@ -1,0 +1,83 @@
+"""Parallel execution of independent tasks: the interface and the local backend.
+
+A backend runs ``fn(*task)`` for every task and yields the results as they finish, in
+any order; a worker that dies surfaces as :class:`WorkerDiedError`, whatever the
+backend's own exception. The reproduction's results do not depend on the backend, the
+number of jobs or the order (``docs/defaults.md``, "parallel runs"). :class:`LocalBackend`
+(joblib's loky processes on this machine) is the only implementation for now.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator, Sequence
+from typing import Any, Protocol, TypeVar
+
+__all__ = ["DEFAULT_JOBS", "Backend", "LocalBackend", "WorkerDiedError", "execute"]
+
+T = TypeVar("T")
+
+#: Worker processes of a run unless told otherwise.
+DEFAULT_JOBS = 1
+
+
+class WorkerDiedError(RuntimeError):
+    """A worker process died (killed, out of memory) before it returned its result."""
+
+
+class Backend(Protocol):
+    """Runs independent tasks, possibly in other processes."""
+
+    def execute(
+        self, tasks: Sequence[tuple[Any, ...]], fn: Callable[..., T], n_jobs: int
+    ) -> Iterator[T]:
+        """Yield ``fn(*task)`` for every task, in completion order, on ``n_jobs``
+        workers; raise :class:`WorkerDiedError` when a worker dies. ``fn`` and the
+        tasks must be picklable."""
+        ...
+
+
+class LocalBackend:
+    """Processes on this machine: in this process for one job, else joblib's loky
+    processes."""
+
+    def execute(
+        self, tasks: Sequence[tuple[Any, ...]], fn: Callable[..., T], n_jobs: int
+    ) -> Iterator[T]:
+        if not tasks:
+            return
+        if n_jobs == 1:
+            for task in tasks:
+                yield fn(*task)
+            return
+        from joblib import Parallel, delayed
+
+        parallel = Parallel(n_jobs=n_jobs, backend="loky", return_as="generator_unordered")
+        try:
+            yield from parallel(delayed(fn)(*task) for task in tasks)
+        except _worker_death_errors() as exc:
+            raise WorkerDiedError(f"{type(exc).__name__}: {exc}") from exc
+
+
+def _worker_death_errors() -> tuple[type[BaseException], ...]:
+    """Exceptions by which joblib/loky report a worker that was killed."""
+    from concurrent.futures.process import BrokenProcessPool
+
+    errors: list[type[BaseException]] = [BrokenProcessPool]
+    try:
+        from joblib.externals.loky.process_executor import TerminatedWorkerError
+
+        errors.append(TerminatedWorkerError)
+    except ImportError:  # pragma: no cover - older joblib
+        pass
+    return tuple(errors)
+
+
+def execute(
+    tasks: Sequence[tuple[Any, ...]],
+    fn: Callable[..., T],
+    n_jobs: int = DEFAULT_JOBS,
+    *,
+    backend: Backend | None = None,
+) -> Iterator[T]:
+    """``backend.execute(tasks, fn, n_jobs)``, on :class:`LocalBackend` by default."""
+    return (backend or LocalBackend()).execute(tasks, fn, n_jobs)

@@ -1,0 +1,38 @@
+"""What a reproduction run returns: :class:`ReproductionOutcome`.
+
+Kept apart from the run (:mod:`uamcts.experiments.reproduce`) so that the report and the
+summary writers can take it without importing the run. The files of an output folder:
+``docs/results.md``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from uamcts.experiments.settings import ReproduceSettings
+    from uamcts.experiments.table1 import ModelRow
+
+__all__ = ["ReproductionOutcome"]
+
+
+@dataclass
+class ReproductionOutcome:
+    """What ``run_reproduction`` returns.
+
+    ``records`` are the folder's episode records of this run's trials, each
+    (planner, dataset size, trial) once; ``table2`` summarises them.
+    """
+
+    out: Path
+    settings: ReproduceSettings
+    table1: list[ModelRow]
+    table2: list[dict[str, Any]]
+    ran: int
+    skipped: int
+    interrupted: bool = False
+    jobs: int = 1
+    messages: list[str] = field(default_factory=list)
+    records: list[dict[str, Any]] = field(default_factory=list)

@@ -1,0 +1,196 @@
+"""The settings of a reproduction and the seeds of its episodes.
+
+:class:`ReproduceSettings` holds everything that determines a reproduction's results;
+its :meth:`~ReproduceSettings.identity_hash` is the ``settings_id`` of every episode
+record. Field names renamed since result folders were first written are read under
+their old names too (:data:`RENAMED`). The defaults and the seeding scheme are listed in
+``docs/defaults.md`` (section "Experiment").
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass, field, fields
+from typing import Any
+
+import numpy as np
+
+from uamcts._validation import check_int, check_real
+from uamcts.engine.config import PlannerConfig
+from uamcts.engine.registry import get_planner_spec, planner_names, planner_seed_key
+from uamcts.experiments.paper import DATASET_SIZES
+from uamcts.pouring.task import MDE_KINDS, REWARDS, PouringTaskConfig
+
+__all__ = [
+    "MEASURES",
+    "MODELS",
+    "RENAMED",
+    "ReproduceSettings",
+    "SettingsMismatchError",
+    "planner_seed",
+    "trial_plant_seed",
+    "trial_x_ref",
+    "upgrade_record",
+]
+
+MEASURES = ("direct", "camera")
+MODELS = ("gp", "oracle")
+
+#: Fields renamed since result folders were first written: old name -> new name.
+RENAMED = {"c": "tolerance"}
+
+_PLANNER = PlannerConfig()
+
+
+class SettingsMismatchError(ValueError):
+    """The output folder holds results made with other settings."""
+
+
+def upgrade_record(d: Mapping[str, Any]) -> dict[str, Any]:
+    """A copy of a settings dict or an episode record with renamed fields under their
+    current names (:data:`RENAMED`)."""
+    out = dict(d)
+    for old, new in RENAMED.items():
+        if old in out and new not in out:
+            out[new] = out.pop(old)
+    return out
+
+
+@dataclass(frozen=True)
+class ReproduceSettings:
+    """Everything that determines the results of a reproduction (``docs/defaults.md``).
+
+    ``trials`` is not part of a run's identity: the same folder can be extended with
+    more trials, whose episodes get their own seeds. The planner and task parameters
+    default to :class:`~uamcts.engine.config.PlannerConfig`'s and
+    :class:`~uamcts.pouring.task.PouringTaskConfig`'s.
+    """
+
+    trials: int = 30
+    seconds: float | None = _PLANNER.seconds
+    iterations: int | None = None
+    seed: int = 0
+    data_seed: int = 0
+    planners: tuple[str, ...] = field(default_factory=lambda: planner_names(paper=True))
+    sizes: tuple[int, ...] = DATASET_SIZES
+    h: float = _PLANNER.h
+    tau: float = _PLANNER.tau
+    w: float = _PLANNER.w
+    c_uct: float = _PLANNER.c_uct
+    tolerance: float = PouringTaskConfig.tolerance
+    n_max: int = PouringTaskConfig.n_max
+    x_ref_low: float = 20.0
+    x_ref_high: float = 80.0
+    max_actions: int = 10
+    mde: str = PouringTaskConfig.mde
+    reward: str = PouringTaskConfig.reward
+    measure: str = "direct"
+    model: str = "gp"
+
+    def __post_init__(self) -> None:
+        check_int("trials", self.trials, low=1)
+        if self.seconds is None and self.iterations is None:
+            raise ValueError("a budget is required: set seconds (> 0) and/or iterations (>= 1)")
+        if self.seconds is not None:
+            check_real("seconds", self.seconds, low=0.0, low_open=True)
+        if self.iterations is not None:
+            check_int("iterations", self.iterations, low=1)
+        check_int("seed", self.seed, low=0)
+        check_int("data_seed", self.data_seed, low=0)
+        if not self.planners:
+            raise ValueError(f"planners must name at least one of {', '.join(planner_names())}")
+        for p in self.planners:
+            get_planner_spec(p, what="planners")
+        if len(set(self.planners)) != len(self.planners):
+            raise ValueError(f"planners must not repeat a name, got {list(self.planners)}")
+        if not self.sizes:
+            raise ValueError(f"sizes must name at least one of {DATASET_SIZES}")
+        for s in self.sizes:
+            check_int("sizes", s, low=2, high=max(DATASET_SIZES))
+        if len(set(self.sizes)) != len(self.sizes):
+            raise ValueError(f"sizes must not repeat a size, got {list(self.sizes)}")
+        check_real("h", self.h, low=0.0)
+        check_real("tau", self.tau, low=0.0, low_open=True)
+        check_real("w", self.w, low=0.0)
+        check_real("c_uct", self.c_uct, low=0.0, low_open=True)
+        check_real("tolerance", self.tolerance, low=0.0, high=50.0, low_open=True)
+        check_int("n_max", self.n_max, low=0)
+        check_real("x_ref_low", self.x_ref_low, low=0.0, high=100.0, low_open=True)
+        check_real("x_ref_high", self.x_ref_high, low=self.x_ref_low, high=100.0, high_open=True)
+        check_int("max_actions", self.max_actions, low=1)
+        for name, allowed in (
+            ("mde", MDE_KINDS),
+            ("reward", REWARDS),
+            ("model", MODELS),
+            ("measure", MEASURES),
+        ):
+            value = getattr(self, name)
+            if value not in allowed:
+                raise ValueError(f"{name} must be one of {', '.join(allowed)}; got {value!r}")
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> ReproduceSettings:
+        """The settings of a ``settings.json`` document or of :meth:`to_dict` (old field
+        names accepted); an unknown field raises :class:`SettingsMismatchError`."""
+        kw = upgrade_record(d)
+        unknown = set(kw) - {f.name for f in fields(cls)}
+        if unknown:
+            raise SettingsMismatchError(f"unknown settings {sorted(unknown)}")
+        for name in ("planners", "sizes"):
+            if name in kw:
+                kw[name] = tuple(kw[name])
+        return cls(**kw)
+
+    @classmethod
+    def from_args(cls, args: argparse.Namespace, **overrides: Any) -> ReproduceSettings:
+        """The settings named by a command line: every field that ``args`` has (lists
+        become tuples), then ``overrides``; the others keep their defaults."""
+        kw = {f.name: getattr(args, f.name) for f in fields(cls) if hasattr(args, f.name)}
+        kw.update(overrides)
+        return cls.from_dict(kw)
+
+    def identity(self) -> dict[str, Any]:
+        """The settings that must match for results to be combined (all but ``trials``)."""
+        d = asdict(self)
+        d.pop("trials")
+        d["planners"] = list(self.planners)
+        d["sizes"] = list(self.sizes)
+        return d
+
+    def identity_hash(self) -> str:
+        """The ``settings_id`` of the records: a hash of :meth:`identity` with every field
+        under the name it had when result folders were first written (``tolerance`` was
+        ``c``), so that older folders resume."""
+        ident = self.identity()
+        for old, new in RENAMED.items():
+            ident[old] = ident.pop(new)
+        blob = json.dumps(ident, sort_keys=True).encode()
+        return hashlib.sha256(blob).hexdigest()[:16]
+
+    def to_dict(self) -> dict[str, Any]:
+        """The ``settings.json`` document: :meth:`identity` and ``trials``."""
+        d = self.identity()
+        d["trials"] = self.trials
+        return d
+
+
+# ------------------------------------------------------------------ seeds
+def trial_x_ref(settings: ReproduceSettings, trial: int) -> float:
+    """The target of a trial, the same for every planner and model."""
+    rng = np.random.default_rng(np.random.SeedSequence([settings.seed, trial, 1]))
+    return float(rng.uniform(settings.x_ref_low, settings.x_ref_high))
+
+
+def trial_plant_seed(settings: ReproduceSettings, trial: int) -> np.random.SeedSequence:
+    """The plant's noise stream of a trial, the same for every planner and model."""
+    return np.random.SeedSequence([settings.seed, trial, 2])
+
+
+def planner_seed(
+    settings: ReproduceSettings, trial: int, size: int, planner: str
+) -> np.random.SeedSequence:
+    """The planner's generator of one episode."""
+    return np.random.SeedSequence([settings.seed, trial, 3, size, planner_seed_key(planner)])

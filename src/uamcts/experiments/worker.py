@@ -1,0 +1,115 @@
+"""One episode of a reproduction, as a worker process runs it.
+
+:func:`run_one` takes only plain data (the settings dict, the model document, the
+episode's key and the plugin module names), so that any execution backend
+(:mod:`uamcts.experiments.backend`) can ship it to another process; the fitted models
+and the oracle are built once per process. The seeds: ``docs/defaults.md``.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from uamcts.engine.planner import make_planner
+from uamcts.experiments.episode import run_episode
+from uamcts.experiments.settings import (
+    ReproduceSettings,
+    planner_seed,
+    trial_plant_seed,
+    trial_x_ref,
+)
+from uamcts.models.gp import GPModel
+from uamcts.plugins import load_plugins
+from uamcts.pouring.plant import PouringPlant
+from uamcts.pouring.task import PouringTask, PouringTaskConfig
+
+__all__ = ["run_one"]
+
+_MODEL_CACHE: dict[str, GPModel] = {}
+_ORACLE: list[Any] = []
+
+
+def _model_from_doc(doc: dict[str, Any]) -> GPModel:
+    key = str(doc.get("sha256"))
+    if key not in _MODEL_CACHE:
+        _MODEL_CACHE[key] = GPModel.from_dict(doc, "<reproduction model>")
+    return _MODEL_CACHE[key]
+
+
+def _oracle() -> Any:
+    """The noise-free plant as a model (built once per process)."""
+    if not _ORACLE:
+        from uamcts.pouring.oracle import NominalPlantModel
+
+        _ORACLE.append(NominalPlantModel())
+    return _ORACLE[0]
+
+
+def _make_measure(settings: ReproduceSettings, seed: np.random.SeedSequence) -> Any:
+    if settings.measure == "direct":
+        return None
+    from uamcts.pouring.camera import camera_sensor  # optional: needs OpenCV
+
+    return camera_sensor(np.random.default_rng(seed))
+
+
+def run_one(
+    settings_dict: dict[str, Any],
+    model_doc: dict[str, Any],
+    planner: str,
+    size: int,
+    trial: int,
+    plugins: Sequence[str] = (),
+) -> dict[str, Any]:
+    """Run one episode and return its record (a JSON-serializable dict). ``plugins``:
+    the plugin modules to import first (those of the driver process)."""
+    load_plugins(plugins)
+    logging.getLogger("uamcts").setLevel(logging.ERROR)
+    settings = ReproduceSettings.from_dict(settings_dict)
+    model: Any = _oracle() if settings.model == "oracle" else _model_from_doc(model_doc)
+    x_ref = trial_x_ref(settings, trial)
+    task = PouringTask(
+        model,
+        PouringTaskConfig(
+            x_ref=x_ref,
+            tolerance=settings.tolerance,
+            n_max=settings.n_max,
+            reward=settings.reward,
+            mde=settings.mde,
+        ),
+    )
+    p = make_planner(
+        planner,
+        task,
+        rng=np.random.default_rng(planner_seed(settings, trial, size, planner)),
+        c_uct=settings.c_uct,
+        tau=settings.tau,
+        h=settings.h,
+        w=settings.w,
+        iterations=settings.iterations,
+        seconds=settings.seconds,
+    )
+    plant_seed, camera_seed = trial_plant_seed(settings, trial).spawn(2)
+    t0 = time.perf_counter()
+    result = run_episode(
+        p,
+        task,
+        PouringPlant(),
+        max_actions=settings.max_actions,
+        plant_seed=np.random.default_rng(plant_seed),
+        measure=_make_measure(settings, camera_seed),
+    )
+    record = {
+        "settings_id": settings.identity_hash(),
+        "planner": planner,
+        "dataset_size": size,
+        "trial": trial,
+        "wall_s": time.perf_counter() - t0,
+    }
+    record.update(result.to_dict())
+    return record
