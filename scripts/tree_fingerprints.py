@@ -31,8 +31,8 @@ _STARTS = ((47.0, 0.0), (47.0, 22.2), (79.2, 0.0), (30.0, 10.0))
 
 def fingerprints(compiled: bool) -> dict[str, str]:
     import uamcts
-    from uamcts.bench import BenchSettings, fit_bench_models
     from uamcts.engine import _kernels
+    from uamcts.experiments.bench import BenchSettings, fit_bench_models
     from uamcts.pouring.task import PouringTask, PouringTaskConfig
 
     _kernels.set_enabled(compiled)

@@ -3,14 +3,16 @@
 Nothing here times anything: speeds are what ``uamcts bench`` prints.
 """
 
+import argparse
 import json
+from dataclasses import asdict
 
 import numpy as np
 import pytest
 
-from uamcts import bench
-from uamcts.bench import BenchSettings, format_bench, run_bench
-from uamcts.bench_naive import NaivePouringPlanner
+from uamcts.experiments import bench
+from uamcts.experiments.bench import BenchSettings, NaivePouringPlanner, format_bench, run_bench
+from uamcts.experiments.bench import runner as bench_runner
 from uamcts.experiments.sweep import format_sweep, matching_budget, plot_sweep, summarize_sweep
 from uamcts.models.gp import GPModel
 from uamcts.pouring.task import PouringTaskConfig
@@ -69,7 +71,7 @@ def test_bench_without_naive_has_null_ratio(model):
 
 
 def test_bench_main_prints_json(model, monkeypatch, capsys):
-    monkeypatch.setattr(bench, "fit_bench_models", lambda s: {5: model})
+    monkeypatch.setattr(bench_runner, "fit_bench_models", lambda s: {5: model})
     code = bench.bench_main(
         ["--seconds", "0.01", "--targets", "1", "--sizes", "5", "--planners", "mcts",
          "--no-naive", "--no-mcts-package", "--json", "--quiet"]
@@ -77,6 +79,52 @@ def test_bench_main_prints_json(model, monkeypatch, capsys):
     assert code == 0
     doc = json.loads(capsys.readouterr().out)
     assert set(doc) == {"settings", "rows"} and set(doc["rows"][0]) >= ROW_KEYS
+
+
+def test_planner_without_naive_reference(model, monkeypatch):
+    from dataclasses import replace
+
+    from uamcts.engine import registry
+
+    monkeypatch.setattr(registry, "_REGISTRY", dict(registry._REGISTRY))
+    registry.register_planner(
+        replace(registry.get_planner_spec("mcts"), name="plugin-uct", label="x", paper=False)
+    )
+    settings = BenchSettings(
+        seconds=0.01, targets=1, sizes=(5,), planners=("mcts", "plugin-uct"),
+        mcts_package=False,
+    )  # fmt: skip
+    result = run_bench(settings, models={5: model})
+    mine, plugin = result["rows"]
+    assert mine["naive"] == "measured" and mine["ratio_vs_naive"] > 0
+    assert plugin["naive"] == "no naive reference" and plugin["ratio_vs_naive"] is None
+    assert plugin["naive_iterations_per_s"] is None and plugin["iterations_per_s"] > 0
+    # The headline model share (the growing iterations') leads the row and the table.
+    assert list(plugin)[2] == "model_share_growth"
+    text = format_bench(result)
+    head = text.splitlines()[1].split()
+    assert head[:4] == ["size", "planner", "model", "all"]
+    assert "no naive reference" in next(x for x in text.splitlines() if "plugin-uct" in x)
+
+
+def test_bench_and_sweep_options_default_to_the_settings():
+    from uamcts.experiments.bench import add_bench_parser
+    from uamcts.experiments.reproduce import ReproduceSettings
+    from uamcts.experiments.sweep import add_sweep_parser
+
+    sub = argparse.ArgumentParser().add_subparsers()
+    bench_p, sweep_p = add_bench_parser(sub), add_sweep_parser(sub)
+    args = vars(bench_p.parse_args([]))
+    fields = {k: tuple(v) if isinstance(v, list) else v for k, v in args.items()}
+    assert BenchSettings(**{k: fields[k] for k in asdict(BenchSettings())}) == BenchSettings()
+    assert bench_p.parse_args(["--numpy"]).compiled is False
+    assert bench_p.parse_args(["--no-naive"]).naive is False
+    assert ReproduceSettings.from_args(sweep_p.parse_args([])) == ReproduceSettings()
+    for parser in (bench_p, sweep_p):
+        fmt = parser._get_formatter()
+        for action in parser._actions:
+            if action.option_strings and action.default is not argparse.SUPPRESS:
+                assert "(default: " in fmt._expand_help(action), action.option_strings
 
 
 def test_bench_settings_validate():
@@ -150,3 +198,20 @@ def test_sweep_summary_and_matching_budget(tmp_path):
     path = plot_sweep(doc, tmp_path / "sweep.png")
     assert path.stat().st_size > 1000
     assert "0.1 s" in format_sweep(doc)
+
+
+def test_sweep_checks_every_budget_folder_before_running(tmp_path):
+    from dataclasses import replace
+
+    from uamcts.experiments.reproduce import ReproduceSettings, SettingsMismatchError
+    from uamcts.experiments.sweep import run_sweep
+
+    base = ReproduceSettings(trials=1, planners=("mcts",), sizes=(5,))
+    later = tmp_path / "sweep" / "seconds_0.002"
+    later.mkdir(parents=True)
+    (later / "settings.json").write_text(
+        json.dumps(replace(base, seconds=0.002, tau=1.0).to_dict())
+    )
+    with pytest.raises(SettingsMismatchError, match=r"tau: was 1\.0, now 0\.1"):
+        run_sweep(base, tmp_path / "sweep", [0.001, 0.002], progress=False)
+    assert sorted(p.name for p in (tmp_path / "sweep").iterdir()) == ["seconds_0.002"]

@@ -305,7 +305,7 @@ def _build_parser() -> argparse.ArgumentParser:
     cam.add_argument("--seed", type=int, default=0)
     cam.set_defaults(func=_cmd_camera)
 
-    from uamcts.bench import add_bench_parser
+    from uamcts.experiments.bench import add_bench_parser
     from uamcts.experiments.sweep import add_sweep_parser
 
     add_bench_parser(sub)

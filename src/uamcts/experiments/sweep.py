@@ -1,21 +1,12 @@
 """What the speed buys: the reproduction at several planning budgets.
 
-:func:`run_sweep` runs the closed-loop experiment (:func:`run_reproduction`) once
-per budget (seconds per decision) into ``<out>/seconds_<budget>/``, with the same
-trials (targets and plant noise) for every budget, then summarises per planner,
-dataset size and budget the success rate with its 95 % Wilson interval, the number
-of actions (mean, standard deviation and a 95 % normal interval of the mean) and
-the iterations per decision; it writes ``sweep.json`` and ``sweep.png``.
-
-**Matching the reference budget.** For each planner and size, a budget *matches*
-the reference (0.5 s, the paper's) when the success rates agree within the
-intervals both ways: the rate at that budget lies inside the reference's 95 %
-Wilson interval *and* the reference's rate lies inside that budget's interval. The
-*smallest matching budget* is the smallest budget from which on every budget up to
-the reference matches, so that one lucky small budget does not count. This is a
-statement of "no visible difference at this number of trials", not a test of
-equivalence: with 30 trials a Wilson interval is about +-15 points wide, and the
-matching budget says nothing finer than that.
+:func:`run_sweep` runs :func:`~uamcts.experiments.reproduce.run_reproduction` once per
+budget (seconds per decision) into ``<out>/seconds_<budget>/``, with the same trials for
+every budget, and writes ``sweep.json`` and ``sweep.png``: per planner, dataset size and
+budget the success rate with its 95 % Wilson interval, the actions and the iterations
+per decision, and the smallest budget that *matches* the reference (0.5 s, the paper's).
+What "matches" means, and what it does not: ``docs/performance.md`` ("What the speed
+buys: the budget sweep").
 """
 
 from __future__ import annotations
@@ -27,14 +18,15 @@ import sys
 from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
-from uamcts.experiments.paper import DATASET_SIZES
-
-if TYPE_CHECKING:
-    from uamcts.experiments.reproduce import ReproduceSettings
+from uamcts.engine.registry import planner_names
+from uamcts.experiments.backend import DEFAULT_JOBS
+from uamcts.experiments.settings import ReproduceSettings
+from uamcts.experiments.stats import group_episodes, success_and_actions
+from uamcts.experiments.store import check_folder, folder_lock
 
 __all__ = [
     "DEFAULT_BUDGETS",
@@ -49,6 +41,9 @@ __all__ = [
 DEFAULT_BUDGETS: tuple[float, ...] = (0.01, 0.05, 0.1, 0.5, 2.0)
 REFERENCE_BUDGET = 0.5
 
+#: Plot colours, one per planner in registration order (the paper's four first).
+_COLOURS = ("tab:red", "tab:orange", "tab:green", "tab:blue", "tab:purple", "tab:brown")
+
 
 def _folder(budget: float) -> str:
     return f"seconds_{budget:g}"
@@ -61,19 +56,14 @@ def summarize_sweep(
 ) -> list[dict[str, Any]]:
     """One row per (planner, size, budget): success with its Wilson interval, actions
     and iterations per decision."""
-    from uamcts.experiments.reproduce import wilson_interval
-
     rows = []
     for budget in sorted(records_by_budget):
+        by = group_episodes(records_by_budget[budget])
         for size in sizes:
             for planner in planners:
-                recs = [
-                    r
-                    for r in records_by_budget[budget]
-                    if r["planner"] == planner and int(r["dataset_size"]) == size
-                ]
+                recs = by.get((planner, size), [])
                 n = len(recs)
-                k = sum(bool(r["success"]) for r in recs)
+                base = success_and_actions(recs)
                 acts = np.array([r["n_actions"] for r in recs], dtype=float)
                 its = [s["iterations"] for r in recs for s in r["steps"]]
                 half = 1.96 * acts.std(ddof=1) / math.sqrt(n) if n > 1 else float("nan")
@@ -82,14 +72,10 @@ def summarize_sweep(
                         "planner": planner,
                         "dataset_size": size,
                         "seconds": budget,
-                        "trials": n,
-                        "successes": k,
-                        "success_rate": k / n if n else float("nan"),
-                        "success_ci95": list(wilson_interval(k, n)),
-                        "actions_mean": float(acts.mean()) if n else float("nan"),
-                        "actions_std": float(acts.std()) if n else float("nan"),
+                        **base,
+                        "successes": sum(bool(r["success"]) for r in recs),
                         "actions_ci95": (
-                            [float(acts.mean() - half), float(acts.mean() + half)]
+                            [base["actions_mean"] - half, base["actions_mean"] + half]
                             if n > 1
                             else [float("nan"), float("nan")]
                         ),
@@ -112,8 +98,8 @@ def matching_budget(
     reference: float = REFERENCE_BUDGET,
 ) -> float | None:
     """The smallest budget from which on every budget up to ``reference`` matches the
-    reference's success rate (see the module docstring); ``None`` without the
-    reference budget."""
+    reference: its success rate lies inside the reference's 95 % Wilson interval and
+    the reference's inside its own. ``None`` without the reference budget."""
     mine = sorted(
         (r for r in rows if r["planner"] == planner and r["dataset_size"] == size),
         key=lambda r: r["seconds"],
@@ -134,18 +120,23 @@ def run_sweep(
     out: str | Path,
     budgets: Sequence[float] = DEFAULT_BUDGETS,
     *,
-    jobs: int = 1,
+    jobs: int = DEFAULT_JOBS,
     progress: bool = True,
     reference: float = REFERENCE_BUDGET,
     on_message: Any = None,
+    plugins: Sequence[str] = (),
 ) -> dict[str, Any]:
     """Run (or resume) the reproduction at each budget and write the sweep summary.
 
     ``base`` gives every setting but the budget (its ``seconds`` is replaced, its
-    ``iterations`` must be ``None``). Each budget's folder resumes like a
-    reproduction folder. Returns the ``sweep.json`` document.
+    ``iterations`` must be ``None``). Each budget's folder resumes like a reproduction
+    folder; all of them are checked before the first run, and ``out`` is locked
+    against a second sweep. ``plugins`` go to every worker, as in
+    :func:`~uamcts.experiments.reproduce.run_reproduction`. Returns the ``sweep.json``
+    document.
     """
-    from uamcts.experiments.reproduce import load_results, run_reproduction
+    # imported on first use, so that building the command line stays quick
+    from uamcts.experiments.reproduce import run_reproduction
 
     if base.iterations is not None:
         raise ValueError("a budget sweep varies seconds: base.iterations must be None")
@@ -154,37 +145,41 @@ def run_sweep(
         raise ValueError(f"budgets must be positive seconds, got {list(budgets)}")
     say = on_message or (lambda m: print(m, file=sys.stderr))
     out = Path(out)
+    runs = {b: (replace(base, seconds=b), out / _folder(b)) for b in budgets}
+    for settings, folder in runs.values():
+        check_folder(folder, settings)
     out.mkdir(parents=True, exist_ok=True)
     records: dict[float, list[dict[str, Any]]] = {}
-    for b in budgets:
-        settings = replace(base, seconds=b)
-        say(f"budget {b:g} s per decision -> {out / _folder(b)}")
-        run_reproduction(settings, out / _folder(b), jobs=jobs, progress=progress, report=False)
-        recs = load_results(out / _folder(b) / "results.jsonl", settings.identity_hash())
-        records[b] = [r for r in recs if int(r["trial"]) < base.trials]
-    rows = summarize_sweep(records, base.planners, base.sizes)
-    matching = {
-        f"{p}/{s}": matching_budget(rows, p, s, reference)
-        for s in base.sizes
-        for p in base.planners
-    }
-    doc = {
-        "settings": {
-            **{k: v for k, v in base.to_dict().items() if k not in ("seconds",)},
-            "budgets": budgets,
-            "reference_seconds": reference,
-            "matches": "success rate inside the reference's 95 % Wilson interval and the "
-            "reference's rate inside this budget's, for this and every larger budget up to "
-            "the reference",
-        },
-        "rows": rows,
-        "smallest_matching_budget": matching,
-    }
-    (out / "sweep.json").write_text(json.dumps(doc, indent=2) + "\n")
-    try:
-        plot_sweep(doc, out / "sweep.png")
-    except ImportError:  # pragma: no cover - matplotlib is an optional extra
-        say("matplotlib is not installed: no sweep.png (pip install uamcts[plots])")
+    with folder_lock(out):
+        for b, (settings, folder) in runs.items():
+            say(f"budget {b:g} s per decision -> {folder}")
+            outcome = run_reproduction(
+                settings, folder, jobs=jobs, progress=progress, report=False, plugins=plugins
+            )
+            records[b] = outcome.records
+        rows = summarize_sweep(records, base.planners, base.sizes)
+        matching = {
+            f"{p}/{s}": matching_budget(rows, p, s, reference)
+            for s in base.sizes
+            for p in base.planners
+        }
+        doc = {
+            "settings": {
+                **{k: v for k, v in base.to_dict().items() if k != "seconds"},
+                "budgets": budgets,
+                "reference_seconds": reference,
+                "matches": "success rate inside the reference's 95 % Wilson interval and the "
+                "reference's rate inside this budget's, for this and every larger budget up "
+                "to the reference",
+            },
+            "rows": rows,
+            "smallest_matching_budget": matching,
+        }
+        (out / "sweep.json").write_text(json.dumps(doc, indent=2) + "\n")
+        try:
+            plot_sweep(doc, out / "sweep.png")
+        except ImportError:  # pragma: no cover - matplotlib is an optional extra
+            say("matplotlib is not installed: no sweep.png (pip install uamcts[plots])")
     return doc
 
 
@@ -199,12 +194,8 @@ def plot_sweep(doc: dict[str, Any], path: Path) -> Path:
     rows = doc["rows"]
     sizes = doc["settings"]["sizes"]
     planners = doc["settings"]["planners"]
-    colours = {
-        "mcts": "tab:red",
-        "ua-mcts-0": "tab:orange",
-        "mcts-inflated": "tab:green",
-        "ua-mcts-1": "tab:blue",
-    }
+    reference = doc["settings"].get("reference_seconds", REFERENCE_BUDGET)
+    known = planner_names()
     fig, axes = plt.subplots(
         2, len(sizes), figsize=(3.6 * len(sizes), 6.2), squeeze=False, sharex=True
     )
@@ -222,18 +213,23 @@ def plot_sweep(doc: dict[str, Any], path: Path) -> Path:
             ci = np.array([r["success_ci95"] for r in mine])
             am = np.array([r["actions_mean"] for r in mine])
             aci = np.array([r["actions_ci95"] for r in mine])
-            colour = colours.get(planner)
+            colour = _COLOURS[known.index(planner) % len(_COLOURS)] if planner in known else None
             axes[0, col].errorbar(
-                x, 100 * sr, yerr=100 * np.abs(ci.T - sr), marker="o", capsize=3,
-                color=colour, label=planner,
-            )  # fmt: skip
+                x,
+                100 * sr,
+                yerr=100 * np.abs(ci.T - sr),
+                marker="o",
+                capsize=3,
+                color=colour,
+                label=planner,
+            )
             axes[1, col].errorbar(
                 x, am, yerr=np.abs(aci.T - am), marker="o", capsize=3, color=colour
             )
         m = doc["smallest_matching_budget"].get(f"ua-mcts-1/{size}")
         title = f"{size}-point GP"
         if m is not None:
-            title += f"\nUA-MCTS-1 matches 0.5 s from {m:g} s"
+            title += f"\nUA-MCTS-1 matches {reference:g} s from {m:g} s"
         axes[0, col].set_title(title, fontsize=9)
         axes[0, col].set_ylim(-5, 105)
         axes[1, col].set_xscale("log")
@@ -264,57 +260,60 @@ def format_sweep(doc: dict[str, Any]) -> str:
             + f" {r['iterations_per_decision']:>13.0f}"
         )
     lines.append("")
+    reference = doc["settings"].get("reference_seconds", REFERENCE_BUDGET)
     for key, b in doc["smallest_matching_budget"].items():
         planner, size = key.split("/")
         text = "no reference budget" if b is None else f"{b:g} s"
-        lines.append(f"smallest budget matching 0.5 s: {planner:<14} {size:>2}-point GP: {text}")
+        lines.append(
+            f"smallest budget matching {reference:g} s: {planner:<14} {size:>2}-point GP: {text}"
+        )
     return "\n".join(lines)
 
 
+# ------------------------------------------------------------------ command line
 def add_sweep_parser(subparsers: Any) -> argparse.ArgumentParser:
     """Add the ``sweep`` subcommand to an ``argparse`` subparsers object."""
     p = subparsers.add_parser(
-        "sweep", help="the reproduction at several planning budgets (success and actions)"
+        "sweep",
+        help="the reproduction at several planning budgets (success and actions)",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
-    _sweep_arguments(p)
     p.set_defaults(func=_cmd_sweep)
-    return p
-
-
-def _sweep_arguments(p: argparse.ArgumentParser) -> None:
-    from uamcts.engine.registry import planner_names
-
-    p.add_argument(
-        "--budgets", nargs="+", type=float, default=list(DEFAULT_BUDGETS),
-        help="seconds per decision (default 0.01 0.05 0.1 0.5 2)",
-    )  # fmt: skip
-    p.add_argument("--trials", type=int, default=30, help="trials per planner, size, budget")
-    p.add_argument("--sizes", nargs="+", type=int, default=list(DATASET_SIZES))
-    p.add_argument(
-        "--planners", nargs="+", choices=planner_names(), default=list(planner_names(paper=True))
+    d = ReproduceSettings()  # every default comes from here; the help shows it
+    add = p.add_argument
+    add(
+        "--budgets",
+        nargs="+",
+        type=float,
+        default=list(DEFAULT_BUDGETS),
+        metavar="SECONDS",
+        help="planning budgets per decision",
     )
-    p.add_argument("--seed", type=int, default=0, help="seed of targets, plant and planners")
-    p.add_argument("--data-seed", type=int, default=0, help="seed of the GP training data")
-    p.add_argument("--jobs", type=int, default=1, help="worker processes (-1: all cores)")
-    p.add_argument("--out", default="runs/sweep", help="output folder (resumable)")
-    p.add_argument("--quiet", action="store_true", help="no progress line")
+    add("--trials", type=int, default=d.trials, help="trials per planner, size and budget")
+    add("--sizes", nargs="+", type=int, default=list(d.sizes), metavar="N", help="GP dataset sizes")
+    names = planner_names()
+    add("--planners", nargs="+", choices=names, default=list(d.planners), help="planners to run")
+    add("--seed", type=int, default=d.seed, help="seed of targets, plant and planners")
+    add("--data-seed", type=int, default=d.data_seed, help="seed of the GP training data")
+    add("--jobs", type=int, default=DEFAULT_JOBS, help="worker processes (-1: all cores)")
+    add("--out", default="runs/sweep", help="output folder (resumable)")
+    add("--quiet", action="store_true", help="no progress line")
+    return p
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
     import logging
 
-    from uamcts.experiments.reproduce import ReproduceSettings
-
     logging.getLogger("uamcts").setLevel(logging.ERROR)
-    base = ReproduceSettings(
-        trials=args.trials,
-        seconds=REFERENCE_BUDGET,
-        seed=args.seed,
-        data_seed=args.data_seed,
-        planners=tuple(args.planners),
-        sizes=tuple(args.sizes),
+    base = ReproduceSettings.from_args(args, seconds=REFERENCE_BUDGET)
+    doc = run_sweep(
+        base,
+        args.out,
+        args.budgets,
+        jobs=args.jobs,
+        progress=not args.quiet,
+        plugins=tuple(getattr(args, "plugins", None) or ()),
     )
-    doc = run_sweep(base, args.out, args.budgets, jobs=args.jobs, progress=not args.quiet)
     print(format_sweep(doc))
     print(f"\nwrote {Path(args.out) / 'sweep.json'} and {Path(args.out) / 'sweep.png'}")
     return 0
@@ -322,6 +321,5 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
 def sweep_main(argv: Sequence[str] | None = None) -> int:
     """``uamcts sweep`` as a function: parse ``argv`` and run."""
-    parser = argparse.ArgumentParser(prog="uamcts sweep", description=__doc__.splitlines()[0])
-    _sweep_arguments(parser)
+    parser = add_sweep_parser(argparse.ArgumentParser(prog="uamcts").add_subparsers())
     return _cmd_sweep(parser.parse_args(argv))

@@ -1,7 +1,9 @@
-"""The naive reference: the four planners on the pouring task, written the straightforward way.
+"""The naive reference: the paper's four planners on the pouring task, written the
+straightforward way.
 
-This is the yardstick of ``uamcts bench``: the same search as :mod:`uamcts.engine`
-(Alg. 1 and the phase rules of the four planners, ``docs/defaults.md``) with one
+This is the yardstick of ``uamcts bench`` (``docs/performance.md``): the same search as
+:mod:`uamcts.engine` (Alg. 1 and the phase rules of the paper's four planners,
+``docs/defaults.md``; :func:`has_naive_reference` says which) with one
 Python object per node, scores computed child by child with :mod:`math`, and the
 model called through scikit-learn's :meth:`GaussianProcessRegressor.predict` once
 per child and once per rollout step -- what one writes first. The regressor is
@@ -20,16 +22,29 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from uamcts.engine.config import PlannerConfig
 from uamcts.engine.registry import planner_names
-from uamcts.models.gp import GPModel
 from uamcts.pouring.task import PouringTaskConfig, action_grid
 
-__all__ = ["NaiveNode", "NaivePlanInfo", "NaivePouringPlanner", "naive_tree_arrays"]
+if TYPE_CHECKING:
+    from uamcts.models.gp import GPModel
+
+__all__ = [
+    "NaiveNode",
+    "NaivePlanInfo",
+    "NaivePouringPlanner",
+    "has_naive_reference",
+    "naive_tree_arrays",
+]
+
+
+def has_naive_reference(name: str) -> bool:
+    """Whether the naive reference implements planner ``name``: the paper's four."""
+    return name in planner_names(paper=True)
 
 
 class NaiveNode:
@@ -126,7 +141,7 @@ class NaivePouringPlanner:
         config: PlannerConfig | None = None,
         rng: np.random.Generator | int | None = None,
     ) -> None:
-        if name not in planner_names(paper=True):
+        if not has_naive_reference(name):
             raise ValueError(
                 "name must be one of the planners of the naive reference, "
                 f"{', '.join(planner_names(paper=True))}; got {name!r}"

@@ -1,0 +1,84 @@
+"""The ``uamcts bench`` command line: options (defaults from :class:`BenchSettings`),
+the run and its output. What it prints: ``docs/performance.md``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+from typing import Any
+
+from uamcts.engine.registry import planner_names
+from uamcts.experiments.bench.runner import BenchSettings, format_bench, run_bench
+
+__all__ = ["add_bench_parser", "bench_main"]
+
+
+def add_bench_parser(subparsers: Any) -> argparse.ArgumentParser:
+    """Add the ``bench`` subcommand to an ``argparse`` subparsers object."""
+    p = subparsers.add_parser(
+        "bench",
+        help="search speed of the planners against a naive reference",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    p.set_defaults(func=_cmd_bench)
+    d = BenchSettings()  # every default comes from here; the help shows it
+    add = p.add_argument
+    on_off = argparse.BooleanOptionalAction
+    add("--seconds", type=float, default=d.seconds, help="budget per decision")
+    add("--targets", type=int, default=d.targets, help="targets; two decisions each")
+    add("--sizes", nargs="+", type=int, default=list(d.sizes), metavar="N", help="GP sizes")
+    names = planner_names()
+    add("--planners", nargs="+", choices=names, default=list(d.planners), help="planners to time")
+    add("--seed", type=int, default=d.seed, help="seed of targets and planners")
+    add("--data-seed", type=int, default=d.data_seed, help="seed of the GP training data")
+    add("--naive", action=on_off, default=d.naive, help="time the naive reference too")
+    add("--mcts-package", action=on_off, default=d.mcts_package, help="time the mcts package")
+    add("--compiled", action=on_off, default=d.compiled, help="the compiled kernels (numba)")
+    add(
+        "--numpy",
+        dest="compiled",
+        action="store_false",
+        default=argparse.SUPPRESS,
+        help="the same as --no-compiled: numpy strategies only",
+    )
+    add("--json", action="store_true", help="print JSON instead of the table")
+    add("--out", help="also write the JSON to this file")
+    add("--quiet", action="store_true", help="no progress on stderr")
+    return p
+
+
+def _cmd_bench(args: argparse.Namespace) -> int:
+    settings = BenchSettings(
+        seconds=args.seconds,
+        targets=args.targets,
+        sizes=tuple(args.sizes),
+        planners=tuple(args.planners),
+        seed=args.seed,
+        data_seed=args.data_seed,
+        naive=args.naive,
+        mcts_package=args.mcts_package,
+        compiled=args.compiled,
+    )
+
+    def say(msg: str) -> None:
+        if not args.quiet:
+            print(f"\r{msg:<70}", end="", file=sys.stderr, flush=True)
+
+    plugins = tuple(getattr(args, "plugins", None) or ())
+    result = run_bench(settings, progress=say, plugins=plugins)
+    if not args.quiet:
+        print(file=sys.stderr)
+    text = json.dumps(result, indent=2)
+    if args.out:
+        with open(args.out, "w") as fh:
+            fh.write(text + "\n")
+    print(text if args.json else format_bench(result))
+    return 0
+
+
+def bench_main(argv: Sequence[str] | None = None) -> int:
+    """``uamcts bench`` as a function: parse ``argv`` and run."""
+    parser = add_bench_parser(argparse.ArgumentParser(prog="uamcts").add_subparsers())
+    return _cmd_bench(parser.parse_args(argv))

@@ -1,0 +1,317 @@
+"""``uamcts bench``: the planners' search speed on the pouring task, and its table.
+
+For each planner and GP it plans a few decisions at the paper's budget and reports the
+model's share of the growing iterations (``model_share_growth``, the headline share),
+of the whole search (``model_share``), the iterations per second, and the ratios to the
+naive reference (:mod:`uamcts.experiments.bench.naive`, for the planners it implements)
+and to the ``mcts`` package (:mod:`uamcts.experiments.bench.package`), each measured
+side by side on the same decisions. What the fields mean and the numbers measured:
+``docs/performance.md``. Nothing here asserts a speed.
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import time
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from uamcts.engine import _kernels
+from uamcts.engine.planner import make_planner
+from uamcts.engine.registry import get_planner_spec, planner_names
+from uamcts.experiments.bench.naive import has_naive_reference
+from uamcts.experiments.bench.package import mcts_package_version, package_search
+from uamcts.experiments.bench.timed import timed_task
+from uamcts.experiments.settings import ReproduceSettings, trial_x_ref
+from uamcts.plugins import load_plugins
+
+if TYPE_CHECKING:
+    from uamcts.models.gp import GPModel
+
+__all__ = ["BenchSettings", "bench_decisions", "fit_bench_models", "format_bench", "run_bench"]
+
+#: ``naive`` of a row: the reference ran, was not asked for, or has no such planner.
+NAIVE_MEASURED, NAIVE_SKIPPED, NO_NAIVE = "measured", "skipped", "no naive reference"
+
+
+@dataclass(frozen=True)
+class BenchSettings:
+    """What a benchmark run measures.
+
+    ``targets`` targets ``x_ref`` are those of the reproduction's first trials (seed
+    ``seed``); each gives two decisions, from the empty container and from half-way
+    to the goal. ``seconds``: the budget per decision (the paper's).
+    """
+
+    seconds: float = 0.5
+    targets: int = 2
+    sizes: tuple[int, ...] = (5, 40)
+    planners: tuple[str, ...] = field(default_factory=lambda: planner_names(paper=True))
+    seed: int = 0
+    data_seed: int = 0
+    naive: bool = True
+    mcts_package: bool = True
+    compiled: bool = True
+
+    def __post_init__(self) -> None:
+        if not self.seconds > 0:
+            raise ValueError(f"seconds must be > 0, got {self.seconds!r}")
+        if self.targets < 1:
+            raise ValueError(f"targets must be >= 1, got {self.targets!r}")
+        for p in self.planners:
+            get_planner_spec(p, what="planners")
+        if not self.planners or not self.sizes:
+            raise ValueError("name at least one planner and one dataset size")
+
+
+def bench_decisions(settings: BenchSettings) -> list[tuple[float, float]]:
+    """The decisions ``(x_ref, level)`` every planner is timed on."""
+    rs = ReproduceSettings(seed=settings.seed)
+    out = []
+    for t in range(settings.targets):
+        x_ref = trial_x_ref(rs, t)
+        out += [(x_ref, 0.0), (x_ref, round(0.5 * (x_ref - rs.tolerance), 2))]
+    return out
+
+
+def fit_bench_models(settings: BenchSettings) -> dict[int, GPModel]:
+    """The reproduction's GPs (same data seed, same fit) for the benchmark's sizes."""
+    import logging
+
+    # imported on first use, so that building the command line stays quick
+    from uamcts.experiments.table1 import fit_paper_models
+
+    logging.getLogger("uamcts").setLevel(logging.ERROR)
+    return fit_paper_models(settings.data_seed, settings.sizes)[1]
+
+
+@dataclass
+class _Tally:
+    iterations: int = 0
+    seconds: float = 0.0
+    model_s: float = 0.0
+    model_calls: int = 0
+    growth_iterations: int = 0
+    growth_s: float = 0.0
+
+    def add(
+        self,
+        iterations: int,
+        seconds: float,
+        model_s: float,
+        calls: int,
+        growth_iterations: int = 0,
+        growth_s: float = 0.0,
+    ) -> None:
+        self.iterations += iterations
+        self.seconds += seconds
+        self.model_s += model_s
+        self.model_calls += calls
+        self.growth_iterations += growth_iterations
+        self.growth_s += growth_s
+
+    @property
+    def rate(self) -> float:
+        return self.iterations / self.seconds if self.seconds > 0 else float("nan")
+
+    @property
+    def share(self) -> float:
+        return self.model_s / self.seconds if self.seconds > 0 else float("nan")
+
+    @property
+    def growth_share(self) -> float:
+        return self.model_s / self.growth_s if self.growth_s > 0 else float("nan")
+
+
+def _seed(settings: BenchSettings, *key: int) -> np.random.Generator:
+    return np.random.default_rng(np.random.SeedSequence([settings.seed, 7, *key]))
+
+
+def _ours(model: GPModel, name: str, x_ref: float, level: float, seconds: float, rng: Any) -> tuple:
+    task: Any = timed_task(model, x_ref)
+    planner = make_planner(name, task, rng=rng, seconds=seconds)
+    _, info = planner.plan(np.array([level]))
+    return (
+        info.iterations,
+        info.elapsed_s,
+        task.model_s,
+        task.model_calls,
+        info.growth_iterations,
+        info.growth_s,
+    )
+
+
+def _naive(
+    model: GPModel, name: str, x_ref: float, level: float, seconds: float, rng: Any
+) -> tuple:
+    from uamcts.experiments.bench.naive import NaivePouringPlanner
+    from uamcts.pouring.task import PouringTaskConfig
+
+    planner = NaivePouringPlanner(name, model, PouringTaskConfig(x_ref=x_ref), rng=rng)
+    info = planner.plan(level, seconds=seconds)
+    return info.iterations, info.elapsed_s, info.model_s, info.model_calls
+
+
+def run_bench(
+    settings: BenchSettings,
+    models: dict[int, GPModel] | None = None,
+    progress: Any = None,
+    *,
+    plugins: Sequence[str] = (),
+) -> dict[str, Any]:
+    """Run the benchmark; return ``{"settings": ..., "rows": [...]}`` (see the module).
+
+    A planner without a naive reference (one from a plugin) gets ``ratio_vs_naive``
+    ``None`` and ``naive`` ``"no naive reference"``. ``plugins``: plugin modules to
+    import first (:mod:`uamcts.plugins`)."""
+    load_plugins(plugins)
+    say = progress or (lambda _m: None)
+    previous = _kernels.set_enabled(settings.compiled)
+    try:
+        models = models if models is not None else fit_bench_models(settings)
+        pkg = mcts_package_version() if settings.mcts_package else None
+        decisions = bench_decisions(settings)
+        load0 = _loadavg()
+        ours: dict[tuple[int, str], _Tally] = {}
+        naive: dict[tuple[int, str], _Tally] = {}
+        package: dict[int, _Tally] = {}
+        t_start = time.perf_counter()
+        for size in settings.sizes:
+            model = models[size]
+            for i, (x_ref, level) in enumerate(decisions):
+                for j, name in enumerate(settings.planners):
+                    say(f"{size}-point GP, decision {i + 1}/{len(decisions)}, {name}")
+                    args = (model, name, x_ref, level, settings.seconds)
+                    ours.setdefault((size, name), _Tally()).add(
+                        *_ours(*args, _seed(settings, size, i, j))
+                    )
+                    if settings.naive and has_naive_reference(name):
+                        naive.setdefault((size, name), _Tally()).add(
+                            *_naive(*args, _seed(settings, size, i, j))
+                        )
+                if pkg is not None:
+                    package.setdefault(size, _Tally()).add(
+                        *package_search(
+                            model, x_ref, level, settings.seconds, _seed(settings, size, i, 99)
+                        )
+                    )
+        rows = [
+            _row(settings, name, size, ours[(size, name)], naive, package.get(size))
+            for size in settings.sizes
+            for name in settings.planners
+        ]
+        meta = {
+            **asdict(settings),
+            "sizes": list(settings.sizes),
+            "planners": list(settings.planners),
+            "decisions": [[x, lv] for x, lv in decisions],
+            "compiled_kernels": _kernels.enabled(),
+            "numba": _numba_version(),
+            "mcts_package": pkg,
+            "python": platform.python_version(),
+            "numpy": np.__version__,
+            "cpu_count": os.cpu_count(),
+            "load_average_start": load0,
+            "load_average_end": _loadavg(),
+            "wall_s": time.perf_counter() - t_start,
+        }
+        return {"settings": meta, "rows": rows}
+    finally:
+        _kernels.set_enabled(previous)
+
+
+def _row(
+    settings: BenchSettings,
+    name: str,
+    size: int,
+    mine: _Tally,
+    naive: dict[tuple[int, str], _Tally],
+    lib: _Tally | None,
+) -> dict[str, Any]:
+    """One row of the table; the model share of the growing iterations leads."""
+    ref = naive.get((size, name))
+    if ref is not None:
+        status = NAIVE_MEASURED
+    else:
+        status = NAIVE_SKIPPED if not settings.naive else NO_NAIVE
+    return {
+        "planner": name,
+        "dataset_size": size,
+        "model_share_growth": mine.growth_share,
+        "model_share": mine.share,
+        "iterations_per_s": mine.rate,
+        "ratio_vs_naive": mine.rate / ref.rate if ref else None,
+        "ratio_vs_mcts_package": mine.rate / lib.rate if lib else None,
+        "naive": status,
+        "growth_iterations": mine.growth_iterations,
+        "growth_s": mine.growth_s,
+        "iterations": mine.iterations,
+        "model_calls_per_iteration": mine.model_calls / max(mine.iterations, 1),
+        "naive_iterations_per_s": ref.rate if ref else None,
+        "naive_model_share": ref.share if ref else None,
+        "mcts_package_iterations_per_s": lib.rate if lib else None,
+        "mcts_package_model_share": lib.share if lib else None,
+    }
+
+
+def _loadavg() -> list[float] | None:
+    try:
+        return [round(x, 2) for x in os.getloadavg()]
+    except OSError:  # pragma: no cover
+        return None
+
+
+def _numba_version() -> str | None:
+    if not _kernels.HAVE_NUMBA:
+        return None
+    import numba
+
+    return str(numba.__version__)
+
+
+def _fmt(x: float | None, spec: str) -> str:
+    return "-" if x is None else format(x, spec)
+
+
+def format_bench(result: dict[str, Any]) -> str:
+    """The benchmark as a plain-text table."""
+    s = result["settings"]
+    head = (
+        f"{'size':>4}  {'planner':<14} {'model':>6} {'all':>6} {'iter/s':>10} {'calls/it':>8} "
+        f"{'naive it/s':>10} {'x naive':>8} {'mcts pkg it/s':>13} {'x mcts pkg':>10}"
+    )
+    lines = [
+        f"uamcts bench: {s['seconds']:g} s per decision, {len(s['decisions'])} decisions "
+        f"per planner and GP; compiled kernels {'on' if s['compiled_kernels'] else 'off'}"
+        f" (numba {s['numba'] or 'not installed'}); mcts package "
+        f"{s['mcts_package'] or 'not installed'}",
+        head,
+        "-" * len(head),
+    ]
+    for r in result["rows"]:
+        if r.get("naive") == NO_NAIVE:
+            naive = f"{NO_NAIVE:>19}"
+        else:
+            naive = (
+                f"{_fmt(r['naive_iterations_per_s'], '10.0f'):>10} "
+                f"{_fmt(r['ratio_vs_naive'], '8.1f'):>8}"
+            )
+        lines.append(
+            f"{r['dataset_size']:>4}  {r['planner']:<14} {100 * r['model_share_growth']:>5.1f}% "
+            f"{100 * r['model_share']:>5.1f}% {r['iterations_per_s']:>10.0f} "
+            f"{r['model_calls_per_iteration']:>8.3f} {naive} "
+            f"{_fmt(r['mcts_package_iterations_per_s'], '13.0f'):>13} "
+            f"{_fmt(r['ratio_vs_mcts_package'], '10.1f'):>10}"
+        )
+    lines.append(
+        f"load average {s['load_average_start']} -> {s['load_average_end']} "
+        f"on {s['cpu_count']} cores;\n"
+        "model = share of the growing iterations (the ones that call the model: their "
+        "expansion, simulation and backup) inside Problem.step; all = share of the whole "
+        "search time"
+    )
+    return "\n".join(lines)
