@@ -585,7 +585,7 @@ def test_the_package_imports_without_rospy() -> None:
     code = (
         "import sys, uamcts, uamcts.ros, uamcts.ros.protocol, uamcts.ros.settings, "
         "uamcts.ros.planner_core, uamcts.ros.robot_core, uamcts.ros.perception_core, "
-        "uamcts.ros.images, uamcts.ros.client, uamcts.ros.episode, uamcts.ros.command, "
+        "uamcts.ros.images, uamcts.ros.client, uamcts.cli.ros_episode, "
         "uamcts.ros.planner_node, uamcts.ros.sim_robot_node, uamcts.ros.perception_node, "
         "uamcts.pouring.robot, uamcts.cli\n"
         "assert 'rospy' not in sys.modules, 'rospy imported'\n"
@@ -654,11 +654,11 @@ def test_episode_command_usage(capsys) -> None:
 
 
 def test_episode_options_show_the_planner_defaults_and_names(capsys) -> None:
+    from uamcts.cli import main
     from uamcts.engine.registry import planner_names
-    from uamcts.ros.command import main
 
     with pytest.raises(SystemExit) as exit_:
-        main(["--help"])
+        main(["ros-episode", "--help"])
     assert exit_.value.code == 0
     text = " ".join(capsys.readouterr().out.split())
     defaults = PlannerSettings()
@@ -670,9 +670,9 @@ def test_episode_options_show_the_planner_defaults_and_names(capsys) -> None:
     assert "{" + ",".join(planner_names()) + "}" in text
     import argparse
 
-    from uamcts.ros.command import add_ros_parser
+    from uamcts.cli.ros_episode import add_parser
 
-    parser = add_ros_parser(argparse.ArgumentParser().add_subparsers())
+    parser = add_parser(argparse.ArgumentParser().add_subparsers())
     assert all(a.help for a in parser._actions), [a.dest for a in parser._actions if not a.help]
 
 

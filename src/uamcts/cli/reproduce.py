@@ -5,13 +5,14 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from uamcts.cli._common import add_command, add_planners_option
+from uamcts.cli._common import add_command, add_planners_option, check_output_folder
 
 __all__ = ["add_parser", "run"]
 
 
 def add_parser(sub: Any) -> argparse.ArgumentParser:
-    from uamcts.experiments.reproduce import MEASURES, MODELS, ReproduceSettings
+    from uamcts.experiments.reproduce import MEASURES, ReproduceSettings
+    from uamcts.models import get_model_spec, model_names
     from uamcts.pouring.task import MDE_KINDS, REWARDS
 
     d = ReproduceSettings()
@@ -51,10 +52,10 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--model",
-        choices=MODELS,
+        choices=model_names(),
         default=d.model,
-        help="gp: the fitted GPs (the paper); oracle: the noise-free plant with MDE 0, "
-        "the ceiling of any model",
+        help="the planners' model: "
+        + "; ".join(f"{n}: {get_model_spec(n).help}" for n in model_names()),
     )
     p.add_argument("--quiet", action="store_true", help="no progress line")
     p.set_defaults(func=run)
@@ -68,29 +69,16 @@ def run(args: argparse.Namespace) -> int:
     from uamcts.experiments.table1 import format_table1
 
     logging.getLogger("uamcts").setLevel(logging.ERROR)  # fit warnings go to the report
+    check_output_folder(args.out, "--out")
     # --iterations alone is a pure iteration budget; with neither, the paper's budget.
     seconds = args.seconds
     if seconds is None and args.iterations is None:
         seconds = ReproduceSettings().seconds
-    settings = ReproduceSettings(
-        trials=args.trials,
-        seconds=seconds,
-        iterations=args.iterations,
-        seed=args.seed,
-        data_seed=args.data_seed,
-        planners=tuple(args.planners),
-        sizes=tuple(args.sizes),
-        h=args.h,
-        tau=args.tau,
-        w=args.w,
-        mde=args.mde,
-        reward=args.reward,
-        measure=args.measure,
-        model=args.model,
+    settings = ReproduceSettings.from_args(args, seconds=seconds)
+    outcome = run_reproduction(
+        settings, args.out, jobs=args.jobs, progress=not args.quiet, plugins=args.plugins
     )
-    extra = {"plugins": args.plugins} if args.plugins else {}
-    outcome = run_reproduction(settings, args.out, jobs=args.jobs, progress=not args.quiet, **extra)
-    print(f"\nTable I: GP test MSE, (% level)^2\n{format_table1(outcome.table1)}")
+    print(f"\nTable I: test MSE of the models, (% level)^2\n{format_table1(outcome.table1)}")
     print(f"\nTable II\n{format_table2(outcome.table2)}")
     print(f"\nran {outcome.ran} episodes ({outcome.skipped} resumed) with {outcome.jobs} job(s)")
     print(f"results in {outcome.out}: results.jsonl, summary.json, summary.csv, report.md")

@@ -1,4 +1,7 @@
-"""Table I: the GP models of the pouring data and their test MSE (Sec. V-C)."""
+"""Table I: the GP models of the pouring data and their test MSE (Sec. V-C).
+
+The data sets and their seeds: ``docs/defaults.md``; the numbers: ``docs/results.md``.
+"""
 
 from __future__ import annotations
 
@@ -11,6 +14,7 @@ from typing import Any
 import numpy as np
 
 from uamcts.experiments.paper import DATASET_SIZES, TABLE1_MSE
+from uamcts.models import fit_model, get_model_spec
 from uamcts.models.gp import GPModel
 from uamcts.pouring.data import (
     PaperDatasets,
@@ -24,6 +28,7 @@ from uamcts.pouring.plant import PlantConfig
 __all__ = [
     "ModelRow",
     "fit_models",
+    "fit_paper_models",
     "format_table1",
     "load_datasets",
     "save_datasets",
@@ -55,14 +60,34 @@ class ModelRow:
 
 
 def fit_models(
-    train: Mapping[int, PourDataset], gp_params: Mapping[str, Any] | None = None
-) -> dict[int, GPModel]:
-    """Fit one GP per training set (features ``(x, alpha, d)``, target ``x_{k+1}``)."""
-    params = dict(gp_params or {})
-    return {size: GPModel(**params).fit(ds.features(), ds.targets()) for size, ds in train.items()}
+    train: Mapping[int, PourDataset],
+    gp_params: Mapping[str, Any] | None = None,
+    *,
+    model: str = "gp",
+) -> dict[int, Any]:
+    """Fit one model per training set (features ``(x, alpha, d)``, target ``x_{k+1}``):
+    the registered model ``model`` (:func:`uamcts.models.fit_model`, seed 0), or a GP
+    with the settings ``gp_params``."""
+    if gp_params:
+        if model != "gp":
+            raise ValueError(f"gp_params are settings of the GP, not of model {model!r}")
+        return {s: GPModel(**gp_params).fit(ds.features(), ds.targets()) for s, ds in train.items()}
+    if get_model_spec(model).fit is None:
+        raise ValueError(f"model {model!r} is not fitted from data")
+    return {s: fit_model(model, ds.features(), ds.targets()) for s, ds in train.items()}
 
 
-def table1(models: Mapping[int, GPModel], test: PourDataset) -> list[ModelRow]:
+def fit_paper_models(
+    data_seed: int, sizes: Sequence[int], model: str = "gp"
+) -> tuple[PaperDatasets, dict[int, Any]]:
+    """The paper's data sets of ``data_seed`` and a model fitted on each of ``sizes``: the
+    models of the reproduction and of the benchmark. The data sets are drawn for every
+    paper size, so that the nested subsets are the same whichever sizes are fitted."""
+    data = make_paper_datasets(data_seed, sizes=tuple(sorted(set(DATASET_SIZES))))
+    return data, fit_models({s: data.train[s] for s in sizes}, model=model)
+
+
+def table1(models: Mapping[int, Any], test: PourDataset) -> list[ModelRow]:
     """Test MSE of each model, in (% level)^2, beside the paper's."""
     rows = []
     X, y = test.features(), test.targets()
@@ -74,7 +99,7 @@ def table1(models: Mapping[int, GPModel], test: PourDataset) -> list[ModelRow]:
                 mse=float(np.mean((mean - y) ** 2)),
                 paper_mse=TABLE1_MSE.get(size),
                 n_test=len(test),
-                fit_warnings=tuple(models[size].fit_warnings_),
+                fit_warnings=tuple(getattr(models[size], "fit_warnings_", ())),
             )
         )
     return rows

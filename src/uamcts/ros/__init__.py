@@ -12,8 +12,8 @@ such a system, on rospy from Debian's packages (no catkin workspace needed):
   :class:`~uamcts.pouring.perception.LevelMeter`.
 - :mod:`uamcts.ros.client`: :class:`~uamcts.ros.client.RosRobot`, a
   :class:`~uamcts.pouring.robot.Robot` that drives a robot node over ROS.
-- :mod:`uamcts.ros.command`: the ``uamcts ros-episode`` command (also importable from
-  :mod:`uamcts.ros.episode`).
+- the ``uamcts ros-episode`` command is :mod:`uamcts.cli.ros_episode`; its two modes are
+  :mod:`uamcts.ros.node_episode` and :mod:`uamcts.ros.local_episode`.
 - ``launch/sim_loop.launch``: the whole closed loop in simulation.
 
 Every topic, type and parameter is in ``docs/ros.md``. ROS is optional: this package and

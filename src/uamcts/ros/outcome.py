@@ -1,7 +1,7 @@
 """How a ``ros-episode`` run ended, and the lines and record it prints (no ROS needed).
 
 Both episode modes (:mod:`~uamcts.ros.node_episode`, :mod:`~uamcts.ros.local_episode`)
-return an :class:`Outcome`; :mod:`~uamcts.ros.command` prints it. See ``docs/ros.md``.
+return an :class:`Outcome`; :mod:`uamcts.cli.ros_episode` prints it. See ``docs/ros.md``.
 """
 
 from __future__ import annotations
