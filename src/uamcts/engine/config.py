@@ -82,6 +82,12 @@ class PlannerConfig:
         """The fields ``make_planner`` accepts as keyword parameters (all but ``name``)."""
         return tuple(f.name for f in fields(cls) if f.name != "name")
 
+    @classmethod
+    def params_of(cls, settings: Any) -> dict[str, Any]:
+        """The planner parameters that a settings object (of an experiment, a node)
+        carries under their own names: ``make_planner(name, problem, **params_of(s))``."""
+        return {n: getattr(settings, n) for n in cls.parameter_names() if hasattr(settings, n)}
+
 
 def check_budget(iterations: int | None, seconds: float | None) -> None:
     """Refuse a missing or out-of-range budget (iterations ``>= 1``, seconds ``> 0``)."""

@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from uamcts.engine.config import PlannerConfig
 from uamcts.engine.planner import make_planner
 from uamcts.experiments.episode import run_episode
 from uamcts.experiments.settings import (
@@ -68,26 +69,12 @@ def run_one(
     settings = ReproduceSettings.from_dict(settings_dict)
     model = _model(settings.model, model_doc)
     x_ref = trial_x_ref(settings, trial)
-    task = PouringTask(
-        model,
-        PouringTaskConfig(
-            x_ref=x_ref,
-            tolerance=settings.tolerance,
-            n_max=settings.n_max,
-            reward=settings.reward,
-            mde=settings.mde,
-        ),
-    )
+    task = PouringTask(model, PouringTaskConfig.from_settings(settings, x_ref))
     p = make_planner(
         planner,
         task,
         rng=np.random.default_rng(planner_seed(settings, trial, size, planner)),
-        c_uct=settings.c_uct,
-        tau=settings.tau,
-        h=settings.h,
-        w=settings.w,
-        iterations=settings.iterations,
-        seconds=settings.seconds,
+        **PlannerConfig.params_of(settings),
     )
     plant_seed, camera_seed = trial_plant_seed(settings, trial).spawn(2)
     t0 = time.perf_counter()

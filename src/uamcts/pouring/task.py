@@ -15,7 +15,8 @@ other transitions earn 0.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
+from typing import Any
 
 import numpy as np
 
@@ -87,6 +88,13 @@ class PouringTaskConfig:
             raise ValueError(f"mde must be one of {', '.join(MDE_KINDS)}; got {self.mde!r}")
         if not isinstance(self.monotone, bool):
             raise TypeError(f"monotone must be True or False, got {self.monotone!r}")
+
+    @classmethod
+    def from_settings(cls, settings: Any, x_ref: float) -> PouringTaskConfig:
+        """The task for target ``x_ref`` with every other field that a settings object
+        (of an experiment, a node) carries under its own name; the rest at defaults."""
+        names = [f.name for f in fields(cls) if f.name != "x_ref"]
+        return cls(x_ref=x_ref, **{n: getattr(settings, n) for n in names if hasattr(settings, n)})
 
 
 class PouringTask(Problem):

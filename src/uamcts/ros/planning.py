@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from uamcts.engine.config import PlannerConfig
 from uamcts.engine.planner import Planner, make_planner
 from uamcts.pouring.task import PouringTask, PouringTaskConfig
 from uamcts.ros.planner_core import PlanFn, PlanOutcome
@@ -70,14 +71,7 @@ def build_task(settings: PlannerSettings, x_ref: float, model: Any = None) -> Po
     """The pouring task for target ``x_ref`` on the grid inside the configured limits."""
     return PouringTask(
         load_model(settings) if model is None else model,
-        PouringTaskConfig(
-            x_ref=x_ref,
-            tolerance=settings.tolerance,
-            n_max=settings.n_max,
-            alphas=settings.alphas,
-            durations=settings.durations,
-            mde=settings.mde,
-        ),
+        PouringTaskConfig.from_settings(settings, x_ref),
     )
 
 
@@ -87,12 +81,7 @@ def build_planner(settings: PlannerSettings, task: PouringTask, episode: int) ->
         settings.planner,
         task,
         rng=np.random.default_rng(np.random.SeedSequence([settings.seed, episode])),
-        c_uct=settings.c_uct,
-        tau=settings.tau,
-        h=settings.h,
-        w=settings.w,
-        iterations=settings.iterations,
-        seconds=settings.seconds,
+        **PlannerConfig.params_of(settings),
     )
 
 
