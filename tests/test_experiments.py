@@ -141,8 +141,12 @@ def test_effective_jobs_caps_time_budgeted_runs(monkeypatch):
     assert n == 2 and "cores" in msg
     n, msg = effective_jobs(8, ReproduceSettings(seconds=None, iterations=100))
     assert n == 8 and msg is None
+    # An iteration budget: at most 4 workers per core, and never more than the tasks.
+    n, msg = effective_jobs(1000, ReproduceSettings(seconds=None, iterations=100))
+    assert n == 8 and "4 per core" in msg
+    assert effective_jobs(8, ReproduceSettings(seconds=None, iterations=9), tasks=3) == (3, None)
     assert effective_jobs(-1, ReproduceSettings())[0] == 2
-    with pytest.raises(ValueError, match="jobs must be an integer >= 1"):
+    with pytest.raises(ValueError, match=r"jobs must be -1 \(all cores\) or an integer >= 1"):
         effective_jobs(0, ReproduceSettings())
 
 

@@ -68,6 +68,23 @@ def _plugins_in(argv: Sequence[str]) -> list[str]:
     return list(known.plugin)
 
 
+def _as_typed(message: str, parser: argparse.ArgumentParser, args: argparse.Namespace) -> str:
+    """``message`` with a leading parameter name replaced by the option the user typed
+    (``trials must be ...`` becomes ``--trials must be ...``)."""
+    flags: dict[str, str] = {}
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            command = action.choices.get(getattr(args, "command", ""))
+            for a in command._actions if command is not None else ():
+                if a.option_strings:
+                    flags.setdefault(a.dest, max(a.option_strings, key=len))
+    head = message.split(" ", 1)[0]
+    name = head.split("[", 1)[0]
+    if name in flags and not head.startswith("-"):
+        return flags[name] + message[len(name) :]
+    return message
+
+
 def _one_line_warning(
     message: Warning | str, category: type[Warning], *args: object, **kwargs: object
 ) -> str:
@@ -103,7 +120,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 1
     except (ValueError, TypeError) as exc:
-        print(f"uamcts: error: {exc}", file=sys.stderr)
+        print(f"uamcts: error: {_as_typed(str(exc), parser, args)}", file=sys.stderr)
         return 2
     except OSError as exc:  # a file or folder problem no option check caught
         where = f": {exc.filename!r}" if exc.filename else ""

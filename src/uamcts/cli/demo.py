@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 
 from uamcts.cli._common import add_command, add_planners_option
+from uamcts.engine.config import check_budget
 from uamcts.engine.planner import make_planner
 
 __all__ = ["add_parser", "run"]
@@ -26,6 +27,7 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
 def run(args: argparse.Namespace) -> int:
     from uamcts.engine.examples import trap_problem
 
+    check_budget(args.iterations, None)
     problem = trap_problem()
     print(
         "Uncertainty trap: fill from 0 into [8, 12]. Actions: +1 (exact), +5 (exact), "

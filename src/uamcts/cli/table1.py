@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from uamcts.cli._common import add_command
+from uamcts.cli._common import UsageError, add_command, check_output_folder
 
 __all__ = ["add_parser", "run"]
 
@@ -35,6 +35,7 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
 
 def run(args: argparse.Namespace) -> int:
     import logging
+    import sys
 
     from uamcts.experiments.table1 import (
         fit_models,
@@ -47,10 +48,17 @@ def run(args: argparse.Namespace) -> int:
     from uamcts.pouring.data import make_paper_datasets
 
     logging.getLogger("uamcts").setLevel(logging.ERROR)  # warnings are listed below
+    check_output_folder(args.out, "--out")
+    if args.seeds < 1:
+        raise UsageError(f"--seeds must be an integer >= 1, got {args.seeds}")
+    if args.seed < 0:
+        raise UsageError(f"--seed must be an integer >= 0, got {args.seed}")
     plant_config = None
     if args.pour_std is not None:
         from uamcts.pouring.plant import PlantConfig
 
+        if not 0.0 <= args.pour_std < 1.0:
+            raise UsageError(f"--pour-std must be in [0, 1), got {args.pour_std:g}")
         plant_config = PlantConfig(discharge_rel_std=args.pour_std, glug_cap_rel_std=args.pour_std)
     if args.data:
         train, test = load_datasets(args.data)
@@ -66,7 +74,14 @@ def run(args: argparse.Namespace) -> int:
     rows = table1(models, test)
     spread = None
     if args.seeds > 1 and not args.data:
-        spread = table1_over_seeds(range(args.seed, args.seed + args.seeds), plant_config)
+
+        def progress(done: int, total: int) -> None:
+            print(f"\rdata seed {done}/{total} fitted", end="", file=sys.stderr, flush=True)
+
+        spread = table1_over_seeds(
+            range(args.seed, args.seed + args.seeds), plant_config, progress=progress
+        )
+        print(file=sys.stderr)
     print(f"Table I: GP test MSE on {rows[0].n_test} test pours, (% level)^2 ({source})\n")
     print(format_table1(rows, spread))
     warned = [(r.dataset_size, w) for r in rows for w in r.fit_warnings]
@@ -75,6 +90,7 @@ def run(args: argparse.Namespace) -> int:
         for n, w in warned:
             print(f"  {n}-point GP: {w}")
     if args.out:
+        Path(args.out).mkdir(parents=True, exist_ok=True)
         for size, model in models.items():
             path = model.save(Path(args.out) / f"gp_{size}.json")
             print(f"wrote {path}")

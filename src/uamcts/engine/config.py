@@ -16,7 +16,19 @@ from uamcts._validation import check_int, check_real
 if TYPE_CHECKING:
     from uamcts.engine.tree import Tree
 
-__all__ = ["ChildInfo", "PlanInfo", "PlannerConfig", "check_budget"]
+__all__ = [
+    "MAX_ITERATIONS",
+    "MAX_SECONDS",
+    "ChildInfo",
+    "PlanInfo",
+    "PlannerConfig",
+    "check_budget",
+]
+
+#: The largest budgets of one decision: beyond them a search runs for hours and its tree
+#: may not fit in memory, so they are refused before anything is allocated.
+MAX_ITERATIONS = 10**9
+MAX_SECONDS = 3600.0
 
 
 @dataclass(frozen=True)
@@ -96,9 +108,9 @@ def check_budget(iterations: int | None, seconds: float | None) -> None:
             "a budget is required: set iterations (an integer >= 1) and/or seconds (> 0)"
         )
     if iterations is not None:
-        check_int("iterations", iterations, low=1)
+        check_int("iterations", iterations, low=1, high=MAX_ITERATIONS)
     if seconds is not None:
-        check_real("seconds", seconds, low=0.0, low_open=True)
+        check_real("seconds", seconds, low=0.0, high=MAX_SECONDS, low_open=True)
 
 
 @dataclass(frozen=True)

@@ -25,10 +25,39 @@ __all__ = ["compare_runs", "diagnose", "format_diagnosis", "read_run"]
 
 
 def read_run(folder: str | Path) -> tuple[dict[str, Any], list[dict[str, Any]]]:
-    """Settings and episode records of a reproduction folder."""
+    """Settings and episode records of a reproduction folder. A path that is not such a
+    folder raises :class:`ValueError` saying what it is instead."""
     folder = Path(folder)
-    settings = json.loads((folder / SETTINGS).read_text())
-    return settings, load_results(folder / RESULTS)
+    if not folder.exists():
+        raise ValueError(f"{folder} does not exist")
+    if not folder.is_dir():
+        raise ValueError(f"{folder} is a file, not a reproduction folder")
+    if not (folder / SETTINGS).is_file():
+        subs = sorted(p.name for p in folder.iterdir() if (p / SETTINGS).is_file())
+        if subs:
+            raise ValueError(
+                f"{folder} holds reproduction folders, not one (a sweep?): "
+                f"analyze {', '.join(str(folder / s) for s in subs[:3])}"
+                + (" ..." if len(subs) > 3 else "")
+            )
+        raise ValueError(f"{folder} is not a reproduction folder: it has no {SETTINGS}")
+    try:
+        settings = json.loads((folder / SETTINGS).read_text())
+    except ValueError as exc:
+        raise ValueError(f"{folder / SETTINGS} is not valid JSON ({exc})") from exc
+    if not isinstance(settings, dict):
+        raise ValueError(
+            f"{folder / SETTINGS} must hold a JSON object, not {type(settings).__name__}"
+        )
+    records = load_results(folder / RESULTS)
+    for i, rec in enumerate(records):
+        missing = [k for k in ("planner", "dataset_size", "trial", "success") if k not in rec]
+        if missing:
+            raise ValueError(
+                f"{folder / RESULTS}: record {i + 1} lacks {', '.join(missing)}: "
+                "not a record of uamcts reproduce"
+            )
+    return settings, records
 
 
 def _planner_rank(name: str) -> tuple[int, str]:

@@ -17,7 +17,6 @@ import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-from uamcts._validation import check_int
 from uamcts.experiments.backend import DEFAULT_JOBS, Backend, WorkerDiedError, execute
 from uamcts.experiments.outcome import ReproductionOutcome
 from uamcts.experiments.progress import Progress
@@ -79,19 +78,38 @@ __all__ = [
 ]
 
 
-def effective_jobs(jobs: int, settings: ReproduceSettings) -> tuple[int, str | None]:
-    """The number of worker processes: ``-1`` means all cores; a time-budgeted run gets
-    at most one worker per core, because equal time budgets need equal cores."""
+#: Most worker processes per core of an iteration-budget run (more only add memory).
+JOBS_PER_CORE = 4
+
+
+def effective_jobs(
+    jobs: int, settings: ReproduceSettings, tasks: int | None = None
+) -> tuple[int, str | None]:
+    """The number of worker processes and, if it differs from ``jobs``, why. ``-1`` means
+    all cores. A time-budgeted run gets at most one worker per core, because equal time
+    budgets need equal cores; an iteration-budget run at most :data:`JOBS_PER_CORE` per
+    core; no run more than it has ``tasks``."""
     cores = os.cpu_count() or 1
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or (jobs < 1 and jobs != -1):
+        raise ValueError(f"jobs must be -1 (all cores) or an integer >= 1, got {jobs!r}")
     if jobs == -1:
-        return cores, None
-    check_int("jobs", jobs, low=1)
-    if settings.seconds is not None and jobs > cores:
-        return cores, (
-            f"--jobs {jobs} asked for more workers than the {cores} cores; a time-budgeted "
-            f"run uses {cores} so that every planner gets a whole core per decision"
+        jobs = cores
+    why = None
+    cap = cores if settings.seconds is not None else JOBS_PER_CORE * cores
+    if jobs > cap:
+        why = (
+            f"--jobs {jobs} asked for more workers than this machine's {cores} cores can use; "
+            + (
+                f"a time-budgeted run uses {cap} so that every planner gets a whole core "
+                "per decision"
+                if settings.seconds is not None
+                else f"this run uses {cap} ({JOBS_PER_CORE} per core)"
+            )
         )
-    return jobs, None
+        jobs = cap
+    if tasks is not None and 0 < tasks < jobs:
+        jobs = tasks  # idle workers would only cost memory; not worth a message
+    return jobs, why
 
 
 def run_reproduction(
@@ -116,7 +134,9 @@ def run_reproduction(
     say = on_message or (lambda m: print(m, file=sys.stderr))
     plugins = tuple(plugins)
     load_plugins(plugins)
-    n_jobs, msg = effective_jobs(jobs, settings)
+    n_jobs, msg = effective_jobs(
+        jobs, settings, settings.trials * len(settings.sizes) * len(settings.planners)
+    )
     messages = []
     sid = settings.identity_hash()
     with ResultsWriter(Path(out), settings, say) as store:

@@ -12,14 +12,14 @@ from __future__ import annotations
 import argparse
 import hashlib
 import json
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field, fields
 from typing import Any
 
 import numpy as np
 
 from uamcts._validation import check_int, check_real
-from uamcts.engine.config import PlannerConfig
+from uamcts.engine.config import PlannerConfig, check_budget
 from uamcts.engine.registry import get_planner_spec, planner_names, planner_seed_key
 from uamcts.experiments.paper import DATASET_SIZES
 from uamcts.models import model_names
@@ -37,6 +37,8 @@ __all__ = [
 ]
 
 MEASURES = ("direct", "camera")
+#: Most trials per planner and data size (a larger number is a typo, not a study).
+MAX_TRIALS = 100_000
 
 #: Fields renamed since result folders were first written: old name -> new name.
 RENAMED = {"c": "tolerance"}
@@ -90,13 +92,8 @@ class ReproduceSettings:
     model: str = "gp"
 
     def __post_init__(self) -> None:
-        check_int("trials", self.trials, low=1)
-        if self.seconds is None and self.iterations is None:
-            raise ValueError("a budget is required: set seconds (> 0) and/or iterations (>= 1)")
-        if self.seconds is not None:
-            check_real("seconds", self.seconds, low=0.0, low_open=True)
-        if self.iterations is not None:
-            check_int("iterations", self.iterations, low=1)
+        check_int("trials", self.trials, low=1, high=MAX_TRIALS)
+        check_budget(self.iterations, self.seconds)
         check_int("seed", self.seed, low=0)
         check_int("data_seed", self.data_seed, low=0)
         if not self.planners:
@@ -107,8 +104,7 @@ class ReproduceSettings:
             raise ValueError(f"planners must not repeat a name, got {list(self.planners)}")
         if not self.sizes:
             raise ValueError(f"sizes must name at least one of {DATASET_SIZES}")
-        for s in self.sizes:
-            check_int("sizes", s, low=2, high=max(DATASET_SIZES))
+        check_sizes(self.sizes)
         if len(set(self.sizes)) != len(self.sizes):
             raise ValueError(f"sizes must not repeat a size, got {list(self.sizes)}")
         check_real("h", self.h, low=0.0)
@@ -174,6 +170,17 @@ class ReproduceSettings:
         d = self.identity()
         d["trials"] = self.trials
         return d
+
+
+def check_sizes(sizes: Sequence[int]) -> None:
+    """Refuse a data-set size the paper's data sets do not have."""
+    for s in sizes:
+        check_int("sizes", s, low=1)
+        if s not in DATASET_SIZES:
+            raise ValueError(
+                f"sizes must be among the paper's data sets, "
+                f"{', '.join(str(n) for n in DATASET_SIZES)}; got {s}"
+            )
 
 
 # ------------------------------------------------------------------ seeds

@@ -6,7 +6,7 @@ The data sets and their seeds: ``docs/defaults.md``; the numbers: ``docs/results
 from __future__ import annotations
 
 import logging
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -110,14 +110,18 @@ def table1_over_seeds(
     plant_config: PlantConfig | None = None,
     gp_params: Mapping[str, Any] | None = None,
     sizes: Sequence[int] = DATASET_SIZES,
+    progress: Callable[[int, int], None] | None = None,
 ) -> dict[int, np.ndarray]:
     """Test MSE per size for each data seed: how much Table I depends on which pours
-    happened to be collected."""
+    happened to be collected. ``progress(done, total)`` is called after each seed."""
     out: dict[int, list[float]] = {s: [] for s in sizes}
-    for seed in seeds:
+    seeds = list(seeds)
+    for i, seed in enumerate(seeds):
         data = make_paper_datasets(seed, plant_config, sizes=sizes)
         for row in table1(fit_models(data.train, gp_params), data.test):
             out[row.dataset_size].append(row.mse)
+        if progress is not None:
+            progress(i + 1, len(seeds))
     return {s: np.asarray(v) for s, v in out.items()}
 
 
@@ -163,15 +167,16 @@ def load_datasets(
 ) -> tuple[dict[int, PourDataset], PourDataset]:
     """Read ``train_<n>.csv`` and ``test.csv`` (for example pours of a real robot)."""
     folder = Path(folder)
+    if not folder.exists():
+        raise ValueError(f"data folder {folder} does not exist")
     if not folder.is_dir():
-        raise FileNotFoundError(f"data folder {folder} does not exist")
-    train = {}
-    for n in sizes:
-        path = folder / f"train_{n}.csv"
-        if not path.exists():
-            raise FileNotFoundError(f"data folder {folder} has no {path.name}")
-        train[n] = load_csv(path)
+        raise ValueError(f"data folder {folder} is a file, not a folder")
+    names = [f"train_{n}.csv" for n in sizes] + ["test.csv"]
+    missing = [n for n in names if not (folder / n).is_file()]
+    if missing:
+        raise ValueError(
+            f"data folder {folder} has no {', '.join(missing)} (it needs {', '.join(names)})"
+        )
+    train = {n: load_csv(folder / f"train_{n}.csv") for n in sizes}
     test_path = folder / "test.csv"
-    if not test_path.exists():
-        raise FileNotFoundError(f"data folder {folder} has no test.csv")
     return train, load_csv(test_path)

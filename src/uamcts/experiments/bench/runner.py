@@ -26,7 +26,7 @@ from uamcts.engine.registry import get_planner_spec, planner_names
 from uamcts.experiments.bench.naive import has_naive_reference
 from uamcts.experiments.bench.package import mcts_package_version, package_search
 from uamcts.experiments.bench.timed import timed_task
-from uamcts.experiments.settings import ReproduceSettings, trial_x_ref
+from uamcts.experiments.settings import ReproduceSettings, check_sizes, trial_x_ref
 from uamcts.plugins import load_plugins
 
 if TYPE_CHECKING:
@@ -66,6 +66,7 @@ class BenchSettings:
             get_planner_spec(p, what="planners")
         if not self.planners or not self.sizes:
             raise ValueError("name at least one planner and one dataset size")
+        check_sizes(self.sizes)
 
 
 def bench_decisions(settings: BenchSettings) -> list[tuple[float, float]]:
