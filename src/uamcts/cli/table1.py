@@ -45,6 +45,7 @@ def run(args: argparse.Namespace) -> int:
         table1,
         table1_over_seeds,
     )
+    from uamcts.models.gp.estimator import explain_fit_warnings
     from uamcts.pouring.data import make_paper_datasets
 
     logging.getLogger("uamcts").setLevel(logging.ERROR)  # warnings are listed below
@@ -84,11 +85,11 @@ def run(args: argparse.Namespace) -> int:
         print(file=sys.stderr)
     print(f"Table I: GP test MSE on {rows[0].n_test} test pours, (% level)^2 ({source})\n")
     print(format_table1(rows, spread))
-    warned = [(r.dataset_size, w) for r in rows for w in r.fit_warnings]
+    warned = [r for r in rows if r.fit_warnings]
     if warned:
-        print("\nGP fit warnings:")
-        for n, w in warned:
-            print(f"  {n}-point GP: {w}")
+        print("\nGP fit warnings, one line per model (the warnings: the model files):")
+        for r in warned:
+            print(f"  {r.dataset_size}-point GP: {explain_fit_warnings(list(r.fit_warnings))}")
     if args.out:
         Path(args.out).mkdir(parents=True, exist_ok=True)
         for size, model in models.items():

@@ -56,6 +56,16 @@ class LocalBackend:
             yield from parallel(delayed(fn)(*task) for task in tasks)
         except _worker_death_errors() as exc:
             raise WorkerDiedError(f"{type(exc).__name__}: {exc}") from exc
+        except BaseException:  # interrupted (Ctrl-C, SIGTERM) or abandoned: no orphans
+            _stop_workers()
+            raise
+
+
+def _stop_workers() -> None:
+    """Kill the loky worker processes now instead of leaving them idle for minutes."""
+    from joblib.externals.loky import get_reusable_executor
+
+    get_reusable_executor().shutdown(wait=False, kill_workers=True)
 
 
 def _worker_death_errors() -> tuple[type[BaseException], ...]:

@@ -14,8 +14,14 @@ from typing import Any
 __all__ = ["Progress"]
 
 
+#: Episodes a run finishes before its progress line estimates the time left: the first
+#: ones include the start of the workers and say little about the rate.
+ETA_AFTER = 5
+
+
 class Progress:
-    """A small progress line on stderr: counts, rate and ETA."""
+    """A small progress line on stderr: counts, rate and ETA (from the :data:`ETA_AFTER`-th
+    episode of this run on; before that it says it is still estimating)."""
 
     def __init__(self, total: int, done: int = 0, stream: Any = None) -> None:
         self.total = total
@@ -40,7 +46,10 @@ class Progress:
         width = 30
         fill = int(width * self.done / max(self.total, 1))
         bar = "#" * fill + "." * (width - fill)
-        eta_txt = _fmt_s(eta) if math.isfinite(eta) else "?"
+        if ran < min(ETA_AFTER, self.total - self.start_done):
+            eta_txt = "estimating"
+        else:
+            eta_txt = _fmt_s(eta) if math.isfinite(eta) else "?"
         line = (
             f"[{bar}] {self.done}/{self.total} episodes  {rate:.2f}/s  "
             f"elapsed {_fmt_s(el)}  ETA {eta_txt}  {note}"

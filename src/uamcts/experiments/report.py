@@ -44,24 +44,29 @@ def command_line(settings: ReproduceSettings) -> str:
     return " ".join(parts)
 
 
-def _fig_levels(records: Sequence[dict[str, Any]], size: int, path: Path) -> str | None:
+def _fig_levels(records: Sequence[dict[str, Any]], size: int, path: Path) -> tuple[str, str] | None:
+    """Fig. 3: the level after each action of MCTS and UA-MCTS-1 in a few trials. Returns
+    the file name and a caption that says how the trials were chosen."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    base, ours = "mcts", "ua-mcts-1"  # the pair the paper's Fig. 3 shows
     by = {(r["planner"], r["trial"]): r for r in records if int(r["dataset_size"]) == size}
-    trials = sorted({t for (p, t) in by if p == "mcts"} & {t for (p, t) in by if p == "ua-mcts-1"})
+    trials = sorted({t for (p, t) in by if p == base} & {t for (p, t) in by if p == ours})
     if not trials:
         return None
-    # Prefer trials where the two planners disagree (MCTS fails, UA-MCTS-1 succeeds).
-    trials.sort(
-        key=lambda t: (
-            not (not by[("mcts", t)]["success"] and by[("ua-mcts-1", t)]["success"]),
-            t,
-        )
-    )
-    chosen = trials[:3]
+    wins = [t for t in trials if not by[(base, t)]["success"] and by[(ours, t)]["success"]]
+    losses = [t for t in trials if by[(base, t)]["success"] and not by[(ours, t)]["success"]]
+    # Up to two trials where UA-MCTS-1 succeeds and MCTS fails (what the paper's Fig. 3
+    # shows), and one trial drawn at random, so that the picture is not only the best case.
+    chosen = wins[:2]
+    rest = [t for t in trials if t not in chosen]
+    rng = np.random.default_rng(0)
+    chosen += [int(rng.choice(rest))] if rest else []
+    chosen += [t for t in rest if t not in chosen][: max(0, 3 - len(chosen))]
+    chosen = chosen[:3]
     fig, axes = plt.subplots(1, len(chosen), figsize=(4.2 * len(chosen), 3.4), squeeze=False)
     for ax, t in zip(axes[0], chosen, strict=True):
         rec = by[("mcts", t)]
@@ -75,13 +80,20 @@ def _fig_levels(records: Sequence[dict[str, Any]], size: int, path: Path) -> str
         ax.set_xlabel("action")
         ax.xaxis.get_major_locator().set_params(integer=True)
         ax.set_ylabel("true level [%]")
-        ax.set_title(f"trial {t}, x_ref = {x_ref:.1f} %")
+        how = "chosen: UA-MCTS-1 wins" if t in wins[:2] else "drawn at random"
+        ax.set_title(f"trial {t} ({how}), x_ref = {x_ref:.1f} %", fontsize=9)
         ax.legend(fontsize=7, loc="lower right")
     fig.suptitle(f"Level after each action, {size}-point GP (cf. the paper's Fig. 3)")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
-    return path.name
+    caption = (
+        f"The panels show up to two trials in which UA-MCTS-1 succeeds and MCTS fails, "
+        f"chosen for that, and one trial drawn at random. In this run UA-MCTS-1 succeeded "
+        f"where MCTS failed in {len(wins)} of {len(trials)} trials, and MCTS succeeded where "
+        f"UA-MCTS-1 failed in {len(losses)}."
+    )
+    return path.name, caption
 
 
 def _fig_actions(
@@ -102,38 +114,57 @@ def _fig_actions(
     d_fine = np.linspace(ds[0] - 0.05, ds[-1] + 0.05, 80)
     aa, dd = np.meshgrid(a_fine, d_fine, indexing="ij")
     Z = np.column_stack([np.zeros(aa.size), aa.ravel(), dd.ravel()])
-    _, var = model.predict_mean_var(Z)
-    std = np.sqrt(var).reshape(aa.shape)
-    fig, axes = plt.subplots(
-        1, len(planners), figsize=(3.6 * len(planners), 3.4), squeeze=False, sharey=True
-    )
-    mesh = None
-    for ax, planner in zip(axes[0], planners, strict=True):
-        mesh = ax.pcolormesh(aa, dd, std, shading="auto", cmap="viridis")
-        steps = [
+    steps = {
+        p: [
             (s, i)
             for r in records
-            if r["planner"] == planner and int(r["dataset_size"]) == size
+            if r["planner"] == p and int(r["dataset_size"]) == size
             for i, s in enumerate(r["steps"])
         ]
-        first = np.array([[s["alpha"], s["d"]] for s, i in steps if i == 0]).reshape(-1, 2)
-        later = np.array([[s["alpha"], s["d"]] for s, i in steps if i > 0]).reshape(-1, 2)
-        rng = np.random.default_rng(0)  # jitter only spreads overlapping markers
-        for pts, style in ((first, "o"), (later, "x")):
+        for p in planners
+    }
+    later_levels = [s["level_before"] for v in steps.values() for s, i in v if i > 0]
+    # Row 1: first actions, all taken from the empty container, over the std at level 0.
+    # Row 2: later actions over the std at the mean level they were taken from.
+    bands = [(0.0, "first actions (o)\nfrom level 0", 0)]
+    if later_levels:
+        lv = float(np.mean(later_levels))
+        bands.append((lv, f"later actions (x)\nfrom {lv:.0f} % on average", 1))
+    fig, axes = plt.subplots(
+        len(bands),
+        len(planners),
+        figsize=(3.6 * len(planners), 3.2 * len(bands)),
+        squeeze=False,
+        sharex=True,
+        sharey=True,
+    )
+    rng = np.random.default_rng(0)  # jitter only spreads overlapping markers
+    for row, (level, label, which) in enumerate(bands):
+        Z = np.column_stack([np.full(aa.size, level), aa.ravel(), dd.ravel()])
+        _, var = model.predict_mean_var(Z)
+        std = np.sqrt(var).reshape(aa.shape)
+        mesh = None
+        for ax, planner in zip(axes[row], planners, strict=True):
+            mesh = ax.pcolormesh(aa, dd, std, shading="auto", cmap="viridis")
+            pick = [s for s, i in steps[planner] if (i > 0) == bool(which)]
+            pts = np.array([[s["alpha"], s["d"]] for s in pick]).reshape(-1, 2)
             if len(pts):
                 jit = rng.normal(0.0, [0.02, 0.012], size=pts.shape)
+                style = "x" if which else "o"
                 ax.plot(*(pts + jit).T, style, color="white", ms=4, mew=1.0, alpha=0.85)
-        ax.set_title(planner)
-        ax.set_xlabel("alpha [rad]")
-    axes[0][0].set_ylabel("d [s]")
-    if mesh is not None:
-        fig.colorbar(mesh, ax=axes[0].tolist(), label="GP std at level 0 [% level]")
+            if row == 0:
+                ax.set_title(planner, fontsize=9)
+            if row == len(bands) - 1:
+                ax.set_xlabel("alpha [rad]")
+        axes[row][0].set_ylabel(f"{label}\nd [s]", fontsize=8)
+        if mesh is not None:
+            fig.colorbar(mesh, ax=axes[row].tolist(), label=f"GP std at level {level:.0f} %")
     fig.suptitle(
-        f"Executed actions on the {size}-point GP's standard deviation "
-        "(o: first action, x: later ones; cf. the paper's Fig. 4)",
+        f"Executed actions on the {size}-point GP's standard deviation at the level they "
+        "were taken from (cf. the paper's Fig. 4)",
         fontsize=9,
     )
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=110, bbox_inches="tight")
     plt.close(fig)
     return path.name
 
@@ -167,11 +198,16 @@ def write_report(outcome: ReproductionOutcome, models: Mapping[int, GPModel]) ->
         "| this run | " + " | ".join(f"{r.mse:.1f}" for r in outcome.table1) + " |",
         "",
     ]
-    warned = [(r.dataset_size, w) for r in outcome.table1 for w in r.fit_warnings]
+    warned = [r for r in outcome.table1 if r.fit_warnings]
     if warned:
-        lines.append("GP fit warnings (recorded, not hidden):")
+        from uamcts.models.gp.estimator import explain_fit_warnings
+
+        lines.append("Fit warnings of the models, one line each (the warnings: `models/`):")
         lines.append("")
-        lines += [f"- {n}-point GP: {w}" for n, w in warned]
+        lines += [
+            f"- {r.dataset_size}-point model: {explain_fit_warnings(list(r.fit_warnings))}"
+            for r in warned
+        ]
         lines.append("")
     lines += [
         "## Table II: closed-loop results",
@@ -179,7 +215,8 @@ def write_report(outcome: ReproductionOutcome, models: Mapping[int, GPModel]) ->
         "Success: the true final level lies within x_ref ± c. 95 % Wilson intervals. "
         "The paper's numbers come from a real robot; what should carry over is the shape.",
         "",
-        "| size | planner | trials | success | 95 % CI | paper | actions mean (std) | paper |",
+        "| size | planner | trials | success | 95 % CI | paper's success | actions mean (std) "
+        "| paper's actions mean (std) |",
         "|---|---|---|---|---|---|---|---|",
     ]
     for r in outcome.table2:
@@ -199,6 +236,7 @@ def write_report(outcome: ReproductionOutcome, models: Mapping[int, GPModel]) ->
         )
     lines.append("")
     figures = []
+    captions: dict[str, str] = {}
     try:
         import matplotlib  # noqa: F401
     except ImportError:
@@ -207,12 +245,15 @@ def write_report(outcome: ReproductionOutcome, models: Mapping[int, GPModel]) ->
         small = min(s.sizes)
         f3 = _fig_levels(records, small, out / "fig3_levels.png")
         if f3:
-            figures.append(("Level after each action: MCTS and UA-MCTS-1 (Fig. 3)", f3))
+            figures.append(("Level after each action: MCTS and UA-MCTS-1 (Fig. 3)", f3[0]))
+            captions[f3[0]] = f3[1]
         if small in models:
             f4 = _fig_actions(records, models[small], small, s.planners, out / "fig4_actions.png")
             figures.append(("Executed actions over the GP's standard deviation (Fig. 4)", f4))
     for title, name in figures:
         lines += [f"## {title}", "", f"![{title}]({name})", ""]
+        if name in captions:
+            lines += [captions[name], ""]
     path = out / "report.md"
     path.write_text("\n".join(lines) + "\n")
     return path

@@ -12,10 +12,14 @@ statistics, progress line, backend); this module re-exports their public names.
 
 from __future__ import annotations
 
+import contextlib
 import os
+import signal
 import sys
-from collections.abc import Callable, Sequence
+import threading
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
+from typing import Any
 
 from uamcts.experiments.backend import DEFAULT_JOBS, Backend, WorkerDiedError, execute
 from uamcts.experiments.outcome import ReproductionOutcome
@@ -80,6 +84,24 @@ __all__ = [
 
 #: Most worker processes per core of an iteration-budget run (more only add memory).
 JOBS_PER_CORE = 4
+
+
+@contextlib.contextmanager
+def _sigterm_interrupts() -> Iterator[None]:
+    """Within the block, SIGTERM interrupts like Ctrl-C (the run stops its workers and
+    says how many episodes it recorded); outside the main thread, nothing changes."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def interrupt(signum: int, frame: Any) -> None:
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 def effective_jobs(
@@ -174,11 +196,14 @@ def run_reproduction(
         sdict = settings.to_dict()
         tasks = [(sdict, docs[s], p, s, t, plugins) for p, s, t in todo]
         try:
-            for rec in execute(tasks, run_one, n_jobs, backend=backend):
-                store.append(rec)
-                ran += 1
-                if bar is not None:
-                    bar.update(1, f"{rec['planner']} {rec['dataset_size']}pt #{rec['trial']}")
+            with _sigterm_interrupts():
+                results = execute(tasks, run_one, n_jobs, backend=backend)
+                for rec in results:
+                    store.append(rec)
+                    ran += 1
+                    if bar is not None:
+                        note = f"{rec['planner']} {rec['dataset_size']}pt #{rec['trial']}"
+                        bar.update(1, note)
         except KeyboardInterrupt:
             interrupted = True
             say(

@@ -149,7 +149,7 @@ def format_table2(rows: Sequence[dict[str, Any]]) -> str:
     """Plain-text Table II beside the paper's."""
     head = (
         f"{'size':>4}  {'planner':<14} {'n':>3}  {'success [95% CI]':<22} "
-        f"{'actions':<13} {'paper':<16}"
+        f"{'actions':<13} {'paper: success, actions':<16}"
     )
     lines = [head, "-" * len(head)]
     for r in rows:

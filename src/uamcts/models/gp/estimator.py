@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import logging
 import os
+import re
 import warnings
 from pathlib import Path
 from typing import Any, Final
@@ -49,6 +50,26 @@ def _scale_of(values: np.ndarray) -> np.ndarray:
     """Standard deviation along axis 0, with (near-)constant columns mapped to 1."""
     std = np.std(values, axis=0)
     return np.where(std < _CONSTANT_EPS, 1.0, std)
+
+
+def explain_fit_warnings(fit_warnings: list[str]) -> str:
+    """One line on a fit's warnings: which hyperparameters ended at a bound of their
+    search range and whether that matters (the warnings themselves: ``fit_warnings_``)."""
+    at_bound = re.findall(
+        r"parameter (\S+) is close to the specified (lower|upper) bound", " ".join(fit_warnings)
+    )
+    other = [w for w in fit_warnings if "is close to the specified" not in w]
+    parts = []
+    if at_bound:
+        names = ", ".join(f"{p.rsplit('__', 1)[-1]} at its {side} bound" for p, side in at_bound)
+        parts.append(
+            f"{len(at_bound)} hyperparameter(s) ended at a bound of the search range ({names}): "
+            "the data do not determine them (common with few points); the fit is the "
+            "likelihood's best within the bounds"
+        )
+    if other:
+        parts.append(f"{len(other)} other warning(s), see fit_warnings_: {other[0]}")
+    return "; ".join(parts)
 
 
 class GPModel(VarianceMDEMixin, RegressorMixin, BaseEstimator):
@@ -252,8 +273,8 @@ class GPModel(VarianceMDEMixin, RegressorMixin, BaseEstimator):
             text = f"{w.category.__name__}: {w.message}"
             if text not in fit_warnings:
                 fit_warnings.append(text)
-        for text in fit_warnings:
-            logger.warning("GPModel.fit on %d rows: %s", n, text)
+        if fit_warnings:
+            logger.warning("GPModel.fit on %d rows: %s", n, explain_fit_warnings(fit_warnings))
         if failure is not None:
             raise ValueError(
                 f"GP fit failed: the kernel matrix is not positive definite ({failure}); "
