@@ -18,7 +18,7 @@ def test_demo_prints_decisions(capsys):
 
 def test_bad_parameter_is_a_clean_error(capsys):
     assert main(["reproduce", "--trials", "0", "--out", "unused"]) == 2
-    assert "trials must be an integer >= 1" in capsys.readouterr().err
+    assert "--trials must be an integer in [1, 100000], got 0" in capsys.readouterr().err
 
 
 def test_table1_prints_beside_paper(capsys, tmp_path):

@@ -121,7 +121,7 @@ def test_episode_measure_hook_replaces_plant_measurement():
 
 
 def test_settings_validation():
-    with pytest.raises(ValueError, match="trials must be an integer >= 1"):
+    with pytest.raises(ValueError, match=r"trials must be an integer in \[1, 100000\]"):
         ReproduceSettings(trials=0)
     with pytest.raises(ValueError, match="a budget is required"):
         ReproduceSettings(seconds=None, iterations=None)

@@ -583,8 +583,10 @@ def test_fit_warnings_are_recorded_and_logged(caplog: pytest.LogCaptureFixture) 
     assert bound_hits and bound_hits[0].startswith("ConvergenceWarning: ")
     logged = [r for r in caplog.records if r.name == "uamcts.models.gp"]
     assert all(r.levelno == logging.WARNING for r in logged)
-    assert any("upper bound" in r.getMessage() for r in logged)
-    assert len(logged) == len(model.fit_warnings_)
+    # One line per fit, naming the hyperparameter at its bound and saying what it means.
+    assert len(logged) == 1
+    assert "noise_level at its upper bound" in logged[0].getMessage()
+    assert "the data do not determine them" in logged[0].getMessage()
 
 
 def test_clean_fit_records_no_warning_about_noise(caplog: pytest.LogCaptureFixture) -> None:

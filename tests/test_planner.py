@@ -275,9 +275,11 @@ def test_bad_model_output_raises_clear_error(kind, match):
         ({"h": -0.5}, r"h must be >= 0"),
         ({"w": -2.0}, r"w must be >= 0"),
         ({"c_uct": 0.0}, r"c_uct must be > 0"),
-        ({"iterations": 0}, r"iterations must be an integer >= 1"),
-        ({"iterations": -5}, r"iterations must be an integer >= 1"),
-        ({"seconds": -0.5}, r"seconds must be > 0"),
+        ({"iterations": 0}, r"iterations must be an integer in \[1, 1000000000\]"),
+        ({"iterations": -5}, r"iterations must be an integer in \[1, 1000000000\]"),
+        ({"iterations": 10**10}, r"iterations must be an integer in \[1, 1000000000\]"),
+        ({"seconds": -0.5}, r"seconds must be in \(0, 3600\]"),
+        ({"seconds": 1e5}, r"seconds must be in \(0, 3600\]"),
         ({"seconds": None, "iterations": None}, r"a budget is required"),
         ({"max_depth": 0}, r"max_depth must be an integer >= 1"),
         ({"n_rollouts": 0}, r"n_rollouts must be an integer >= 1"),
@@ -301,7 +303,7 @@ def test_other_validation_errors():
         planner.plan([0.0, 1.0])
     with pytest.raises(ValueError, match="state must contain only finite"):
         planner.plan([float("nan")])
-    with pytest.raises(ValueError, match="seconds must be > 0"):
+    with pytest.raises(ValueError, match=r"seconds must be in \(0, 3600\]"):
         planner.plan([0.0], seconds=0.0)
     with pytest.raises(TypeError, match="rng must be"):
         uamcts.make_planner("mcts", trap_problem(), rng="seed")
