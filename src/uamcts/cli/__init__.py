@@ -24,6 +24,7 @@ COMMANDS = (
     "reproduce",
     "analyze",
     "sweep",
+    "tune",
     "bench",
     "perceive",
     "camera",

@@ -64,23 +64,33 @@ def _ua_mcts_1(cfg: PlannerConfig) -> Phases:
     )
 
 
+#: Log-uniform bounds of the tuning study (``uamcts tune``, ``docs/results.md``): wide,
+#: a decade or more on each side of the paper's values (c_uct sqrt 2, tau 0.1, h 10, w 2).
+C_UCT = (0.05, 10.0)
+TAU = (1e-3, 100.0)
+H = (0.01, 1000.0)
+W = (1e-3, 10.0)
+
 for _spec in (
     PlannerSpec(
         "mcts", "MCTS", _mcts, ("c_uct",),
         "nothing: UCT (eq. 3), full expansion, uniform rollouts", kernel="uct", paper=True,
+        search_space={"c_uct": C_UCT},
     ),
     PlannerSpec(
         "ua-mcts-0", "UA-MCTS-0", _ua_mcts_0, ("c_uct", "tau", "n_rollouts", "gamma"),
         "all four phases weighted by the MDE (Kohankhaki et al., AAAI 2024)",
-        kernel="ua0", paper=True,
+        kernel="ua0", paper=True, search_space={"tau": TAU},
     ),
     PlannerSpec(
         "mcts-inflated", "MCTS-inflated", _mcts_inflated, ("c_uct", "w"),
         "the model step is f(x, u) + w * MDE(x, u)", kernel="uct", paper=True,
+        search_space={"w": W},
     ),
     PlannerSpec(
         "ua-mcts-1", "UA-MCTS-1", _ua_mcts_1, ("c_uct", "tau", "h"),
         "selection by eq. 4, expansion by Alg. 3 (the paper's)", kernel="ua1", paper=True,
+        search_space={"h": H, "tau": TAU, "c_uct": C_UCT},
     ),
 ):  # fmt: skip
     register_planner(_spec)

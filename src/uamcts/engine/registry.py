@@ -12,8 +12,8 @@ from __future__ import annotations
 
 import warnings
 import zlib
-from collections.abc import Callable
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
@@ -66,6 +66,8 @@ class PlannerSpec:
         kernel: the compiled kernel of its selection and backup (one of
             :data:`KERNELS`), or ``None`` to run on the numpy strategies only.
         paper: one of the four planners of the paper (the default of every experiment).
+        search_space: the hyperparameters a tuning study varies, each with the bounds
+            ``(low, high)`` of a log-uniform prior (``uamcts tune``); a subset of ``reads``.
     """
 
     name: str
@@ -75,6 +77,7 @@ class PlannerSpec:
     help: str
     kernel: str | None = None
     paper: bool = False
+    search_space: Mapping[str, tuple[float, float]] = field(default_factory=dict)
 
 
 _REGISTRY: dict[str, PlannerSpec] = {}
@@ -104,6 +107,13 @@ def register_planner(spec: PlannerSpec, *, replace: bool = False) -> PlannerSpec
             f"planner {spec.name!r} reads unknown configuration fields {unknown}; "
             f"allowed: {', '.join(PlannerConfig.parameter_names())}"
         )
+    for key, bounds in spec.search_space.items():
+        ok = len(bounds) == 2 and 0.0 < float(bounds[0]) < float(bounds[1])
+        if key not in spec.reads or not ok:
+            raise ValueError(
+                f"search_space of planner {spec.name!r}: {key!r} must be a field it reads with "
+                f"bounds 0 < low < high, got {bounds!r}"
+            )
     _REGISTRY[spec.name] = spec
     if spec.paper and spec.name not in _PAPER_ORDER:
         _PAPER_ORDER[spec.name] = len(_PAPER_ORDER)
