@@ -279,15 +279,16 @@ def _ranking(
             }
             entry[variant] = sorted(rates, key=lambda p: -rates[p])
             entry[f"{variant}_success"] = rates
-        pairs = []
         names = list(settings.planners)
-        for i, a in enumerate(names):
-            for b in names[i + 1 :]:
-                merged = records["tuned"][a] + records["tuned"][b]
-                xa, xb = paired_successes(merged, a, b, size)
-                if xa:
-                    pairs.append({"a": a, "b": b, **paired_difference(xa, xb).to_dict()})
-        entry["tuned_pairs"] = pairs
+        for variant in ("paper", "tuned"):
+            pairs = []
+            for i, a in enumerate(names):
+                for b in names[i + 1 :]:
+                    merged = records[variant][a] + records[variant][b]
+                    xa, xb = paired_successes(merged, a, b, size)
+                    if xa:
+                        pairs.append({"a": a, "b": b, **paired_difference(xa, xb).to_dict()})
+            entry[f"{variant}_pairs"] = pairs
         ranks.append(entry)
     return ranks
 

@@ -67,22 +67,30 @@ def write_tune_report(
         lines.append(f"| {e['dataset_size']} | {cells[0]} | {cells[1]} |")
     lines += [
         "",
-        "Paired differences of the tuned planners (first minus second, points [95 % CI], p):",
+        "Paired differences between planners on the held-out trials (first minus second, "
+        "points [95 % CI], McNemar's p), with the paper's values and tuned:",
         "",
+        "| size | pair | the paper's values | tuned |",
+        "|---|---|---|---|",
     ]
     for e in summary["ranking"]:
-        for q in e["tuned_pairs"]:
-            lo, hi = q["ci95"]
-            lines.append(
-                f"- {e['dataset_size']} points: {q['a']} - {q['b']}: {100 * q['difference']:+.0f} "
-                f"[{100 * lo:+.0f}, {100 * hi:+.0f}] (p {q['mcnemar_p']:.2g})"
-            )
+        tuned = {(q["a"], q["b"]): q for q in e["tuned_pairs"]}
+        for q in e["paper_pairs"]:
+            cells = [_pair_text(q), _pair_text(tuned[(q["a"], q["b"])])]
+            lines.append(f"| {e['dataset_size']} | {q['a']} - {q['b']} | {cells[0]} | {cells[1]} |")
     figures = _figures(studies, out)
     for title, name in figures:
         lines += ["", f"## {title}", "", f"![{title}]({name})"]
     path = out / "tune.md"
     path.write_text("\n".join(lines) + "\n")
     return path
+
+
+def _pair_text(q: Mapping[str, Any]) -> str:
+    lo, hi = q["ci95"]
+    return (
+        f"{100 * q['difference']:+.0f} [{100 * lo:+.0f}, {100 * hi:+.0f}] (p {q['mcnemar_p']:.2g})"
+    )
 
 
 def _figures(studies: Mapping[tuple[str, int], Any], out: Path) -> list[tuple[str, str]]:
