@@ -21,6 +21,7 @@ __all__ = ["COMMANDS", "build_parser", "main"]
 COMMANDS = (
     "demo",
     "table1",
+    "calibrate",
     "reproduce",
     "analyze",
     "sweep",

@@ -5,11 +5,19 @@
 - :mod:`~uamcts.models.mde`: the MDE names and transforms.
 - :mod:`~uamcts.models.registry`: models by name and by file format.
 - :mod:`~uamcts.models.fileformat`: the JSON file format of saved models.
-- :mod:`~uamcts.models.gp`: the Gaussian process, registered as ``"gp"``.
+- :mod:`~uamcts.models.gp`: the Gaussian process, registered as ``"gp"`` (and ``"gp-paper"``).
+- :mod:`~uamcts.models.ensemble`, :mod:`~uamcts.models.gbr`,
+  :mod:`~uamcts.models.error_model`, :mod:`~uamcts.models.heteroscedastic`: other MDEs,
+  registered as ``"gp-ensemble"``, ``"gbr-ensemble"``, ``"gp-error"``, ``"gp-hetero"``.
 """
 
+# Importing a model's module registers it; the GP comes first (the others import it).
+from uamcts.models.ensemble import GPEnsemble
+from uamcts.models.error_model import GPErrorModel
 from uamcts.models.fileformat import ModelFileError
-from uamcts.models.gp import GPModel  # importing the GP registers it
+from uamcts.models.gbr import GBREnsemble
+from uamcts.models.gp import GPModel
+from uamcts.models.heteroscedastic import HeteroscedasticGP
 from uamcts.models.mde import (
     MDE_KINDS,
     MDEFunction,
@@ -31,7 +39,11 @@ from uamcts.models.registry import (
 
 __all__ = [
     "MDE_KINDS",
+    "GBREnsemble",
+    "GPEnsemble",
+    "GPErrorModel",
     "GPModel",
+    "HeteroscedasticGP",
     "MDEFunction",
     "ModelFileError",
     "ModelSpec",

@@ -1,4 +1,5 @@
-"""The Gaussian-process model of the paper (Sec. IV-B, V-C), registered as ``"gp"``.
+"""The Gaussian-process model of the paper (Sec. IV-B, V-C), registered as ``"gp"``, and
+its literal reading without our preprocessing, registered as ``"gp-paper"``.
 
 - :mod:`~uamcts.models.gp.settings`: kernel and noise choices, validation, hyperparameters.
 - :mod:`~uamcts.models.gp.predictor`: the batched numpy posterior (the planners' hot path).
@@ -35,6 +36,18 @@ def _fit_gp(X: Any, y: Any, seed: int) -> GPModel:
     return GPModel(random_state=seed).fit(X, y)
 
 
+def _fit_gp_paper(X: Any, y: Any, seed: int) -> GPModel:
+    # scikit-learn's defaults around the paper's kernel: raw features and target, no
+    # noise term (only the 1e-10 jitter), no optimizer restarts.
+    return GPModel(
+        noise="none",
+        normalize_y=False,
+        scale_features=False,
+        n_restarts_optimizer=0,
+        random_state=seed,
+    ).fit(X, y)
+
+
 register_model(
     ModelSpec(
         name="gp",
@@ -42,5 +55,14 @@ register_model(
         fit=_fit_gp,
         from_dict=GPModel.from_dict,
         format=FORMAT_NAME,
+    )
+)
+# Saved as a GP document (its settings are in it), read back by the "gp" spec.
+register_model(
+    ModelSpec(
+        name="gp-paper",
+        help="the paper's GP read literally: raw features and target, no noise term, "
+        "scikit-learn's defaults",
+        fit=_fit_gp_paper,
     )
 )
