@@ -57,8 +57,6 @@ VAR_FLOOR = 1e-12
 """Smallest variance the negative log likelihood uses (a variance of 0 would make it
 infinite)."""
 
-MAX_EVAL = 100_000
-
 NOISE_REPEATS = 20
 """Repeats of each held-out pour from its hidden state (:func:`repeated_pours`)."""
 
@@ -92,7 +90,7 @@ class CalibrateSettings:
             if len(set(values)) != len(values):
                 raise ValueError(f"{name} must not repeat a value, got {list(values)}")
         check_int("data_seed", self.data_seed, low=0)
-        check_int("n_eval", self.n_eval, low=20, high=MAX_EVAL)
+        check_int("n_eval", self.n_eval, low=20, high=100_000)
         check_real("tolerance", self.tolerance, low=0.0, high=50.0, low_open=True)
         check_int("seed", self.seed, low=0, high=2**32 - 1)
 
@@ -261,9 +259,6 @@ class CalibrationRow:
     auroc: float | None
     nll: float | None
 
-    def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
-
 
 @dataclass(frozen=True)
 class Calibration:
@@ -392,7 +387,7 @@ def calibration_json(settings: CalibrateSettings, result: Calibration) -> dict[s
             "n_test": result.n_test,
             "mde": "variance",
         },
-        "rows": [r.to_dict() for r in result.rows],
+        "rows": [asdict(r) for r in result.rows],
         "skipped": [{"model": m, "dataset_size": s, "reason": why} for m, s, why in result.skipped],
         "noise_floor": None
         if result.floor is None
