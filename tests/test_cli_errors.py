@@ -104,6 +104,10 @@ CASES = [
     (["demo", "--iterations", "100000000000000000000000"], "--iterations must be an integer in"),
     (["reproduce", "--seconds", "0", "--out", "z"], "--seconds must be"),
     (["ros-episode", "--seconds", "0"], "seconds"),
+    (
+        ["reproduce", "--model", "gp-ensemble", "--sizes", "5", "--iterations", "5", "--out", "r"],
+        "needs at least 10 rows of data; sizes 5 are too small",
+    ),
 ]
 
 

@@ -22,7 +22,7 @@ from uamcts._validation import check_int, check_real
 from uamcts.engine.config import PlannerConfig, check_budget
 from uamcts.engine.registry import get_planner_spec, planner_names, planner_seed_key
 from uamcts.experiments.paper import DATASET_SIZES
-from uamcts.models import model_names
+from uamcts.models import get_model_spec, model_names
 from uamcts.pouring.task import MDE_KINDS, REWARDS, PouringTaskConfig
 
 __all__ = [
@@ -105,6 +105,14 @@ class ReproduceSettings:
         if not self.sizes:
             raise ValueError(f"sizes must name at least one of {DATASET_SIZES}")
         check_sizes(self.sizes)
+        spec = get_model_spec(self.model) if self.model in model_names() else None
+        if spec is not None and spec.fit is not None:
+            small = [s for s in self.sizes if s < spec.min_rows]
+            if small:
+                raise ValueError(
+                    f"model {self.model!r} needs at least {spec.min_rows} rows of data; "
+                    f"sizes {', '.join(map(str, small))} are too small for it"
+                )
         if len(set(self.sizes)) != len(self.sizes):
             raise ValueError(f"sizes must not repeat a size, got {list(self.sizes)}")
         check_real("h", self.h, low=0.0)

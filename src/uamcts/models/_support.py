@@ -177,6 +177,9 @@ class DocumentModel(VarianceMDEMixin):
     :meth:`model_spec`; it writes :meth:`fit` too.
     """
 
+    #: The fewest training rows the model fits on (its registry entry says so).
+    MIN_ROWS: ClassVar[int] = 2
+
     FORMAT: ClassVar[str]
     VERSION: ClassVar[int] = 1
     #: The keys of the document's ``content``, checked before :meth:`_from_content`.
@@ -197,7 +200,12 @@ class DocumentModel(VarianceMDEMixin):
     def model_spec(cls, name: str, help: str) -> ModelSpec:
         """The registry entry of the class: fitted by :meth:`fit`, read by :meth:`from_dict`."""
         return ModelSpec(
-            name=name, help=help, fit=cls.fit, from_dict=cls.from_dict, format=cls.FORMAT
+            name=name,
+            help=help,
+            fit=cls.fit,
+            from_dict=cls.from_dict,
+            format=cls.FORMAT,
+            min_rows=cls.MIN_ROWS,
         )
 
     def _content(self) -> dict[str, Any]:

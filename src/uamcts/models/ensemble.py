@@ -101,6 +101,7 @@ class GPEnsemble(DocumentModel):
     """
 
     FORMAT = "uamcts.models.ensemble.GPEnsemble"
+    MIN_ROWS = MIN_ROWS_BOOTSTRAP
     CONTENT_KEYS = ("members", "target_variance")
 
     def __init__(self, members: Sequence[GPModel], target_variance: float) -> None:

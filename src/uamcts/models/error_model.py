@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from uamcts.models._support import (
+    MIN_ROWS_CV,
     DocumentModel,
     check_rows,
     fit_gp_out_of_fold,
@@ -41,6 +42,7 @@ class GPErrorModel(DocumentModel):
 
     mde_kinds = ("variance", "std")
     FORMAT = "uamcts.models.error_model.GPErrorModel"
+    MIN_ROWS = MIN_ROWS_CV
     CONTENT_KEYS = ("mean_model", "error_model")
 
     def __init__(self, mean_model: GPModel, error_model: GPModel) -> None:

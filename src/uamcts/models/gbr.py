@@ -16,6 +16,7 @@ import numpy as np
 
 from uamcts.models._support import (
     MEMBERS,
+    MIN_ROWS_BOOTSTRAP,
     DocumentModel,
     bootstrap_data,
     check_rows,
@@ -165,6 +166,7 @@ class GBREnsemble(DocumentModel):
     """
 
     FORMAT = "uamcts.models.gbr.GBREnsemble"
+    MIN_ROWS = MIN_ROWS_BOOTSTRAP
     CONTENT_KEYS = ("n_features", "learning_rate", "target_variance", "members")
 
     def __init__(

@@ -14,7 +14,14 @@ from typing import Any, Final
 import numpy as np
 from scipy.optimize import nnls
 
-from uamcts.models._support import DocumentModel, check_rows, fit_gp_out_of_fold, json_int, read_gp
+from uamcts.models._support import (
+    MIN_ROWS_CV,
+    DocumentModel,
+    check_rows,
+    fit_gp_out_of_fold,
+    json_int,
+    read_gp,
+)
 from uamcts.models.fileformat import Fail, json_array
 from uamcts.models.gp import GPModel
 from uamcts.models.registry import register_model
@@ -43,6 +50,7 @@ class HeteroscedasticGP(DocumentModel):
     """
 
     FORMAT = "uamcts.models.heteroscedastic.HeteroscedasticGP"
+    MIN_ROWS = MIN_ROWS_CV
     CONTENT_KEYS = ("gp", "noise_coefficients", "state_column")
 
     def __init__(self, gp: GPModel, noise_coefficients: Any, state_column: int) -> None:

@@ -45,6 +45,8 @@ class ModelSpec:
         from_dict: ``from_dict(doc, source) -> model``, the model of a saved document;
             ``source`` names the document in error messages.
         make: ``make() -> model``, for a model that needs no data.
+        min_rows: the fewest training rows ``fit`` accepts (checked by the experiments
+            before they write anything).
         format: the ``"format"`` string of the documents ``from_dict`` reads; given
             exactly when ``from_dict`` is.
     """
@@ -55,6 +57,7 @@ class ModelSpec:
     from_dict: Callable[[Any, str], Any] | None = None
     make: Callable[[], Any] | None = None
     format: str | None = None
+    min_rows: int = 2
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name or self.name != self.name.strip():
@@ -63,6 +66,12 @@ class ModelSpec:
             raise ValueError(f"model {self.name!r}: help must be one non-empty line")
         if self.fit is None and self.from_dict is None and self.make is None:
             raise ValueError(f"model {self.name!r}: give at least one of fit, from_dict, make")
+        if (
+            isinstance(self.min_rows, bool)
+            or not isinstance(self.min_rows, int)
+            or self.min_rows < 1
+        ):
+            raise ValueError(f"model {self.name!r}: min_rows must be an integer >= 1")
         if (self.from_dict is None) != (self.format is None):
             raise ValueError(f"model {self.name!r}: give format exactly when from_dict is given")
         if self.format is not None and (not isinstance(self.format, str) or not self.format):
