@@ -589,7 +589,7 @@ def test_the_package_imports_without_rospy() -> None:
         "uamcts.ros.planner_node, uamcts.ros.sim_robot_node, uamcts.ros.perception_node, "
         "uamcts.pouring.robot, uamcts.cli\n"
         "assert 'rospy' not in sys.modules, 'rospy imported'\n"
-        "uamcts.cli._build_parser().parse_args(['ros-episode', '--target', '40'])\n"
+        "uamcts.cli.build_parser().parse_args(['ros-episode', '--target', '40'])\n"
     )
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert r.returncode == 0, r.stderr

@@ -59,9 +59,6 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-_build_parser = build_parser  # the name older tests and scripts use
-
-
 def _plugins_in(argv: Sequence[str]) -> list[str]:
     """The ``--plugin`` values before the command (parsed before the full parser exists)."""
     pre = argparse.ArgumentParser(add_help=False)
