@@ -86,6 +86,24 @@ def test_no_literal_list_of_planner_names(path):
     assert not _literal_groups(path.read_text(encoding="utf-8")), path
 
 
+def _model_name_groups(text: str) -> list[str]:
+    import uamcts.pouring  # noqa: F401  (registers the oracle)
+    from uamcts.models import model_names
+
+    names = [f'"{n}"' for n in model_names()]
+    return [
+        m.group(0)
+        for m in re.finditer(r"[\[({][^\[\](){}]*[\])}]", text, flags=re.S)
+        if sum(n in m.group(0) for n in names) >= 2
+    ]
+
+
+@pytest.mark.parametrize("path", _modules(), ids=lambda p: str(p.relative_to(SRC)))
+def test_no_literal_list_of_model_names(path):
+    # Every list of model names derives from the registry (uamcts.models.model_names()).
+    assert not _model_name_groups(path.read_text(encoding="utf-8")), path
+
+
 def test_the_literal_list_finder_finds_one():
     assert _literal_groups('x = ("mcts", "ua-mcts-1")') and not _literal_groups('("mcts",)')
 
