@@ -1,17 +1,25 @@
-"""What the command modules share: the help formatter and the planner-list option."""
+"""What the command modules share: the help formatter, the planner-list option, the
+execution-backend options (``--backend``, ``--address``) and the input and output
+checks. How to add a command: ``docs/architecture.md``."""
 
 from __future__ import annotations
 
 import argparse
-from typing import Any
+import re
+from typing import TYPE_CHECKING, Any
 
 from uamcts.engine.registry import planner_names
+
+if TYPE_CHECKING:
+    from uamcts.experiments.backend import Backend
 
 __all__ = [
     "Formatter",
     "UsageError",
+    "add_backend_options",
     "add_command",
     "add_planners_option",
+    "backend_from_args",
     "check_input_file",
     "check_output_file",
     "check_output_folder",
@@ -59,6 +67,51 @@ def add_planners_option(p: argparse.ArgumentParser, help_text: str = "planners t
 
 class UsageError(ValueError):
     """A bad command-line value; the message names the option the user typed."""
+
+
+#: ``--backend`` choices: this machine's processes, or Ray tasks.
+BACKENDS = ("local", "ray")
+RAY_MISSING = "--backend ray needs Ray: pip install uamcts[ray]"
+_ADDRESS = re.compile(r"^(ray://)?(\[[0-9A-Fa-f:]+\]|[^\s:\[\]]+):\d{1,5}$")
+
+
+def add_backend_options(p: argparse.ArgumentParser) -> None:
+    """``--backend local|ray`` and ``--address HOST:PORT``; read them with
+    :func:`backend_from_args`. ``--jobs``, where the command has it, caps the tasks in
+    flight on Ray."""
+    p.add_argument(
+        "--backend",
+        choices=BACKENDS,
+        default="local",
+        help="where the episodes run: processes on this machine, or Ray tasks (a local "
+        "Ray on this machine's cores, or the cluster of --address; pip install uamcts[ray])",
+    )
+    p.add_argument(
+        "--address",
+        metavar="HOST:PORT",
+        default=None,
+        help="with --backend ray: join the running Ray cluster at this address (its head "
+        "node's; default: start a local Ray for the run)",
+    )
+
+
+def backend_from_args(args: argparse.Namespace) -> Backend | None:
+    """The backend of :func:`add_backend_options`' options: ``None`` (the local
+    default) or a ``RayBackend``; a bad combination or a missing Ray is a
+    :class:`UsageError`, before anything runs."""
+    backend = getattr(args, "backend", "local")
+    address = getattr(args, "address", None)
+    if backend != "ray":
+        if address is not None:
+            raise UsageError("--address needs --backend ray")
+        return None
+    from uamcts.experiments import ray_backend
+
+    if not ray_backend.ray_available():
+        raise UsageError(RAY_MISSING)
+    if address is not None and address != "auto" and not _ADDRESS.match(address):
+        raise UsageError(f"--address {address!r} must be HOST:PORT (the Ray head node's)")
+    return ray_backend.RayBackend(address=address)
 
 
 def check_output_folder(path: str | None, flag: str) -> None:

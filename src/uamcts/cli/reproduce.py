@@ -5,7 +5,13 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from uamcts.cli._common import add_command, add_planners_option, check_output_folder
+from uamcts.cli._common import (
+    add_backend_options,
+    add_command,
+    add_planners_option,
+    backend_from_args,
+    check_output_folder,
+)
 
 __all__ = ["add_parser", "run"]
 
@@ -36,7 +42,14 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     )
     p.add_argument("--seed", type=int, default=d.seed, help="seed of targets, plant, planners")
     p.add_argument("--data-seed", type=int, default=d.data_seed, help="seed of the GP data")
-    p.add_argument("--jobs", type=int, default=1, help="worker processes (-1: all cores)")
+    p.add_argument(
+        "--jobs",
+        type=int,
+        default=1,
+        help="worker processes (-1: all cores); with --backend ray, tasks in flight (-1: "
+        "all the cluster's CPUs)",
+    )
+    add_backend_options(p)
     p.add_argument("--out", default="runs/reproduce", help="output folder (resumable)")
     add_planners_option(p)
     p.add_argument(
@@ -76,7 +89,12 @@ def run(args: argparse.Namespace) -> int:
         seconds = ReproduceSettings().seconds
     settings = ReproduceSettings.from_args(args, seconds=seconds)
     outcome = run_reproduction(
-        settings, args.out, jobs=args.jobs, progress=not args.quiet, plugins=args.plugins
+        settings,
+        args.out,
+        jobs=args.jobs,
+        progress=not args.quiet,
+        plugins=args.plugins,
+        backend=backend_from_args(args),
     )
     print(f"\nTable I: test MSE of the models, (% level)^2\n{format_table1(outcome.table1)}")
     print(f"\nTable II\n{format_table2(outcome.table2)}")

@@ -7,7 +7,12 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from uamcts.cli._common import add_command, check_output_folder
+from uamcts.cli._common import (
+    add_backend_options,
+    add_command,
+    backend_from_args,
+    check_output_folder,
+)
 from uamcts.engine.registry import planner_names
 from uamcts.experiments.backend import DEFAULT_JOBS
 from uamcts.experiments.settings import ReproduceSettings
@@ -43,7 +48,14 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     add("--planners", nargs="+", choices=names, default=list(d.planners), help="planners to run")
     add("--seed", type=int, default=d.seed, help="seed of targets, plant and planners")
     add("--data-seed", type=int, default=d.data_seed, help="seed of the GP training data")
-    add("--jobs", type=int, default=DEFAULT_JOBS, help="worker processes (-1: all cores)")
+    add(
+        "--jobs",
+        type=int,
+        default=DEFAULT_JOBS,
+        help="worker processes (-1: all cores); with --backend ray, tasks in flight (-1: "
+        "all the cluster's CPUs)",
+    )
+    add_backend_options(p)
     add("--out", default="runs/sweep", help="output folder (resumable)")
     add("--quiet", action="store_true", help="no progress line")
     return p
@@ -55,6 +67,7 @@ def run(args: argparse.Namespace) -> int:
     check_output_folder(args.out, "--out")
     logging.getLogger("uamcts").setLevel(logging.ERROR)
     base = ReproduceSettings.from_args(args, seconds=REFERENCE_BUDGET)
+    backend = backend_from_args(args)
     doc = run_sweep(
         base,
         args.out,
@@ -62,7 +75,10 @@ def run(args: argparse.Namespace) -> int:
         jobs=args.jobs,
         progress=not args.quiet,
         plugins=tuple(getattr(args, "plugins", None) or ()),
+        backend=backend,
     )
+    if doc.get("interrupted"):
+        return 130  # the run said what it recorded and how to resume
     print(format_sweep(doc))
     print(f"\nwrote {Path(args.out) / 'sweep.json'} and {Path(args.out) / 'sweep.png'}")
     return 0

@@ -4,15 +4,25 @@ A backend runs ``fn(*task)`` for every task and yields the results as they finis
 any order; a worker that dies surfaces as :class:`WorkerDiedError`, whatever the
 backend's own exception. The reproduction's results do not depend on the backend, the
 number of jobs or the order (``docs/defaults.md``, "parallel runs"). :class:`LocalBackend`
-(joblib's loky processes on this machine) is the only implementation for now.
+runs joblib's loky processes on this machine; ``RayBackend``
+(:mod:`uamcts.experiments.ray_backend`) runs Ray tasks on a local Ray or a cluster
+(``docs/performance.md``, "Beyond one machine").
 """
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any, Protocol, TypeVar
 
-__all__ = ["DEFAULT_JOBS", "Backend", "LocalBackend", "WorkerDiedError", "execute"]
+__all__ = [
+    "DEFAULT_JOBS",
+    "Backend",
+    "LocalBackend",
+    "WorkerDiedError",
+    "backend_capacity",
+    "execute",
+]
 
 T = TypeVar("T")
 
@@ -36,9 +46,25 @@ class Backend(Protocol):
         ...
 
 
+def _machine() -> tuple[int, str]:
+    n = os.cpu_count() or 1
+    return n, f"this machine's {n} cores"
+
+
+def backend_capacity(backend: Backend | None) -> tuple[int, str]:
+    """The CPUs ``backend`` runs its tasks on and how a message names them ("this
+    machine's 2 cores"): its ``capacity()`` if it has one, else this machine's."""
+    capacity = getattr(backend, "capacity", None)
+    return capacity() if callable(capacity) else _machine()
+
+
 class LocalBackend:
     """Processes on this machine: in this process for one job, else joblib's loky
     processes."""
+
+    def capacity(self) -> tuple[int, str]:
+        """This machine's cores."""
+        return _machine()
 
     def execute(
         self, tasks: Sequence[tuple[Any, ...]], fn: Callable[..., T], n_jobs: int

@@ -21,7 +21,13 @@ from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
-from uamcts.experiments.backend import DEFAULT_JOBS, Backend, WorkerDiedError, execute
+from uamcts.experiments.backend import (
+    DEFAULT_JOBS,
+    Backend,
+    WorkerDiedError,
+    backend_capacity,
+    execute,
+)
 from uamcts.experiments.outcome import ReproductionOutcome
 from uamcts.experiments.progress import Progress
 from uamcts.experiments.report import write_report
@@ -104,14 +110,33 @@ def _sigterm_interrupts() -> Iterator[None]:
         signal.signal(signal.SIGTERM, previous)
 
 
+@contextlib.contextmanager
+def _closing(results: Iterator[Any]) -> Iterator[None]:
+    """Close the backend's generator on the way out, also when the interruption hits the
+    driver outside it (while it appends a record): the backend then stops its workers."""
+    try:
+        yield
+    finally:
+        close = getattr(results, "close", None)
+        if callable(close):
+            close()
+
+
 def effective_jobs(
-    jobs: int, settings: ReproduceSettings, tasks: int | None = None
+    jobs: int,
+    settings: ReproduceSettings,
+    tasks: int | None = None,
+    *,
+    capacity: tuple[int, str] | None = None,
 ) -> tuple[int, str | None]:
     """The number of worker processes and, if it differs from ``jobs``, why. ``-1`` means
     all cores. A time-budgeted run gets at most one worker per core, because equal time
     budgets need equal cores; an iteration-budget run at most :data:`JOBS_PER_CORE` per
-    core; no run more than it has ``tasks``."""
-    cores = os.cpu_count() or 1
+    core; no run more than it has ``tasks``. ``capacity``: the backend's cores and their
+    name in a message (:func:`~uamcts.experiments.backend.backend_capacity`; default
+    this machine's)."""
+    cores, where = capacity or (os.cpu_count() or 1, "")
+    where = where or f"this machine's {cores} cores"
     if isinstance(jobs, bool) or not isinstance(jobs, int) or (jobs < 1 and jobs != -1):
         raise ValueError(f"jobs must be -1 (all cores) or an integer >= 1, got {jobs!r}")
     if jobs == -1:
@@ -119,14 +144,10 @@ def effective_jobs(
     why = None
     cap = cores if settings.seconds is not None else JOBS_PER_CORE * cores
     if jobs > cap:
-        why = (
-            f"--jobs {jobs} asked for more workers than this machine's {cores} cores can use; "
-            + (
-                f"a time-budgeted run uses {cap} so that every planner gets a whole core "
-                "per decision"
-                if settings.seconds is not None
-                else f"this run uses {cap} ({JOBS_PER_CORE} per core)"
-            )
+        why = f"--jobs {jobs} asked for more workers than {where} can use; " + (
+            f"a time-budgeted run uses {cap} so that every planner gets a whole core per decision"
+            if settings.seconds is not None
+            else f"this run uses {cap} ({JOBS_PER_CORE} per core)"
         )
         jobs = cap
     if tasks is not None and 0 < tasks < jobs:
@@ -157,7 +178,10 @@ def run_reproduction(
     plugins = tuple(plugins)
     load_plugins(plugins)
     n_jobs, msg = effective_jobs(
-        jobs, settings, settings.trials * len(settings.sizes) * len(settings.planners)
+        jobs,
+        settings,
+        settings.trials * len(settings.sizes) * len(settings.planners),
+        capacity=backend_capacity(backend),
     )
     messages = []
     sid = settings.identity_hash()
@@ -191,34 +215,29 @@ def run_reproduction(
         if skipped:
             say(f"resuming: {skipped} episodes already in {store.path}, {len(todo)} to run")
         bar = Progress(total, skipped) if progress else None
-        ran = 0
-        interrupted = False
+        interrupted = ""  # why the run stopped early
         sdict = settings.to_dict()
         tasks = [(sdict, docs[s], p, s, t, plugins) for p, s, t in todo]
+        results = execute(tasks, run_one, n_jobs, backend=backend)
         try:
-            with _sigterm_interrupts():
-                results = execute(tasks, run_one, n_jobs, backend=backend)
+            with _sigterm_interrupts(), _closing(results):
                 for rec in results:
                     store.append(rec)
-                    ran += 1
                     if bar is not None:
                         note = f"{rec['planner']} {rec['dataset_size']}pt #{rec['trial']}"
                         bar.update(1, note)
         except KeyboardInterrupt:
-            interrupted = True
-            say(
-                f"\ninterrupted: {ran} episodes recorded in {store.path}; "
-                "run the same command again to resume"
-            )
+            interrupted = "\ninterrupted: "
         except WorkerDiedError as exc:
-            interrupted = True
+            interrupted = f"\na worker process died ({exc}); "
+        on_file = load_results(store.path, sid)
+        ran = len(on_file) - len(store.records)  # exact, however the loop ended
+        if interrupted:
             say(
-                f"\na worker process died ({exc}); {ran} episodes recorded in {store.path}; "
+                f"{interrupted}{ran} episodes recorded in {store.path}; "
                 "run the same command again to resume"
             )
-        records = unique_episodes(
-            r for r in load_results(store.path, sid) if int(r["trial"]) < settings.trials
-        )
+        records = unique_episodes(r for r in on_file if int(r["trial"]) < settings.trials)
         outcome = ReproductionOutcome(
             store.out,
             settings,
@@ -226,7 +245,7 @@ def run_reproduction(
             summarize(records, settings.planners, settings.sizes),
             ran,
             skipped,
-            interrupted,
+            bool(interrupted),
             n_jobs,
             messages,
             records,

@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from uamcts.engine.registry import planner_names
-from uamcts.experiments.backend import DEFAULT_JOBS
+from uamcts.experiments.backend import DEFAULT_JOBS, Backend
 from uamcts.experiments.settings import ReproduceSettings
 from uamcts.experiments.stats import group_episodes, success_and_actions
 from uamcts.experiments.store import check_folder, folder_lock
@@ -122,15 +122,18 @@ def run_sweep(
     reference: float = REFERENCE_BUDGET,
     on_message: Any = None,
     plugins: Sequence[str] = (),
+    backend: Backend | None = None,
 ) -> dict[str, Any]:
     """Run (or resume) the reproduction at each budget and write the sweep summary.
 
     ``base`` gives every setting but the budget (its ``seconds`` is replaced, its
     ``iterations`` must be ``None``). Each budget's folder resumes like a reproduction
     folder; all of them are checked before the first run, and ``out`` is locked
-    against a second sweep. ``plugins`` go to every worker, as in
-    :func:`~uamcts.experiments.reproduce.run_reproduction`. Returns the ``sweep.json``
-    document.
+    against a second sweep. ``plugins`` and ``backend`` go to every budget's run, as in
+    :func:`~uamcts.experiments.reproduce.run_reproduction`. A budget whose run was
+    interrupted (or lost episodes with a worker) ends the sweep there: the document of
+    the budgets so far comes back with ``"interrupted": true`` and is not written; the
+    same call resumes. Returns the ``sweep.json`` document.
     """
     # imported on first use, so that building the command line stays quick
     from uamcts.experiments.reproduce import run_reproduction
@@ -147,20 +150,31 @@ def run_sweep(
         check_folder(folder, settings)
     out.mkdir(parents=True, exist_ok=True)
     records: dict[float, list[dict[str, Any]]] = {}
+    interrupted = False
     with folder_lock(out):
         for b, (settings, folder) in runs.items():
             say(f"budget {b:g} s per decision -> {folder}")
             outcome = run_reproduction(
-                settings, folder, jobs=jobs, progress=progress, report=False, plugins=plugins
+                settings,
+                folder,
+                jobs=jobs,
+                progress=progress,
+                report=False,
+                on_message=on_message,
+                plugins=plugins,
+                backend=backend,
             )
             records[b] = outcome.records
+            if outcome.interrupted:
+                interrupted = True
+                break
         rows = summarize_sweep(records, base.planners, base.sizes)
         matching = {
             f"{p}/{s}": matching_budget(rows, p, s, reference)
             for s in base.sizes
             for p in base.planners
         }
-        doc = {
+        doc: dict[str, Any] = {
             "settings": {
                 **{k: v for k, v in base.to_dict().items() if k != "seconds"},
                 "budgets": budgets,
@@ -172,6 +186,9 @@ def run_sweep(
             "rows": rows,
             "smallest_matching_budget": matching,
         }
+        if interrupted:  # sweep.json and sweep.png stay as they were
+            doc["interrupted"] = True
+            return doc
         (out / "sweep.json").write_text(json.dumps(doc, indent=2) + "\n")
         try:
             plot_sweep(doc, out / "sweep.png")

@@ -1,0 +1,235 @@
+"""Experiments beyond one machine: :class:`RayBackend` runs the episodes as Ray tasks.
+
+A local Ray (this machine's cores, loopback only, no dashboard) or a running cluster
+(``address``); one CPU per task, at most ``n_jobs`` tasks in flight, results as they
+finish. A lost worker or node costs only the episodes in flight: the others go on and
+the end raises :class:`~uamcts.experiments.backend.WorkerDiedError` with the count, so
+the reproduction says to run the same command again. Ray is imported on first use
+(``pip install uamcts[ray]``). How to run it and how a study scales:
+``docs/performance.md`` ("Beyond one machine").
+"""
+
+from __future__ import annotations
+
+import contextlib
+import importlib.util
+import logging
+import os
+import signal
+import threading
+from collections.abc import Callable, Iterator, Sequence
+from typing import Any, TypeVar
+
+from uamcts.experiments.backend import WorkerDiedError
+
+__all__ = ["RayBackend", "ray_available"]
+
+T = TypeVar("T")
+
+#: Ray's switch between "a node of a cluster" (its node IP) and "this machine only"
+#: (loopback), the mode it uses on macOS and Windows; "0" keeps every Ray server of a
+#: local Ray on 127.0.0.1 on Linux too.
+_CLUSTER_MODE_VAR = "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER"
+_LOOPBACK_HOSTS = ("localhost", "::1", "[::1]")
+
+#: Seconds between two looks at the in-flight tasks, so that Ctrl-C and SIGTERM are
+#: handled at once while the driver waits.
+_WAIT_S = 0.5
+
+
+def ray_available() -> bool:
+    """Whether Ray can be imported (without importing it)."""
+    return importlib.util.find_spec("ray") is not None
+
+
+def _is_loopback(address: str | None) -> bool:
+    if address is None:
+        return True
+    host = address.removeprefix("ray://").rsplit(":", 1)[0]
+    return host in _LOOPBACK_HOSTS or host.startswith("127.")
+
+
+def _lost_errors(ray: Any) -> tuple[type[BaseException], ...]:
+    """Ray's exceptions for a task whose worker or node went away (not the task's own
+    errors, which Ray re-raises as the task's exception)."""
+    names = (
+        "WorkerCrashedError",
+        "NodeDiedError",
+        "LocalRayletDiedError",
+        "ObjectLostError",  # with OwnerDiedError, ObjectReconstructionFailedError
+        "OutOfMemoryError",
+        "TaskCancelledError",  # cancelled by someone else: the episode did not run
+    )
+    return tuple(getattr(ray.exceptions, n) for n in names if hasattr(ray.exceptions, n))
+
+
+@contextlib.contextmanager
+def _loopback_only(ray: Any, on: bool) -> Iterator[None]:
+    """While Ray starts or joins, treat this machine as a single node on 127.0.0.1
+    (Ray's servers then bind to loopback only), if ``on``."""
+    if not on:
+        yield
+        return
+    constants = ray._private.ray_constants
+    old_env = os.environ.get(_CLUSTER_MODE_VAR)
+    old_mode = getattr(constants, "ENABLE_RAY_CLUSTER", None)
+    os.environ[_CLUSTER_MODE_VAR] = "0"  # the Ray processes started now inherit it
+    constants.ENABLE_RAY_CLUSTER = False  # read at import: Ray may be imported already
+    try:
+        yield
+    finally:
+        if old_env is None:
+            os.environ.pop(_CLUSTER_MODE_VAR, None)
+        else:
+            os.environ[_CLUSTER_MODE_VAR] = old_env
+        if old_mode is not None:
+            constants.ENABLE_RAY_CLUSTER = old_mode
+
+
+def init_ray(address: str | None = None, num_cpus: int | None = None) -> bool:
+    """Start a local Ray (``address`` None: ``num_cpus`` CPUs, default this machine's,
+    loopback only, no dashboard) or join the cluster at ``address``, unless this process
+    is connected already; return whether it connected now. The driver's ``PYTHONPATH``
+    goes to every worker (``runtime_env``), so that they import the same uamcts and the
+    same plugin modules; usage statistics are off unless ``RAY_USAGE_STATS_ENABLED``
+    says otherwise; the driver's SIGTERM handler stays as it was."""
+    os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
+    import ray
+
+    if ray.is_initialized():
+        return False
+    env = {"PYTHONPATH": os.environ["PYTHONPATH"]} if os.environ.get("PYTHONPATH") else {}
+    common: dict[str, Any] = {
+        "runtime_env": {"env_vars": env} if env else None,
+        "logging_level": logging.WARNING,
+        "log_to_driver": False,
+    }
+    main = threading.current_thread() is threading.main_thread()
+    sigterm = signal.getsignal(signal.SIGTERM) if main else None
+    try:
+        with _loopback_only(ray, _is_loopback(address)):
+            if address is None:
+                ray.init(
+                    address="local",  # not a cluster named by RAY_ADDRESS
+                    num_cpus=num_cpus or os.cpu_count() or 1,
+                    include_dashboard=False,
+                    **common,
+                )
+            else:
+                try:
+                    ray.init(address=address, **common)
+                except ConnectionError as exc:
+                    first = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
+                    raise ValueError(
+                        f"--address {address}: cannot join a Ray cluster there ({first})"
+                    ) from exc
+    finally:
+        if main:  # ray.init installs its own (exit at once); keep the driver's
+            signal.signal(signal.SIGTERM, sigterm)
+    return True
+
+
+def _call(fn: Callable[..., T], *task: Any) -> T:
+    """A Ray task: ``fn(*task)`` (``fn`` may be any picklable callable)."""
+    return fn(*task)
+
+
+class RayBackend:
+    """Ray tasks, one CPU each: on a local Ray that this backend starts for each
+    :meth:`execute` and shuts down after it (``address`` None), or on the running
+    cluster at ``address`` (``HOST:PORT``). A Ray this process is connected to already
+    is used as it is and left running.
+
+    Tasks run with ``max_retries=0``: a lost episode is never re-run behind the
+    driver's back; the next run of the same command runs it.
+    """
+
+    def __init__(self, address: str | None = None, *, num_cpus: int | None = None) -> None:
+        if not ray_available():
+            raise ImportError("RayBackend needs Ray: pip install uamcts[ray]")
+        self.address = address
+        self.num_cpus = num_cpus
+        self._connected = False  # whether this backend called ray.init
+
+    def _connect(self) -> Any:
+        if init_ray(self.address, self.num_cpus):
+            self._connected = True
+        import ray
+
+        return ray
+
+    def _disconnect(self) -> None:
+        """Shut down the Ray this backend started, or leave the cluster it joined."""
+        if self._connected:
+            import ray
+
+            self._connected = False
+            ray.shutdown()
+
+    def capacity(self) -> tuple[int, str]:
+        """The CPUs the tasks can use and how to name them: the cluster's (joined to
+        count them), or this machine's for a local Ray not started yet."""
+        import ray
+
+        if self.address is None and not ray.is_initialized():
+            n = self.num_cpus or os.cpu_count() or 1
+            return n, f"this machine's {n} cores"
+        ray = self._connect()
+        n = max(1, int(ray.cluster_resources().get("CPU", 1)))
+        return n, f"the Ray cluster's {n} CPUs"
+
+    def execute(
+        self, tasks: Sequence[tuple[Any, ...]], fn: Callable[..., T], n_jobs: int
+    ) -> Iterator[T]:
+        """Yield ``fn(*task)`` for every task as the tasks finish, at most ``n_jobs``
+        (and the cluster's CPUs) in flight. Tasks lost with their worker or node are
+        counted, the others go on, and the end raises :class:`WorkerDiedError`. On
+        interruption the tasks in flight are cancelled (their workers killed)."""
+        if not tasks:
+            return
+        ray = self._connect()
+        try:
+            yield from self._run(ray, tasks, fn, n_jobs)
+        finally:
+            self._disconnect()
+
+    def _run(
+        self, ray: Any, tasks: Sequence[tuple[Any, ...]], fn: Callable[..., T], n_jobs: int
+    ) -> Iterator[T]:
+        remote = ray.remote(num_cpus=1, max_retries=0)(_call)
+        fn_ref = ray.put(fn)  # shipped once, whatever callable it is
+        cpus = max(1, int(ray.cluster_resources().get("CPU", 1)))
+        in_flight = max(1, min(n_jobs, cpus))
+        lost_errors = _lost_errors(ray)
+        queue = iter(tasks)
+        pending: list[Any] = []
+        lost: list[BaseException] = []
+        try:
+            for task in queue:
+                pending.append(remote.remote(fn_ref, *task))
+                if len(pending) >= in_flight:
+                    break
+            while pending:
+                done, pending = ray.wait(pending, num_returns=1, timeout=_WAIT_S)
+                for ref in done:
+                    for task in queue:  # keep the CPUs busy before handing a result on
+                        pending.append(remote.remote(fn_ref, *task))
+                        break
+                    try:
+                        result = ray.get(ref)
+                    except lost_errors as exc:
+                        lost.append(exc)
+                        continue
+                    yield result
+        except BaseException:  # interrupted (Ctrl-C, SIGTERM), abandoned or failed
+            for ref in pending:
+                with contextlib.suppress(Exception):
+                    ray.cancel(ref, force=True)
+            raise
+        if lost:
+            first = lost[0]
+            why = (str(first).strip().splitlines() or [""])[0]
+            raise WorkerDiedError(
+                f"{len(lost)} of {len(tasks)} tasks lost with their Ray worker or node, "
+                f"first: {type(first).__name__}: {why}".rstrip(": ")
+            )
