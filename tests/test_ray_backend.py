@@ -221,6 +221,28 @@ def test_an_interruption_cancels_the_tasks_in_flight(cluster, tmp_path):
     assert not _alive(pid), "the cancelled task's worker still runs"
 
 
+def _fail(x):
+    raise ValueError(f"bad value {x}")
+
+
+@needs_ray
+def test_an_error_of_the_task_comes_back_as_itself(cluster):
+    with pytest.raises(ValueError) as info:
+        list(ray_backend.RayBackend().execute([(1,)], _fail, 1))
+    assert str(info.value) == "bad value 1"  # one line, as from the local backend
+
+
+@needs_ray
+def test_a_sweep_runs_on_ray(cluster, tmp_path, capsys):
+    out = tmp_path / "sweep"
+    code = main(["sweep", "--budgets", "0.01", "--trials", "1", "--sizes", "5", "--planners",
+                 "mcts", "--quiet", "--out", str(out), "--backend", "ray",
+                 "--address", cluster])  # fmt: skip
+    assert code == 0, capsys.readouterr().err
+    assert len(load_results(out / "seconds_0.01" / "results.jsonl")) == 1
+    assert json.loads((out / "sweep.json").read_text())["rows"][0]["trials"] == 1
+
+
 def _uamcts(*args, env=None, **kw):
     return subprocess.Popen(
         [sys.executable, "-m", "uamcts", *args],
@@ -322,6 +344,7 @@ def test_backend_ray_without_ray_is_one_clear_line(capsys, monkeypatch, tmp_path
     [
         (["--address", "127.0.0.1:6379"], "--address needs --backend ray"),
         (["--backend", "ray", "--address", "nohost"], "must be HOST:PORT"),
+        (["--backend", "ray", "--address", "127.0.0.1:1"], "no Ray head node answers there"),
     ],
 )
 def test_backend_options_are_checked_first(capsys, tmp_path, args, message):

@@ -16,13 +16,14 @@ import importlib.util
 import logging
 import os
 import signal
+import socket
 import threading
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any, TypeVar
 
 from uamcts.experiments.backend import WorkerDiedError
 
-__all__ = ["RayBackend", "ray_available"]
+__all__ = ["RayBackend", "init_ray", "ray_available"]
 
 T = TypeVar("T")
 
@@ -30,11 +31,13 @@ T = TypeVar("T")
 #: (loopback), the mode it uses on macOS and Windows; "0" keeps every Ray server of a
 #: local Ray on 127.0.0.1 on Linux too.
 _CLUSTER_MODE_VAR = "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER"
-_LOOPBACK_HOSTS = ("localhost", "::1", "[::1]")
+_LOOPBACK_HOSTS = ("localhost", "::1")
 
 #: Seconds between two looks at the in-flight tasks, so that Ctrl-C and SIGTERM are
 #: handled at once while the driver waits.
 _WAIT_S = 0.5
+#: Seconds to wait for a head node's port to answer before giving up on ``address``.
+_PROBE_S = 10.0
 
 
 def ray_available() -> bool:
@@ -42,11 +45,47 @@ def ray_available() -> bool:
     return importlib.util.find_spec("ray") is not None
 
 
-def _is_loopback(address: str | None) -> bool:
-    if address is None:
-        return True
-    host = address.removeprefix("ray://").rsplit(":", 1)[0]
+def _loopback_host(host: str) -> bool:
     return host in _LOOPBACK_HOSTS or host.startswith("127.")
+
+
+def _is_loopback(address: str | None) -> bool:
+    """Whether a Ray at ``address`` (None: a local one) lives on this machine's loopback."""
+    return address is None or _loopback_host(_host_port(address)[0])
+
+
+def _first_line(exc: BaseException) -> str:
+    return (str(exc).strip().splitlines() or [type(exc).__name__])[0]
+
+
+def _probe(address: str) -> None:
+    """Refuse at once a ``HOST:PORT`` where nothing listens (Ray itself retries for
+    minutes); other address forms (``auto``) go to Ray as they are."""
+    host, port = _host_port(address)
+    if not port.isdigit():
+        return
+    try:
+        socket.create_connection((host, int(port)), timeout=_PROBE_S).close()
+    except OSError as exc:
+        raise ValueError(
+            f"address {address}: no Ray head node answers there ({exc.strerror or exc})"
+        ) from exc
+
+
+def _host_port(address: str) -> tuple[str, str]:
+    host, _, port = address.removeprefix("ray://").rpartition(":")
+    host = host.strip("[]")
+    if _loopback_host(host):
+        return "127.0.0.1", port
+    try:
+        return socket.gethostbyname(host), port
+    except OSError:
+        return host, port
+
+
+def _same_place(address: str, current: str) -> bool:
+    """Whether ``address`` names the Ray at ``current`` (``auto`` names any)."""
+    return address == "auto" or _host_port(address) == _host_port(current)
 
 
 def _lost_errors(ray: Any) -> tuple[type[BaseException], ...]:
@@ -96,7 +135,14 @@ def init_ray(address: str | None = None, num_cpus: int | None = None) -> bool:
     os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
     import ray
 
+    if address is not None:
+        _probe(address)
     if ray.is_initialized():
+        current = ray.get_runtime_context().gcs_address
+        if address is not None and not _same_place(address, current):
+            raise ValueError(
+                f"address {address}: this process is connected to the Ray at {current} already"
+            )
         return False
     env = {"PYTHONPATH": os.environ["PYTHONPATH"]} if os.environ.get("PYTHONPATH") else {}
     common: dict[str, Any] = {
@@ -119,14 +165,23 @@ def init_ray(address: str | None = None, num_cpus: int | None = None) -> bool:
                 try:
                     ray.init(address=address, **common)
                 except ConnectionError as exc:
-                    first = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
                     raise ValueError(
-                        f"--address {address}: cannot join a Ray cluster there ({first})"
+                        f"address {address}: cannot join a Ray cluster there ({_first_line(exc)})"
                     ) from exc
     finally:
         if main:  # ray.init installs its own (exit at once); keep the driver's
             signal.signal(signal.SIGTERM, sigterm)
     return True
+
+
+def _cancel(ray: Any, pending: list[Any]) -> None:
+    """Cancel the tasks of ``pending`` that have not finished, killing their workers.
+    (Ray 2.61 can abort the driver when a task it cancels is finishing, so finished
+    ones are left alone, and a Ray this backend connected to is left instead.)"""
+    with contextlib.suppress(Exception):
+        _, running = ray.wait(pending, num_returns=len(pending), timeout=0)
+        for ref in running:
+            ray.cancel(ref, force=True)
 
 
 def _call(fn: Callable[..., T], *task: Any) -> T:
@@ -184,7 +239,9 @@ class RayBackend:
         """Yield ``fn(*task)`` for every task as the tasks finish, at most ``n_jobs``
         (and the cluster's CPUs) in flight. Tasks lost with their worker or node are
         counted, the others go on, and the end raises :class:`WorkerDiedError`. On
-        interruption the tasks in flight are cancelled (their workers killed)."""
+        interruption the tasks in flight end with their workers: this backend leaves the
+        Ray it started or joined (which ends its tasks), or cancels them in a Ray it
+        found connected."""
         if not tasks:
             return
         ray = self._connect()
@@ -201,6 +258,7 @@ class RayBackend:
         cpus = max(1, int(ray.cluster_resources().get("CPU", 1)))
         in_flight = max(1, min(n_jobs, cpus))
         lost_errors = _lost_errors(ray)
+        task_error = ray.exceptions.RayTaskError
         queue = iter(tasks)
         pending: list[Any] = []
         lost: list[BaseException] = []
@@ -220,16 +278,19 @@ class RayBackend:
                     except lost_errors as exc:
                         lost.append(exc)
                         continue
+                    except task_error as exc:  # fn raised: that exception, as locally
+                        cause = getattr(exc, "cause", None)
+                        if isinstance(cause, BaseException):
+                            raise cause from exc
+                        raise
                     yield result
         except BaseException:  # interrupted (Ctrl-C, SIGTERM), abandoned or failed
-            for ref in pending:
-                with contextlib.suppress(Exception):
-                    ray.cancel(ref, force=True)
+            if not self._connected:  # else leaving Ray (execute) ends the job's tasks
+                _cancel(ray, pending)
             raise
         if lost:
             first = lost[0]
-            why = (str(first).strip().splitlines() or [""])[0]
             raise WorkerDiedError(
                 f"{len(lost)} of {len(tasks)} tasks lost with their Ray worker or node, "
-                f"first: {type(first).__name__}: {why}".rstrip(": ")
+                f"first: {type(first).__name__}: {_first_line(first)}"
             )

@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from uamcts.engine.registry import planner_names
-from uamcts.experiments.backend import DEFAULT_JOBS, Backend
+from uamcts.experiments.backend import DEFAULT_JOBS, Backend, backend_capacity
 from uamcts.experiments.settings import ReproduceSettings
 from uamcts.experiments.stats import group_episodes, success_and_actions
 from uamcts.experiments.store import check_folder, folder_lock
@@ -148,6 +148,7 @@ def run_sweep(
     runs = {b: (replace(base, seconds=b), out / _folder(b)) for b in budgets}
     for settings, folder in runs.values():
         check_folder(folder, settings)
+    backend_capacity(backend)  # a cluster that cannot be joined: refused before writing
     out.mkdir(parents=True, exist_ok=True)
     records: dict[float, list[dict[str, Any]]] = {}
     interrupted = False
