@@ -242,7 +242,8 @@ class RayBackend:
         interruption the tasks in flight end with their workers: this backend leaves the
         Ray it started or joined (which ends its tasks), or cancels them in a Ray it
         found connected."""
-        if not tasks:
+        if not tasks:  # nothing to run: no Ray to start (leave one that capacity joined)
+            self._disconnect()
             return
         ray = self._connect()
         try:
