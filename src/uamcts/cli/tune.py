@@ -7,7 +7,12 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from uamcts.cli._common import add_command, check_output_folder
+from uamcts.cli._common import (
+    add_backend_options,
+    add_command,
+    backend_from_args,
+    check_output_folder,
+)
 
 __all__ = ["add_parser", "run"]
 
@@ -44,6 +49,7 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     p.add_argument("--data-seed", type=int, default=d.data_seed, help="seed of the GP data")
     p.add_argument("--sampler-seed", type=int, default=d.sampler_seed, help="seed of TPE")
     p.add_argument("--jobs", type=int, default=1, help="worker processes (-1: all cores)")
+    add_backend_options(p)
     p.add_argument("--out", default="runs/tune", help="output folder (resumable)")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     p.set_defaults(func=run)
@@ -58,10 +64,12 @@ def run(args: argparse.Namespace) -> int:
     logging.getLogger("uamcts").setLevel(logging.ERROR)
     check_output_folder(args.out, "--out")
     settings = settings_from_args(args)
+    backend = backend_from_args(args)
     summary = run_tune(
         settings,
         args.out,
         jobs=args.jobs,
+        backend=backend,
         plugins=args.plugins,
         say=(lambda m: None) if args.quiet else None,
     )
