@@ -75,7 +75,16 @@ def cluster():
         pytest.skip("Ray is not installed")
     import ray
 
-    started = ray_backend.init_ray(os.environ.get("UAMCTS_TEST_RAY_ADDRESS") or None, num_cpus=2)
+    address = os.environ.get("UAMCTS_TEST_RAY_ADDRESS") or None
+    end = time.monotonic() + 60  # a head started along with the tests may still start
+    while True:
+        try:
+            started = ray_backend.init_ray(address, num_cpus=2)
+            break
+        except ValueError:  # nothing answers at the address yet
+            if time.monotonic() > end:
+                raise
+            time.sleep(1)
     yield ray.get_runtime_context().gcs_address
     if started:
         ray.shutdown()
