@@ -9,7 +9,6 @@ and stop it at the end. Without Ray only the command-line checks run.
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import os
 import signal
@@ -32,7 +31,7 @@ from uamcts.experiments.reproduce import (
     run_reproduction,
 )
 
-HAVE_RAY = importlib.util.find_spec("ray") is not None
+HAVE_RAY = ray_backend.ray_available()
 needs_ray = pytest.mark.skipif(
     not HAVE_RAY, reason="Ray is not installed (pip install uamcts[ray]; CI installs it)"
 )

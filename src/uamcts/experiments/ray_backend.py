@@ -41,8 +41,16 @@ _PROBE_S = 10.0
 
 
 def ray_available() -> bool:
-    """Whether Ray can be imported (without importing it)."""
-    return importlib.util.find_spec("ray") is not None
+    """Whether Ray is installed and imports (it is imported: call this when Ray is
+    wanted). The remains of an uninstalled Ray (a folder without the package) do not
+    count."""
+    if importlib.util.find_spec("ray") is None:
+        return False
+    try:
+        import ray
+    except Exception:  # a broken installation
+        return False
+    return callable(getattr(ray, "init", None))
 
 
 def _loopback_host(host: str) -> bool:
