@@ -9,7 +9,6 @@ and stop it at the end. Without Ray only the command-line checks run.
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import os
 import signal
@@ -32,7 +31,7 @@ from uamcts.experiments.reproduce import (
     run_reproduction,
 )
 
-HAVE_RAY = importlib.util.find_spec("ray") is not None
+HAVE_RAY = ray_backend.ray_available()
 needs_ray = pytest.mark.skipif(
     not HAVE_RAY, reason="Ray is not installed (pip install uamcts[ray]; CI installs it)"
 )
@@ -75,7 +74,16 @@ def cluster():
         pytest.skip("Ray is not installed")
     import ray
 
-    started = ray_backend.init_ray(os.environ.get("UAMCTS_TEST_RAY_ADDRESS") or None, num_cpus=2)
+    address = os.environ.get("UAMCTS_TEST_RAY_ADDRESS") or None
+    end = time.monotonic() + 60  # a head started along with the tests may still start
+    while True:
+        try:
+            started = ray_backend.init_ray(address, num_cpus=2)
+            break
+        except ValueError:  # nothing answers at the address yet
+            if time.monotonic() > end:
+                raise
+            time.sleep(1)
     yield ray.get_runtime_context().gcs_address
     if started:
         ray.shutdown()
