@@ -21,22 +21,10 @@ from hypothesis import strategies as st
 import uamcts
 from uamcts.engine import _kernels
 from uamcts.engine.registry import planner_names
+from uamcts.engine.tree import Tree
 from uamcts.experiments.bench.naive import NaivePouringPlanner, naive_tree_arrays
 from uamcts.models.gp import GPModel
 from uamcts.pouring.task import PouringTask, PouringTaskConfig
-
-FIELDS = (
-    "parent",
-    "action",
-    "depth",
-    "N",
-    "Q",
-    "mde",
-    "reward",
-    "terminal",
-    "weighted_child_visits",
-    "tiebreak",
-)
 
 
 @pytest.fixture(scope="module")
@@ -98,10 +86,9 @@ def test_compiled_tree_is_bit_identical_to_numpy_tree(model, name, seed):
     b = _engine_tree(model, cfg, name, seed, 2.0, 3000, compiled=True)
     assert a.tree.size == b.tree.size
     n = a.tree.size
-    for field in FIELDS:
+    for field in Tree.FIELDS:  # every statistic, the states included
         x, y = getattr(a.tree, field)[:n], getattr(b.tree, field)[:n]
         assert x.tobytes() == y.tobytes(), field
-    assert a.tree.states[:n].tobytes() == b.tree.states[:n].tobytes()
     assert (a.action_index, a.model_calls, a.model_rows) == (
         b.action_index,
         b.model_calls,

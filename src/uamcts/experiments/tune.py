@@ -221,6 +221,7 @@ def _held_out(
     """The best candidate and the paper's values of every cell on the held-out trials."""
     defaults = PlannerConfig()
     rows = []
+    held: dict[tuple[str, int, str], list[dict[str, Any]]] = {}
     for planner, size, _study, best, tuning_value in cells:
         base = settings.base(settings.held_out_seed, settings.held_out_trials, planner, size)
         runs = {}
@@ -230,7 +231,7 @@ def _held_out(
             outcome = run_reproduction(replace(base, **params), folder, **common)
             if outcome.interrupted:
                 raise KeyboardInterrupt
-            runs[variant] = outcome.records
+            runs[variant] = held[(planner, size, variant)] = outcome.records
         tuned, paper = (
             [bool(r["success"]) for r in sorted(runs[v], key=lambda r: int(r["trial"]))]
             for v in ("tuned", "paper")
@@ -252,25 +253,20 @@ def _held_out(
             f"{planner} {size} pt held out: tuned {100 * diff.rate_a:.0f} %, paper's values "
             f"{100 * diff.rate_b:.0f} %, difference {diff.text()}"
         )
-    return {"rows": rows, "ranking": _ranking(settings, out, cells)}
+    return {"rows": rows, "ranking": _ranking(settings, held)}
 
 
 def _ranking(
-    settings: TuneSettings,
-    out: Path,
-    cells: list[tuple[str, int, Any, dict[str, float], float]],
+    settings: TuneSettings, held: dict[tuple[str, int, str], list[dict[str, Any]]]
 ) -> list[dict[str, Any]]:
     """Per size, the planners ordered by held-out success, with the paper's values and
-    tuned, and the paired difference of each pair of tuned planners."""
-    from uamcts.experiments.store import RESULTS, load_results
-
+    tuned, and the paired difference of each pair of planners in both variants."""
     ranks = []
     for size in settings.sizes:
         records: dict[str, dict[str, list[dict[str, Any]]]] = {}
         for planner in settings.planners:
             for variant in ("paper", "tuned"):
-                folder = out / "held_out" / f"{planner}_{size}_{variant}"
-                records.setdefault(variant, {})[planner] = load_results(folder / RESULTS)
+                records.setdefault(variant, {})[planner] = held[(planner, size, variant)]
         entry: dict[str, Any] = {"dataset_size": size}
         for variant, by_planner in records.items():
             rates = {
