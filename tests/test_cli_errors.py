@@ -50,7 +50,7 @@ CASES = [
     (["table1", "--data", "nope"], "does not exist"),
     (["table1", "--data", "afile"], "is a file, not a folder"),
     (["table1", "--data", "empty"], "has no train_40.csv"),
-    (["table1", "--pour-std", "5"], "--pour-std must be in [0, 1)"),
+    (["table1", "--pour-std", "5"], "--pour-std must be in [0, 0.3]"),
     (["table1", "--seeds", "0"], "--seeds must be an integer >= 1"),
     (
         [

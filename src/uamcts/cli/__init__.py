@@ -21,11 +21,13 @@ __all__ = ["COMMANDS", "build_parser", "main"]
 COMMANDS = (
     "demo",
     "table1",
+    "plants",
     "calibrate",
     "reproduce",
     "analyze",
     "sweep",
     "tune",
+    "knob",
     "bench",
     "perceive",
     "camera",

@@ -19,6 +19,7 @@ __all__ = [
     "add_backend_options",
     "add_command",
     "add_planners_option",
+    "add_plant_option",
     "backend_from_args",
     "check_input_file",
     "check_output_file",
@@ -62,6 +63,21 @@ def add_planners_option(p: argparse.ArgumentParser, help_text: str = "planners t
         default=list(planner_names(paper=True)),
         metavar="NAME",
         help=f"{help_text}: any of {', '.join(planner_names())}",
+    )
+
+
+def add_plant_option(p: argparse.ArgumentParser) -> None:
+    """``--plant``: the named plant (:mod:`uamcts.pouring.plants`) whose pours make the data
+    and run the episodes; choices from the plant registry."""
+    from uamcts.pouring.plants import DEFAULT_PLANT, get_plant, plant_names
+
+    p.add_argument(
+        "--plant",
+        choices=plant_names(),
+        default=DEFAULT_PLANT,
+        metavar="NAME",
+        help="the simulated plant: "
+        + "; ".join(f"{n}: {get_plant(n).help}" for n in plant_names()),
     )
 
 

@@ -9,7 +9,7 @@ import logging
 import sys
 from typing import Any
 
-from uamcts.cli._common import add_command
+from uamcts.cli._common import add_command, add_plant_option
 from uamcts.experiments import calibrate as study
 
 __all__ = ["add_parser", "run"]
@@ -50,6 +50,7 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
         help="an absolute error above this (%% level) counts as large, for the AUROC",
     )
     add("--seed", type=int, default=d.seed, help="seed of the fits (bootstrap, folds, restarts)")
+    add_plant_option(p)
     add("--json", action="store_true", help="print JSON instead of the table")
     add("--quiet", action="store_true", help="no progress on stderr")
     p.set_defaults(func=run)

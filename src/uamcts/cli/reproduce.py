@@ -9,6 +9,7 @@ from uamcts.cli._common import (
     add_backend_options,
     add_command,
     add_planners_option,
+    add_plant_option,
     backend_from_args,
     check_output_folder,
 )
@@ -69,6 +70,15 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
         default=d.model,
         help="the planners' model: "
         + "; ".join(f"{n}: {get_model_spec(n).help}" for n in model_names()),
+    )
+    add_plant_option(p)
+    p.add_argument(
+        "--mde-rho",
+        type=float,
+        default=None,
+        metavar="RHO",
+        help="replace the model's MDE by one whose rank correlation with the mean's true "
+        "error is RHO in [0, 1] (the MDE-quality knob, docs/model.md)",
     )
     p.add_argument("--quiet", action="store_true", help="no progress line")
     p.set_defaults(func=run)

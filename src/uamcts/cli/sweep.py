@@ -10,6 +10,7 @@ from typing import Any
 from uamcts.cli._common import (
     add_backend_options,
     add_command,
+    add_plant_option,
     backend_from_args,
     check_output_folder,
 )
@@ -56,6 +57,18 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         "all the cluster's CPUs)",
     )
     add_backend_options(p)
+    from uamcts.models import get_model_spec, model_names
+    from uamcts.pouring.task import MDE_KINDS
+
+    add(
+        "--model",
+        choices=model_names(),
+        default=d.model,
+        help="the planners' model: "
+        + "; ".join(f"{n}: {get_model_spec(n).help}" for n in model_names()),
+    )
+    add("--mde", choices=MDE_KINDS, default=d.mde, help="what the MDE reports")
+    add_plant_option(p)
     add("--out", default="runs/sweep", help="output folder (resumable)")
     add("--quiet", action="store_true", help="no progress line")
     return p

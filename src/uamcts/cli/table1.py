@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from uamcts.cli._common import UsageError, add_command, check_output_folder
+from uamcts.cli._common import UsageError, add_command, add_plant_option, check_output_folder
 
 __all__ = ["add_parser", "run"]
 
@@ -26,9 +26,10 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
         "--pour-std",
         type=float,
         help="pour-to-pour variability of the plant (relative std of the discharge "
-        "coefficient and the glug cap; the plant's default when not given), for the "
+        "coefficient and the glug cap; the plant's own when not given), for the "
         "calibration study",
     )
+    add_plant_option(p)
     p.set_defaults(func=run)
     return p
 
@@ -54,20 +55,24 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"--seeds must be an integer >= 1, got {args.seeds}")
     if args.seed < 0:
         raise UsageError(f"--seed must be an integer >= 0, got {args.seed}")
-    plant_config = None
-    if args.pour_std is not None:
-        from uamcts.pouring.plant import PlantConfig
+    from dataclasses import replace
 
-        if not 0.0 <= args.pour_std < 1.0:
-            raise UsageError(f"--pour-std must be in [0, 1), got {args.pour_std:g}")
-        plant_config = PlantConfig(discharge_rel_std=args.pour_std, glug_cap_rel_std=args.pour_std)
+    from uamcts.pouring.plants import plant_config as named_plant
+
+    plant_config = named_plant(args.plant, "--plant")
+    if args.pour_std is not None:
+        if not 0.0 <= args.pour_std <= 0.3:
+            raise UsageError(f"--pour-std must be in [0, 0.3], got {args.pour_std:g}")
+        plant_config = replace(
+            plant_config, discharge_rel_std=args.pour_std, glug_cap_rel_std=args.pour_std
+        )
     if args.data:
         train, test = load_datasets(args.data)
         source = f"pours from {args.data}"
     else:
         data = make_paper_datasets(args.seed, plant_config)
         train, test = data.train, data.test
-        source = f"pours from the simulated plant, data seed {args.seed}"
+        source = f"pours from the simulated plant {args.plant!r}, data seed {args.seed}"
         if args.out:
             for path in save_datasets(data, args.out):
                 print(f"wrote {path}")

@@ -24,7 +24,9 @@ from uamcts.experiments.settings import ReproduceSettings
 from uamcts.experiments.table1 import load_datasets
 from uamcts.models import fit_model, get_model_spec, model_names
 from uamcts.pouring.data import PourDataset, collect_pours, make_paper_datasets
+from uamcts.pouring.oracle import NominalPlantModel
 from uamcts.pouring.plant import PlantConfig, PlantState, PouringPlant
+from uamcts.pouring.plants import DEFAULT_PLANT, get_plant, plant_config
 
 __all__ = [
     "EVAL_SPAWN_KEY",
@@ -77,8 +79,10 @@ class CalibrateSettings:
     tolerance: float = 2.5
     seed: int = 0
     data: str | None = None
+    plant: str = DEFAULT_PLANT
 
     def __post_init__(self) -> None:
+        get_plant(self.plant, "plant")
         for name, allowed in (("models", fittable_models()), ("sizes", DATASET_SIZES)):
             values = getattr(self, name)
             among = ", ".join(str(a) for a in allowed)
@@ -264,7 +268,9 @@ class CalibrationRow:
 class Calibration:
     """The rows, the (model, size) pairs that could not be fitted with the reason, a
     description of the held-out pours and, on the plant, what its noise allows
-    (:meth:`RepeatedPours.floor`, and :meth:`RepeatedPours.oracle_spearman` per row)."""
+    (:meth:`RepeatedPours.floor`, and :meth:`RepeatedPours.oracle_spearman` per row) and
+    ``true_rho`` per row: the Spearman of the MDE with the mean's true error against
+    the noise-free plant, the ``rho`` of the MDE-quality knob (``uamcts knob``)."""
 
     rows: list[CalibrationRow]
     skipped: list[tuple[str, int, str]]
@@ -272,6 +278,7 @@ class Calibration:
     n_test: int
     floor: dict[str, float | None] | None = None
     oracle: list[float | None] | None = None
+    true_rho: list[float | None] | None = None
 
 
 def score(model: Any, test: PourDataset, tolerance: float) -> dict[str, Any]:
@@ -294,11 +301,12 @@ def _datasets(
     if settings.data is not None:
         train, test = load_datasets(settings.data, settings.sizes)
         return train, test, f"the {len(test)} pours of {settings.data}/test.csv", None
-    data = make_paper_datasets(settings.data_seed, sizes=DATASET_SIZES)
-    rep = repeated_pours(settings.data_seed, settings.n_eval, NOISE_REPEATS)
+    cfg = plant_config(settings.plant)
+    data = make_paper_datasets(settings.data_seed, cfg, sizes=DATASET_SIZES)
+    rep = repeated_pours(settings.data_seed, settings.n_eval, NOISE_REPEATS, cfg)
     source = (
-        f"{len(rep.pours)} held-out pours of the simulated plant (random grid pours from a "
-        f"full bottle until the level passes {EVAL_LEVEL_PCT:g} %, seed SeedSequence("
+        f"{len(rep.pours)} held-out pours of the plant {settings.plant!r} (random grid pours "
+        f"from a full bottle until the level passes {EVAL_LEVEL_PCT:g} %, seed SeedSequence("
         f"{settings.data_seed}, spawn_key=({EVAL_SPAWN_KEY},)), never used by the training "
         f"data of data seed {settings.data_seed})"
     )
@@ -314,6 +322,8 @@ def calibrate(
     train, test, source, rep = _datasets(settings)
     rows: list[CalibrationRow] = []
     oracle: list[float | None] = []
+    true_rho: list[float | None] = []
+    truth = NominalPlantModel(plant_config(settings.plant)) if rep is not None else None
     skipped: list[tuple[str, int, str]] = []
     pairs = [(m, s) for m in settings.models for s in sorted(settings.sizes, reverse=True)]
     for i, (name, size) in enumerate(pairs):
@@ -324,13 +334,16 @@ def calibrate(
             skipped.append((name, size, str(exc)))
         else:
             rows.append(CalibrationRow(name, size, **score(model, test, settings.tolerance)))
-            if rep is not None:
-                oracle.append(rep.oracle_spearman(model.predict_mean_var(test.features())[0]))
+            if rep is not None and truth is not None:
+                Z = test.features()
+                mean, mde = model.predict_mean_mde(Z, "variance")
+                oracle.append(rep.oracle_spearman(mean))
+                true_rho.append(spearman(mde, np.abs(mean - truth.predict_mean_var(Z)[0])))
         if progress is not None:
             progress(i + 1, len(pairs), f"{name} on {size} pours")
     if rep is None:
         return Calibration(rows, skipped, source, len(test))
-    return Calibration(rows, skipped, source, len(test), rep.floor(), oracle)
+    return Calibration(rows, skipped, source, len(test), rep.floor(), oracle, true_rho)
 
 
 # --------------------------------------------------------------- output
@@ -353,13 +366,14 @@ def format_calibration(result: Calibration, tolerance: float) -> str:
     ]
     head = f"{'model':<14}{'size':>5}{'test MSE':>10}{'Spearman':>10}{'AUROC':>8}{'NLL':>10}"
     if oracle is not None and result.floor is not None:
-        head += f"{'oracle':>8}"
+        head += f"{'oracle':>8}{'true rho':>10}"
         notes.append(
             "oracle: the Spearman of an MDE that knew each pour's expected |error| of the "
             f"same mean ({NOISE_REPEATS} repeats of the pour from its hidden state). The "
             f"plant's noise alone: MSE {result.floor['mse']:.1f} for a model that knew the "
             f"plant's mean of each pour, Spearman {_cell(result.floor['spearman'])} for an "
-            "MDE that knew each pour's noise std."
+            "MDE that knew each pour's noise std. true rho: the Spearman of the MDE with the "
+            "mean's error against the noise-free plant, the scale of uamcts knob's rho."
         )
     lines = [textwrap.fill(n, 100) for n in notes] + ["", head, "-" * len(head)]
     for i, r in enumerate(result.rows):
@@ -367,6 +381,7 @@ def format_calibration(result: Calibration, tolerance: float) -> str:
             f"{r.model:<14}{r.dataset_size:>5d}{r.mse:>10.1f}{_cell(r.spearman):>10}"
             f"{_cell(r.auroc):>8}{_cell(r.nll):>10}"
             + (f"{_cell(oracle[i]):>8}" if oracle is not None else "")
+            + (f"{_cell(result.true_rho[i]):>10}" if result.true_rho is not None else "")
         )
     if result.skipped:
         lines += ["", "not fitted:"]
@@ -391,5 +406,5 @@ def calibration_json(settings: CalibrateSettings, result: Calibration) -> dict[s
         "skipped": [{"model": m, "dataset_size": s, "reason": why} for m, s, why in result.skipped],
         "noise_floor": None
         if result.floor is None
-        else {**result.floor, "oracle_spearman": result.oracle},
+        else {**result.floor, "oracle_spearman": result.oracle, "true_rho": result.true_rho},
     }

@@ -61,6 +61,7 @@ from uamcts.experiments.worker import run_one
 from uamcts.models import get_model_spec
 from uamcts.models.fileformat import write_document
 from uamcts.plugins import load_plugins
+from uamcts.pouring.plants import plant_config
 
 __all__ = [
     "MEASURES",
@@ -193,7 +194,9 @@ def run_reproduction(
         # A model fitted from data plans on the fit of each size; a model that needs no
         # data (the oracle) plans alone, and the GPs give Table I.
         fitted = settings.model if get_model_spec(settings.model).fit is not None else "gp"
-        data, models = fit_paper_models(settings.data_seed, settings.sizes, fitted)
+        data, models = fit_paper_models(
+            settings.data_seed, settings.sizes, fitted, plant_config(settings.plant)
+        )
         save_datasets(data, store.out / "data")
         (store.out / "models").mkdir(exist_ok=True)
         docs = {}

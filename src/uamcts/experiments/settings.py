@@ -23,9 +23,11 @@ from uamcts.engine.config import PlannerConfig, check_budget
 from uamcts.engine.registry import get_planner_spec, planner_names, planner_seed_key
 from uamcts.experiments.paper import DATASET_SIZES
 from uamcts.models import get_model_spec, model_names
+from uamcts.pouring.plants import DEFAULT_PLANT, get_plant
 from uamcts.pouring.task import MDE_KINDS, REWARDS, PouringTaskConfig
 
 __all__ = [
+    "ADDED",
     "MEASURES",
     "RENAMED",
     "ReproduceSettings",
@@ -42,6 +44,10 @@ MAX_TRIALS = 100_000
 
 #: Fields renamed since result folders were first written: old name -> new name.
 RENAMED = {"c": "tolerance"}
+
+#: Fields added since result folders were first written, with the value every older
+#: folder had: a field at that value is left out of the settings id, so they resume.
+ADDED: dict[str, Any] = {"plant": DEFAULT_PLANT, "mde_rho": None}
 
 _PLANNER = PlannerConfig()
 
@@ -90,6 +96,8 @@ class ReproduceSettings:
     reward: str = PouringTaskConfig.reward
     measure: str = "direct"
     model: str = "gp"
+    plant: str = DEFAULT_PLANT
+    mde_rho: float | None = None
 
     def __post_init__(self) -> None:
         check_int("trials", self.trials, low=1, high=MAX_TRIALS)
@@ -124,6 +132,14 @@ class ReproduceSettings:
         check_real("x_ref_low", self.x_ref_low, low=0.0, high=100.0, low_open=True)
         check_real("x_ref_high", self.x_ref_high, low=self.x_ref_low, high=100.0, high_open=True)
         check_int("max_actions", self.max_actions, low=1)
+        get_plant(self.plant, "plant")
+        if self.mde_rho is not None:
+            check_real("mde_rho", self.mde_rho, low=0.0, high=1.0)
+            if spec is None or spec.fit is None:
+                raise ValueError(
+                    f"mde_rho replaces the MDE of a model fitted from data; "
+                    f"model {self.model!r} is not"
+                )
         for name, allowed in (
             ("mde", MDE_KINDS),
             ("reward", REWARDS),
@@ -168,6 +184,9 @@ class ReproduceSettings:
         under the name it had when result folders were first written (``tolerance`` was
         ``c``), so that older folders resume."""
         ident = self.identity()
+        for name, legacy in ADDED.items():
+            if ident[name] == legacy:
+                del ident[name]
         for old, new in RENAMED.items():
             ident[old] = ident.pop(new)
         blob = json.dumps(ident, sort_keys=True).encode()

@@ -78,12 +78,16 @@ def fit_models(
 
 
 def fit_paper_models(
-    data_seed: int, sizes: Sequence[int], model: str = "gp"
+    data_seed: int,
+    sizes: Sequence[int],
+    model: str = "gp",
+    plant_config: PlantConfig | None = None,
 ) -> tuple[PaperDatasets, dict[int, Any]]:
-    """The paper's data sets of ``data_seed`` and a model fitted on each of ``sizes``: the
-    models of the reproduction and of the benchmark. The data sets are drawn for every
-    paper size, so that the nested subsets are the same whichever sizes are fitted."""
-    data = make_paper_datasets(data_seed, sizes=tuple(sorted(set(DATASET_SIZES))))
+    """The paper's data sets of ``data_seed`` on the plant ``plant_config`` (default the
+    default plant) and a model fitted on each of ``sizes``: the models of the
+    reproduction and of the benchmark. The data sets are drawn for every paper size, so
+    that the nested subsets are the same whichever sizes are fitted."""
+    data = make_paper_datasets(data_seed, plant_config, sizes=tuple(sorted(set(DATASET_SIZES))))
     return data, fit_models({s: data.train[s] for s in sizes}, model=model)
 
 

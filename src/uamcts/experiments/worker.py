@@ -26,24 +26,56 @@ from uamcts.experiments.settings import (
 )
 from uamcts.models import get_model_spec, load_model, model_from_dict
 from uamcts.plugins import load_plugins
+from uamcts.pouring.knob import KnobMDE
+from uamcts.pouring.oracle import NominalPlantModel
 from uamcts.pouring.plant import PouringPlant
+from uamcts.pouring.plants import plant_config
 from uamcts.pouring.task import PouringTask, PouringTaskConfig
 
-__all__ = ["run_one"]
+__all__ = ["knob_seed", "run_one"]
 
-_MODEL_CACHE: dict[str, Any] = {}
+_MODEL_CACHE: dict[tuple[Any, ...], Any] = {}
 
 
-def _model(name: str, doc: dict[str, Any]) -> Any:
-    """The episode's model, built once per process: the registered model ``name`` itself
-    if it needs no data (the oracle), else the fitted model of the document ``doc``."""
-    key = name if get_model_spec(name).make is not None else str(doc.get("sha256"))
+def _truth(plant: str) -> NominalPlantModel:
+    key = ("truth", plant)
     if key not in _MODEL_CACHE:
-        if key == name:
-            _MODEL_CACHE[key] = load_model(name)
-        else:
-            _MODEL_CACHE[key] = model_from_dict(doc, "<reproduction model>")
-    return _MODEL_CACHE[key]
+        _MODEL_CACHE[key] = NominalPlantModel(plant_config(plant))
+    truth: NominalPlantModel = _MODEL_CACHE[key]
+    return truth
+
+
+def knob_seed(data_seed: int, size: int) -> int:
+    """The noise-field seed of the MDE-quality knob for the ``size``-point model: fixed
+    per model, so the knob's MDE is a function of the transition, the same in every
+    trial and for every ``rho``."""
+    return int(np.random.SeedSequence([data_seed, size, 4]).generate_state(1)[0])
+
+
+def _model(settings: ReproduceSettings, doc: dict[str, Any], size: int) -> Any:
+    """The episode's model, built once per process: the registered model itself if it
+    needs no data (the oracle, of the settings' plant), else the fitted model of the
+    document ``doc``, its MDE replaced by the knob's if ``settings.mde_rho`` is set."""
+    name, plant = settings.model, settings.plant
+    if get_model_spec(name).make is not None:
+        key: tuple[Any, ...] = (name, plant)
+        if key not in _MODEL_CACHE:
+            _MODEL_CACHE[key] = load_model(name, plant_config=plant_config(plant))
+        return _MODEL_CACHE[key]
+    key = (str(doc.get("sha256")),)
+    if key not in _MODEL_CACHE:
+        _MODEL_CACHE[key] = model_from_dict(doc, "<reproduction model>")
+    if settings.mde_rho is None:
+        return _MODEL_CACHE[key]
+    knob_key = (*key, plant, settings.mde_rho, settings.data_seed, size)
+    if knob_key not in _MODEL_CACHE:
+        _MODEL_CACHE[knob_key] = KnobMDE(
+            _MODEL_CACHE[key],
+            settings.mde_rho,
+            seed=knob_seed(settings.data_seed, size),
+            truth=_truth(plant),
+        )
+    return _MODEL_CACHE[knob_key]
 
 
 def _make_measure(settings: ReproduceSettings, seed: np.random.SeedSequence) -> Any:
@@ -67,7 +99,7 @@ def run_one(
     load_plugins(plugins)
     logging.getLogger("uamcts").setLevel(logging.ERROR)
     settings = ReproduceSettings.from_dict(settings_dict)
-    model = _model(settings.model, model_doc)
+    model = _model(settings, model_doc, size)
     x_ref = trial_x_ref(settings, trial)
     task = PouringTask(model, PouringTaskConfig.from_settings(settings, x_ref))
     p = make_planner(
@@ -81,7 +113,7 @@ def run_one(
     result = run_episode(
         p,
         task,
-        PouringPlant(),
+        PouringPlant(plant_config(settings.plant)),
         max_actions=settings.max_actions,
         plant_seed=np.random.default_rng(plant_seed),
         measure=_make_measure(settings, camera_seed),

@@ -44,7 +44,9 @@ class ModelSpec:
             any randomness of the fit.
         from_dict: ``from_dict(doc, source) -> model``, the model of a saved document;
             ``source`` names the document in error messages.
-        make: ``make() -> model``, for a model that needs no data.
+        make: ``make(**context) -> model``, for a model that needs no data; ``context``
+            holds what the application passes to :func:`load_model` (the pouring
+            experiments pass ``plant_config``, the plant the model stands for).
         min_rows: the fewest training rows ``fit`` accepts (checked by the experiments
             before they write anything).
         format: the ``"format"`` string of the documents ``from_dict`` reads; given
@@ -154,9 +156,9 @@ def model_from_dict(doc: Any, source: str = "<dict>") -> Any:
     raise ModelFileError(source, f"unknown format {fmt!r}; known formats: {_quoted(known)}")
 
 
-def load_model(source: str | os.PathLike[str]) -> Any:
-    """The model named ``source`` (a registered name with ``make``) or saved in the file
-    ``source``.
+def load_model(source: str | os.PathLike[str], **context: Any) -> Any:
+    """The model named ``source`` (a registered name with ``make``, called with
+    ``context``) or saved in the file ``source``.
 
     Raises :class:`ModelFileError` (a :class:`ValueError`) naming the file if it does
     not exist, is a folder, cannot be read or is not a valid model file of a
@@ -165,7 +167,7 @@ def load_model(source: str | os.PathLike[str]) -> Any:
     if isinstance(source, str) and source in _SPECS:
         make = _SPECS[source].make
         if make is not None:
-            return make()
+            return make(**context)
     path = Path(source)
     if not path.exists():
         names = [s.name for s in _SPECS.values() if s.make is not None]

@@ -73,8 +73,9 @@ class NominalPlantModel:
 
     def _index(self, values: np.ndarray, grid: np.ndarray, name: str) -> np.ndarray:
         idx = np.abs(values[:, None] - grid[None, :]).argmin(axis=1)
-        if not np.allclose(grid[idx], values, atol=1e-9):
-            bad = values[~np.isclose(grid[idx], values, atol=1e-9)][0]
+        off = np.abs(grid[idx] - values) > 1e-9
+        if off.any():
+            bad = values[off][0]
             raise ValueError(f"{name}={bad:g} is not on the model's grid {grid.tolist()}")
         return idx
 

@@ -1,0 +1,274 @@
+"""``uamcts knob``: how good must the MDE be? The planners on a model's mean with an MDE
+of known quality ``rho`` (:class:`~uamcts.pouring.knob.KnobMDE`), across plants.
+
+For each plant of :attr:`KnobSettings.plants` and each ``rho`` the study runs one
+reproduction (``reproduce --plant P --mde-rho RHO``, iteration budget) into
+``out/<plant>/rho-<rho>/``; every folder resumes on its own, so the study does. Trials
+are paired across planners, ``rho`` and plants of the same seed (the same targets and
+plant noise streams). :func:`knob_summary` compares every planner with plain MCTS trial
+by trial (paired bootstrap interval, exact McNemar) and checks that MCTS, which never
+reads the MDE, ran the very same episodes at every ``rho``. What it found:
+``docs/results.md``, "How good must the MDE be?".
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from uamcts._validation import check_int, check_real
+from uamcts.engine.registry import get_planner_spec, planner_names
+from uamcts.experiments.backend import Backend
+from uamcts.experiments.paired import paired_difference, paired_successes
+from uamcts.experiments.paper import DATASET_SIZES
+from uamcts.experiments.reproduce import ReproduceSettings, run_reproduction
+from uamcts.experiments.settings import MAX_TRIALS, check_sizes
+from uamcts.experiments.stats import unique_episodes
+from uamcts.experiments.store import RESULTS, SETTINGS, folder_lock, load_results
+from uamcts.pouring.plants import get_plant
+
+__all__ = ["BASELINE", "KnobSettings", "knob_summary", "run_knob"]
+
+#: The planner every other is compared with: it never reads the MDE.
+BASELINE = "mcts"
+SUMMARY = "knob_summary.json"
+
+
+@dataclass(frozen=True)
+class KnobSettings:
+    """The study's grid and budget (``docs/defaults.md``, "Experiment")."""
+
+    plants: tuple[str, ...] = ("table1-steady", "table1-low", "table1")
+    rhos: tuple[float, ...] = (0.0, 0.25, 0.5, 0.75, 1.0)
+    trials: int = 100
+    iterations: int = 1000
+    sizes: tuple[int, ...] = DATASET_SIZES
+    planners: tuple[str, ...] = field(default_factory=lambda: planner_names(paper=True))
+    seed: int = 0
+    data_seed: int = 0
+    model: str = "gp"
+
+    def __post_init__(self) -> None:
+        for name in ("plants", "rhos", "sizes", "planners"):
+            values = getattr(self, name)
+            if not values:
+                raise ValueError(f"{name} must name at least one value")
+            if len(set(values)) != len(values):
+                raise ValueError(f"{name} must not repeat a value, got {list(values)}")
+        for p in self.plants:
+            get_plant(p, "plants")
+        for r in self.rhos:
+            check_real("rhos", r, low=0.0, high=1.0)
+        check_sizes(self.sizes)
+        for p in self.planners:
+            get_planner_spec(p, what="planners")
+        if BASELINE not in self.planners:
+            raise ValueError(f"planners must include {BASELINE!r}, the baseline of every pair")
+        check_int("trials", self.trials, low=1, high=MAX_TRIALS)
+        check_int("iterations", self.iterations, low=1, high=10**9)
+        check_int("seed", self.seed, low=0)
+        check_int("data_seed", self.data_seed, low=0)
+
+    def to_dict(self) -> dict[str, Any]:
+        d = asdict(self)
+        for k in ("plants", "rhos", "sizes", "planners"):
+            d[k] = list(d[k])
+        return d
+
+    def identity(self) -> dict[str, Any]:
+        """What must match for a folder to resume (all but ``trials``)."""
+        d = self.to_dict()
+        d.pop("trials")
+        return d
+
+    def reproduction(self, plant: str, rho: float) -> ReproduceSettings:
+        """The reproduction of one plant and ``rho``."""
+        return ReproduceSettings(
+            trials=self.trials,
+            seconds=None,
+            iterations=self.iterations,
+            seed=self.seed,
+            data_seed=self.data_seed,
+            planners=self.planners,
+            sizes=self.sizes,
+            model=self.model,
+            plant=plant,
+            mde_rho=float(rho),
+        )
+
+
+def folder(out: Path, plant: str, rho: float) -> Path:
+    """The reproduction folder of one plant and ``rho``."""
+    return out / plant / f"rho-{rho:g}"
+
+
+def _check_study_folder(out: Path, settings: KnobSettings) -> None:
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"out {str(out)!r} is a file, not a folder")
+    path = out / SETTINGS
+    if path.exists():
+        try:
+            old = json.loads(path.read_text())
+        except ValueError as exc:
+            raise ValueError(f"{path} is not valid JSON ({exc})") from exc
+        old.pop("trials", None)
+        if old != settings.identity():
+            diffs = [
+                f"{k}: was {old.get(k)!r}, now {v!r}"
+                for k, v in settings.identity().items()
+                if old.get(k) != v
+            ]
+            raise ValueError(
+                f"{out} holds a study with other settings ({'; '.join(diffs)}); run with the "
+                "same settings to resume, or choose another --out folder"
+            )
+
+
+def run_knob(
+    settings: KnobSettings,
+    out: str | Path,
+    *,
+    jobs: int = 1,
+    backend: Backend | None = None,
+    plugins: Sequence[str] = (),
+    progress: bool = True,
+    say: Callable[[str], None] | None = None,
+) -> dict[str, Any]:
+    """Run (or resume) the study into ``out``; return :func:`knob_summary`'s result (also
+    written to ``out/knob_summary.json``, with ``out/knob.md`` and ``out/knob.png``)."""
+    tell = say or (lambda m: print(m, file=sys.stderr))
+    out = Path(out)
+    _check_study_folder(out, settings)
+    out.mkdir(parents=True, exist_ok=True)
+    with folder_lock(out):
+        (out / SETTINGS).write_text(json.dumps(settings.to_dict(), indent=2) + "\n")
+        cells = [(p, r) for p in settings.plants for r in settings.rhos]
+        for i, (plant, rho) in enumerate(cells):
+            tell(f"[{i + 1}/{len(cells)}] plant {plant}, rho {rho:g}")
+            outcome = run_reproduction(
+                settings.reproduction(plant, rho),
+                folder(out, plant, rho),
+                jobs=jobs,
+                backend=backend,
+                plugins=plugins,
+                progress=progress,
+                report=False,
+                on_message=tell,
+            )
+            if outcome.interrupted:
+                raise KeyboardInterrupt
+        summary = knob_summary(settings, out)
+        (out / SUMMARY).write_text(json.dumps(summary, indent=2) + "\n")
+        from uamcts.experiments.knob_report import write_knob_report
+
+        write_knob_report(summary, out)
+    return summary
+
+
+def _records(settings: KnobSettings, out: Path, plant: str, rho: float) -> list[dict[str, Any]]:
+    s = settings.reproduction(plant, rho)
+    recs = load_results(folder(out, plant, rho) / RESULTS, s.identity_hash())
+    return unique_episodes(r for r in recs if int(r["trial"]) < settings.trials)
+
+
+def _episode_key(r: dict[str, Any]) -> tuple[Any, ...]:
+    steps = tuple((s["alpha"], s["d"], s["true_level"]) for s in r.get("steps", ()))
+    return (r["success"], r["n_actions"], r["final_true_level"], steps)
+
+
+def measured_rho(settings: KnobSettings, plant: str, size: int, rho: float) -> dict[str, float]:
+    """The Spearman correlation the knob reaches with the true error on the reference set
+    and on the held-out pours of ``uamcts calibrate`` (the states the planners visit)."""
+    from uamcts.experiments.calibrate import evaluation_pours
+    from uamcts.experiments.table1 import fit_paper_models
+    from uamcts.experiments.worker import knob_seed
+    from uamcts.pouring.knob import KnobMDE, knob_spearman
+    from uamcts.pouring.oracle import NominalPlantModel
+
+    cfg = get_plant(plant).config
+    key = (plant, size)
+    if key not in _TRUTH_CACHE:
+        model = fit_paper_models(settings.data_seed, (size,), settings.model, cfg)[1][size]
+        _TRUTH_CACHE[key] = (
+            model,
+            NominalPlantModel(cfg),
+            evaluation_pours(settings.data_seed, 500, cfg),
+        )
+    model, truth, pours = _TRUTH_CACHE[key]
+    knob = KnobMDE(model, rho, seed=knob_seed(settings.data_seed, size), truth=truth)
+    return {
+        "reference": knob_spearman(knob),
+        "held_out": knob_spearman(knob, pours.features()),
+    }
+
+
+_TRUTH_CACHE: dict[tuple[str, int], Any] = {}
+
+
+def knob_summary(settings: KnobSettings, out: str | Path) -> dict[str, Any]:
+    """Success of every planner and its paired difference to MCTS per plant, size and
+    ``rho``, the ``rho`` measured, and whether MCTS's episodes are the same at every
+    ``rho`` (``mcts_identical``). Reads only."""
+    out = Path(out)
+    rows: list[dict[str, Any]] = []
+    checks: list[dict[str, Any]] = []
+    for plant in settings.plants:
+        by_rho = {r: _records(settings, out, plant, r) for r in settings.rhos}
+        for size in settings.sizes:
+            mcts_runs = [
+                {
+                    int(r["trial"]): _episode_key(r)
+                    for r in recs
+                    if r["planner"] == BASELINE and int(r["dataset_size"]) == size
+                }
+                for recs in by_rho.values()
+            ]
+            common = set.intersection(*(set(m) for m in mcts_runs))
+            same = all(m[t] == mcts_runs[0][t] for m in mcts_runs for t in common)
+            checks.append(
+                {"plant": plant, "dataset_size": size, "trials": len(common), "identical": same}
+            )
+            for rho, recs in by_rho.items():
+                row: dict[str, Any] = {
+                    "plant": plant,
+                    "dataset_size": size,
+                    "rho": rho,
+                    "measured_rho": measured_rho(settings, plant, size, rho),
+                    "success": {},
+                    "vs_mcts": {},
+                }
+                for p in settings.planners:
+                    xs = [
+                        bool(r["success"])
+                        for r in recs
+                        if r["planner"] == p and int(r["dataset_size"]) == size
+                    ]
+                    row["success"][p] = {"n": len(xs), "rate": float(np.mean(xs)) if xs else None}
+                    if p != BASELINE:
+                        a, b = paired_successes(recs, p, BASELINE, size)
+                        if a:
+                            row["vs_mcts"][p] = paired_difference(a, b).to_dict()
+                rows.append(row)
+    return {
+        "settings": settings.to_dict(),
+        "rows": rows,
+        "mcts_identical": checks,
+        "all_mcts_identical": all(c["identical"] for c in checks),
+    }
+
+
+def settings_from_args(args: Any, **overrides: Any) -> KnobSettings:
+    """The study named by a command line (fields that ``args`` has; lists become tuples)."""
+    kw: dict[str, Any] = {}
+    for f in KnobSettings.__dataclass_fields__:
+        if hasattr(args, f):
+            v = getattr(args, f)
+            kw[f] = tuple(v) if isinstance(v, list) else v
+    kw.update(overrides)
+    return KnobSettings(**kw)
