@@ -10,6 +10,7 @@ from typing import Any
 
 from uamcts.cli._common import add_command, check_output_file
 from uamcts.engine.registry import planner_names
+from uamcts.experiments.bench.model_cost import ALL_MODELS, RATE_PLANNER, bench_model_names
 from uamcts.experiments.bench.runner import BenchSettings, format_bench, run_bench
 
 __all__ = ["add_parser", "run"]
@@ -29,6 +30,14 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     add("--planners", nargs="+", choices=names, default=list(d.planners), help="planners to time")
     add("--seed", type=int, default=d.seed, help="seed of targets and planners")
     add("--data-seed", type=int, default=d.data_seed, help="seed of the GP training data")
+    add(
+        "--models",
+        nargs="+",
+        default=list(d.models),
+        metavar="NAME",
+        help=f"models to time beside the GP of each size (prediction cost, {RATE_PLANNER} "
+        f"iterations/s): any of {', '.join(bench_model_names())}, or {ALL_MODELS}",
+    )
     add("--naive", action=on_off, default=d.naive, help="time the naive reference too")
     add("--mcts-package", action=on_off, default=d.mcts_package, help="time the mcts package")
     add("--compiled", action=on_off, default=d.compiled, help="the compiled kernels (numba)")
@@ -57,6 +66,7 @@ def run(args: argparse.Namespace) -> int:
         naive=args.naive,
         mcts_package=args.mcts_package,
         compiled=args.compiled,
+        models=_models(args.models),
     )
 
     def say(msg: str) -> None:
@@ -73,3 +83,12 @@ def run(args: argparse.Namespace) -> int:
             fh.write(text + "\n")
     print(text if args.json else format_bench(result))
     return 0
+
+
+def _models(names: list[str]) -> tuple[str, ...]:
+    """``--models``: the names as given, or every model the bench can time for ``all``
+    (unless a plugin registered a model of that name)."""
+    every = bench_model_names()
+    if ALL_MODELS in names and ALL_MODELS not in every:
+        return every
+    return tuple(names)

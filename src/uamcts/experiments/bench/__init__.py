@@ -3,10 +3,17 @@ reference and the ``mcts`` package (``docs/performance.md``).
 
 :mod:`~uamcts.experiments.bench.runner` measures and tabulates,
 :mod:`~uamcts.experiments.bench.naive` is the naive reference of the paper's four
-planners and :mod:`~uamcts.experiments.bench.package` the ``mcts``-package yardstick; the
-command line is :mod:`uamcts.cli.bench`.
+planners, :mod:`~uamcts.experiments.bench.package` the ``mcts``-package yardstick and
+:mod:`~uamcts.experiments.bench.model_cost` the other models beside the GP; the command
+line is :mod:`uamcts.cli.bench`.
 """
 
+from uamcts.experiments.bench.model_cost import (
+    bench_model_names,
+    compare_models,
+    fit_compared_models,
+    format_model_rows,
+)
 from uamcts.experiments.bench.naive import (
     NaiveNode,
     NaivePlanInfo,
@@ -30,8 +37,12 @@ __all__ = [
     "NaivePlanInfo",
     "NaivePouringPlanner",
     "bench_decisions",
+    "bench_model_names",
+    "compare_models",
     "fit_bench_models",
+    "fit_compared_models",
     "format_bench",
+    "format_model_rows",
     "has_naive_reference",
     "mcts_package_version",
     "naive_tree_arrays",

@@ -5,8 +5,10 @@ model's share of the growing iterations (``model_share_growth``, the headline sh
 of the whole search (``model_share``), the iterations per second, and the ratios to the
 naive reference (:mod:`uamcts.experiments.bench.naive`, for the planners it implements)
 and to the ``mcts`` package (:mod:`uamcts.experiments.bench.package`), each measured
-side by side on the same decisions. What the fields mean and the numbers measured:
-``docs/performance.md``. Nothing here asserts a speed.
+side by side on the same decisions. With other models named (``models``), it adds their
+prediction cost and UA-MCTS-1 rate beside the GP's
+(:mod:`uamcts.experiments.bench.model_cost`). What the fields mean and the numbers
+measured: ``docs/performance.md``. Nothing here asserts a speed.
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ import numpy as np
 from uamcts.engine import _kernels
 from uamcts.engine.planner import make_planner
 from uamcts.engine.registry import get_planner_spec, planner_names
+from uamcts.experiments.bench import model_cost
 from uamcts.experiments.bench.naive import has_naive_reference
 from uamcts.experiments.bench.package import mcts_package_version, package_search
 from uamcts.experiments.bench.timed import timed_task
@@ -44,7 +47,9 @@ class BenchSettings:
 
     ``targets`` targets ``x_ref`` are those of the reproduction's first trials (seed
     ``seed``); each gives two decisions, from the empty container and from half-way
-    to the goal. ``seconds``: the budget per decision (the paper's).
+    to the goal. ``seconds``: the budget per decision (the paper's). ``models``: the
+    registered models to compare with the GP (:mod:`~uamcts.experiments.bench.model_cost`;
+    the GP alone adds nothing).
     """
 
     seconds: float = 0.5
@@ -56,6 +61,7 @@ class BenchSettings:
     naive: bool = True
     mcts_package: bool = True
     compiled: bool = True
+    models: tuple[str, ...] = (model_cost.REFERENCE_MODEL,)
 
     def __post_init__(self) -> None:
         if not self.seconds > 0:
@@ -67,6 +73,7 @@ class BenchSettings:
         if not self.planners or not self.sizes:
             raise ValueError("name at least one planner and one dataset size")
         check_sizes(self.sizes)
+        model_cost.check_bench_models(self.models)
 
 
 def bench_decisions(settings: BenchSettings) -> list[tuple[float, float]]:
@@ -163,17 +170,27 @@ def run_bench(
     progress: Any = None,
     *,
     plugins: Sequence[str] = (),
+    compared: dict[str, dict[int, Any]] | None = None,
 ) -> dict[str, Any]:
     """Run the benchmark; return ``{"settings": ..., "rows": [...]}`` (see the module).
 
     A planner without a naive reference (one from a plugin) gets ``ratio_vs_naive``
     ``None`` and ``naive`` ``"no naive reference"``. ``plugins``: plugin modules to
-    import first (:mod:`uamcts.plugins`)."""
+    import first (:mod:`uamcts.plugins`). ``models``: the GPs by size (default: fitted
+    here). If ``settings.models`` names models besides the GP, the result also has
+    ``"model_rows"`` and ``"models_not_fitted"``
+    (:func:`~uamcts.experiments.bench.model_cost.compare_models`; ``compared``: those
+    models by name and size, default fitted here)."""
     load_plugins(plugins)
     say = progress or (lambda _m: None)
     previous = _kernels.set_enabled(settings.compiled)
     try:
         models = models if models is not None else fit_bench_models(settings)
+        if compared is None and model_cost.compared_names(settings.models):
+            say("fitting the compared models")
+            compared = model_cost.fit_compared_models(
+                settings.models, settings.sizes, settings.data_seed
+            )
         pkg = mcts_package_version() if settings.mcts_package else None
         decisions = bench_decisions(settings)
         load0 = _loadavg()
@@ -205,10 +222,17 @@ def run_bench(
             for size in settings.sizes
             for name in settings.planners
         ]
+        extra: dict[str, Any] = {}
+        if model_cost.compared_names(settings.models):
+            model_rows, not_fitted = model_cost.compare_models(
+                settings, models, decisions, compared, say
+            )
+            extra = {"model_rows": model_rows, "models_not_fitted": not_fitted}
         meta = {
             **asdict(settings),
             "sizes": list(settings.sizes),
             "planners": list(settings.planners),
+            "models": list(settings.models),
             "decisions": [[x, lv] for x, lv in decisions],
             "compiled_kernels": _kernels.enabled(),
             "numba": _numba_version(),
@@ -220,7 +244,10 @@ def run_bench(
             "load_average_end": _loadavg(),
             "wall_s": time.perf_counter() - t_start,
         }
-        return {"settings": meta, "rows": rows}
+        if extra:
+            meta["model_predict_rounds"] = model_cost.PREDICT_ROUNDS
+            meta["model_predict_chunk_s"] = model_cost.chunk_seconds(settings.seconds)
+        return {"settings": meta, "rows": rows, **extra}
     finally:
         _kernels.set_enabled(previous)
 
@@ -315,4 +342,8 @@ def format_bench(result: dict[str, Any]) -> str:
         "expansion, simulation and backup) inside Problem.step; all = share of the whole "
         "search time"
     )
+    if "model_rows" in result:
+        lines.append(
+            model_cost.format_model_rows(result["model_rows"], result["models_not_fitted"])
+        )
     return "\n".join(lines)
