@@ -595,3 +595,12 @@ def test_clean_fit_records_no_warning_about_noise(caplog: pytest.LogCaptureFixtu
         model = GPModel(n_restarts_optimizer=1).fit(X, y)
     assert not [w for w in model.fit_warnings_ if "noise_level" in w]
     assert 0.3 < model.noise_variance_ < 3.0  # the data carry noise of variance 1
+
+
+def test_explain_fit_warnings_is_one_line() -> None:
+    from uamcts.models.gp.estimator import explain_fit_warnings
+
+    text = explain_fit_warnings(
+        ["ConvergenceWarning: lbfgs failed to converge (status=2):\nABNORMAL: \n\nscale the data"]
+    )
+    assert "\n" not in text and "1 other warning(s)" in text and "ABNORMAL" in text

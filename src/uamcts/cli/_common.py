@@ -77,7 +77,7 @@ def add_plant_option(p: argparse.ArgumentParser) -> None:
         default=DEFAULT_PLANT,
         metavar="NAME",
         help="the simulated plant: "
-        + "; ".join(f"{n}: {get_plant(n).help}" for n in plant_names()),
+        + "; ".join(f"{n}: {get_plant(n).help}" for n in plant_names()).replace("%", "%%"),
     )
 
 

@@ -305,8 +305,8 @@ def _datasets(
     data = make_paper_datasets(settings.data_seed, cfg, sizes=DATASET_SIZES)
     rep = repeated_pours(settings.data_seed, settings.n_eval, NOISE_REPEATS, cfg)
     source = (
-        f"{len(rep.pours)} held-out pours of the plant {settings.plant!r} (random grid pours "
-        f"from a full bottle until the level passes {EVAL_LEVEL_PCT:g} %, seed SeedSequence("
+        f"{len(rep.pours)} held-out pours of the simulated plant {settings.plant!r} (random grid "
+        f"pours from a full bottle until the level passes {EVAL_LEVEL_PCT:g} %, seed SeedSequence("
         f"{settings.data_seed}, spawn_key=({EVAL_SPAWN_KEY},)), never used by the training "
         f"data of data seed {settings.data_seed})"
     )

@@ -31,6 +31,7 @@ from uamcts.experiments.settings import ReproduceSettings
 from uamcts.experiments.stats import wilson_interval
 from uamcts.experiments.table1 import fit_models, table1
 from uamcts.experiments.worker import run_one
+from uamcts.models.gp import GP_NAME, PAPER_GP_NAME
 from uamcts.pouring.data import make_paper_datasets
 from uamcts.pouring.oracle import NominalPlantModel
 from uamcts.pouring.plant import PouringPlant
@@ -39,8 +40,8 @@ from uamcts.pouring.plants import get_plant
 
 __all__ = ["EvidenceSettings", "format_evidence", "plant_evidence", "pour_spread"]
 
-#: The models of the Table I columns.
-TABLE1_MODELS = ("gp", "gp-paper")
+#: The models of the Table I columns: ours and the paper's GP read literally.
+TABLE1_MODELS = (GP_NAME, PAPER_GP_NAME)
 #: Pours of 5 to 30 % of level: the size of a final pour.
 FINAL_POUR_PCT = (5.0, 30.0)
 

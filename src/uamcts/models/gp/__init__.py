@@ -22,13 +22,20 @@ from uamcts.models.registry import ModelSpec, register_model
 __all__ = [
     "FORMAT_NAME",
     "FORMAT_VERSION",
+    "GP_NAME",
     "JITTER",
     "KERNELS",
     "NOISE_MODES",
+    "PAPER_GP_NAME",
     "GPHyperparameters",
     "GPModel",
     "ModelFileError",
 ]
+
+GP_NAME = "gp"
+"""The registry name of the project's GP."""
+PAPER_GP_NAME = "gp-paper"
+"""The registry name of the paper's GP read literally."""
 
 
 def _fit_gp(X: Any, y: Any, seed: int) -> GPModel:
@@ -50,7 +57,7 @@ def _fit_gp_paper(X: Any, y: Any, seed: int) -> GPModel:
 
 register_model(
     ModelSpec(
-        name="gp",
+        name=GP_NAME,
         help="Gaussian process, DotProduct + RationalQuadratic kernel (the paper's model)",
         fit=_fit_gp,
         from_dict=GPModel.from_dict,
@@ -60,7 +67,7 @@ register_model(
 # Saved as a GP document (its settings are in it), read back by the "gp" spec.
 register_model(
     ModelSpec(
-        name="gp-paper",
+        name=PAPER_GP_NAME,
         help="the paper's GP read literally: raw features and target, no noise term, "
         "scikit-learn's defaults",
         fit=_fit_gp_paper,

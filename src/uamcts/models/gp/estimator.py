@@ -68,7 +68,8 @@ def explain_fit_warnings(fit_warnings: list[str]) -> str:
             "likelihood's best within the bounds"
         )
     if other:
-        parts.append(f"{len(other)} other warning(s), see fit_warnings_: {other[0]}")
+        first = " ".join(str(other[0]).split()[:25])  # one line, however long the message
+        parts.append(f"{len(other)} other warning(s), see fit_warnings_: {first}")
     return "; ".join(parts)
 
 
