@@ -72,3 +72,20 @@ def test_diagnose_counts_failures_and_correlation():
     assert row["abs_error_final"] == pytest.approx((6 + 1 + 0) / 3)
     # Here the predicted std equals the absolute error exactly: correlation 1.
     assert row["corr_mde_error"] == pytest.approx(1.0)
+
+
+def test_format_paired_counts_discordant_trials():
+    from uamcts.experiments.analysis import format_paired
+
+    def rec(planner: str, trial: int, success: bool) -> dict:
+        return {"planner": planner, "dataset_size": 40, "trial": trial, "success": success}
+
+    wins = [True, True, False, True, False, True]
+    base = [False, True, False, False, True, False]
+    recs = [rec("ua-mcts-1", t, w) for t, w in enumerate(wins)]
+    recs += [rec("mcts", t, b) for t, b in enumerate(base)]
+    text = format_paired(recs)
+    line = next(x for x in text.splitlines() if "ua-mcts-1" in x)
+    # 4 of 6 against 2 of 6: +33 points; ua-mcts-1 alone won 3 trials, mcts alone 1
+    assert "+33" in line and line.split()[-2:] == ["3", "1"]
+    assert format_paired([r for r in recs if r["planner"] != "mcts"]) == ""

@@ -21,7 +21,13 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
 
 
 def run(args: argparse.Namespace) -> int:
-    from uamcts.experiments.analysis import compare_runs, diagnose, format_diagnosis, read_run
+    from uamcts.experiments.analysis import (
+        compare_runs,
+        diagnose,
+        format_diagnosis,
+        format_paired,
+        read_run,
+    )
 
     if args.compare:
         print(compare_runs(args.folders))
@@ -33,5 +39,8 @@ def run(args: argparse.Namespace) -> int:
             f"model={settings.get('model', 'gp')}"
         )
         print(format_diagnosis(diagnose(records), str(settings.get("mde"))))
+        paired = format_paired(records)
+        if paired:
+            print(f"\n{paired}")
         print()
     return 0

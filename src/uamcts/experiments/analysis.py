@@ -18,10 +18,10 @@ from typing import Any
 import numpy as np
 
 from uamcts.engine.registry import planner_names
-from uamcts.experiments.stats import group_episodes, summarize
+from uamcts.experiments.stats import group_episodes, summarize, unique_episodes
 from uamcts.experiments.store import RESULTS, SETTINGS, load_results
 
-__all__ = ["compare_runs", "diagnose", "format_diagnosis", "read_run"]
+__all__ = ["compare_runs", "diagnose", "format_diagnosis", "format_paired", "read_run"]
 
 
 def read_run(folder: str | Path) -> tuple[dict[str, Any], list[dict[str, Any]]]:
@@ -124,6 +124,34 @@ def format_diagnosis(rows: Sequence[dict[str, Any]], mde_name: str = "variance")
     lines.append(
         f"|err|: |true level - predicted level| of the executed actions, % level; MDE: {mde_name}"
     )
+    return "\n".join(lines)
+
+
+def format_paired(records: Iterable[dict[str, Any]], baseline: str = "mcts") -> str:
+    """Every planner minus ``baseline`` per dataset size on the trials both ran: the
+    difference of success rates in points with its 95 % paired bootstrap interval, the
+    discordant trials and the exact McNemar p (:mod:`uamcts.experiments.paired`). Empty
+    if the baseline did not run."""
+    from uamcts.experiments.paired import paired_difference, paired_successes
+
+    recs = unique_episodes(records)
+    planners = sorted({r["planner"] for r in recs}, key=_planner_rank)
+    if baseline not in planners:
+        return ""
+    sizes = sorted({int(r["dataset_size"]) for r in recs}, reverse=True)
+    diff = f"minus {baseline} [95% CI] (McNemar p)"
+    head = f"{'size':>4} {'planner':<14} {'n':>4}  {diff:<36}{'only it':>8}{'only ' + baseline:>11}"
+    lines = [f"paired against {baseline} (same targets and plant noise per trial):", head]
+    lines.append("-" * len(head))
+    for size in sizes:
+        for p in planners:
+            if p == baseline:
+                continue
+            a, b = paired_successes(recs, p, baseline, size)
+            if not a:
+                continue
+            d = paired_difference(a, b)
+            lines.append(f"{size:>4} {p:<14} {d.n:>4}  {d.text():<36}{d.only_a:>8}{d.only_b:>11}")
     return "\n".join(lines)
 
 
