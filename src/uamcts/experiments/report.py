@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from uamcts.experiments.analysis import format_paired
 from uamcts.experiments.paper import TABLE1_MSE
 from uamcts.experiments.settings import ReproduceSettings
 from uamcts.pouring.plant import default_alpha_grid, default_d_grid
@@ -235,6 +236,17 @@ def write_report(outcome: ReproductionOutcome, models: Mapping[int, GPModel]) ->
             + " |"
         )
     lines.append("")
+    paired = format_paired(records)
+    if paired:
+        lines += [
+            "Trials are paired (every planner gets the same target and plant noise in a "
+            "trial), so the comparison with MCTS is paired too:",
+            "",
+            "```",
+            paired,
+            "```",
+            "",
+        ]
     figures = []
     captions: dict[str, str] = {}
     try:
