@@ -11,7 +11,8 @@ candidate with the selection rule's verdict. The rule was fixed before any candi
 3. among those, Table I closest to the paper's: the smallest sum over the four sizes of
    |log(MSE / paper MSE)| for the GP (`gp`).
 
-Usage: python scripts/plant_candidates.py [--data-seeds 3] [--trials 30] [--jobs 2]
+Usage: python scripts/plant_candidates.py [--data-seeds 3] [--trials 30]
+(one process: the candidates are registered in this process only).
 """
 
 from __future__ import annotations
@@ -37,7 +38,6 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--data-seeds", type=int, default=3)
     parser.add_argument("--trials", type=int, default=30)
-    parser.add_argument("--jobs", type=int, default=1)
     args = parser.parse_args()
     logging.getLogger("uamcts").setLevel(logging.ERROR)
     warnings.filterwarnings("ignore")
@@ -48,7 +48,7 @@ def main() -> None:
         name = f"candidate-v{scale:g}-q{cap:g}-w{speed:g}"
         cfg = replace(with_variability(base, scale), glug_cap_ml_s=cap, angular_speed_rad_s=speed)
         register_plant(PlantSpec(name, "a candidate", cfg))
-        ev = plant_evidence(name, settings, jobs=args.jobs)
+        ev = plant_evidence(name, settings, jobs=1)
         o = ev["oracle_mcts"]
         t1 = ev["table1"]["gp"]
         dist = sum(abs(math.log(t1[str(s)] / TABLE1_MSE[s])) for s in TABLE1_MSE)

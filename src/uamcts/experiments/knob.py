@@ -211,6 +211,36 @@ def measured_rho(settings: KnobSettings, plant: str, size: int, rho: float) -> d
 _TRUTH_CACHE: dict[tuple[str, int], Any] = {}
 
 
+def model_placements(settings: KnobSettings) -> list[dict[str, Any]]:
+    """Where each practical model sits on the ``rho`` axis: the Spearman correlation of
+    its ``"variance"`` MDE with its mean's true error (against the noise-free plant) on
+    the 500 held-out pours, per plant and size (the ``true rho`` of ``uamcts
+    calibrate``). Models that cannot be fitted on a size are left out."""
+    from uamcts.experiments.calibrate import evaluation_pours, fittable_models, spearman
+    from uamcts.models import fit_model
+    from uamcts.pouring.data import make_paper_datasets
+    from uamcts.pouring.oracle import NominalPlantModel
+
+    out: list[dict[str, Any]] = []
+    for plant in settings.plants:
+        cfg = get_plant(plant).config
+        data = make_paper_datasets(settings.data_seed, cfg, sizes=DATASET_SIZES)
+        pours = evaluation_pours(settings.data_seed, 500, cfg)
+        Z = pours.features()
+        truth = NominalPlantModel(cfg).predict_mean_var(Z)[0]
+        for size in settings.sizes:
+            ds = data.train[size]
+            for name in fittable_models():
+                try:
+                    model = fit_model(name, ds.features(), ds.targets(), seed=0)
+                except ValueError:
+                    continue  # too few rows for this model
+                mean, mde = model.predict_mean_mde(Z, "variance")
+                rho = spearman(mde, np.abs(mean - truth))
+                out.append({"plant": plant, "dataset_size": size, "model": name, "rho": rho})
+    return out
+
+
 def knob_summary(settings: KnobSettings, out: str | Path) -> dict[str, Any]:
     """Success of every planner and its paired difference to MCTS per plant, size and
     ``rho``, the ``rho`` measured, and whether MCTS's episodes are the same at every
@@ -258,6 +288,7 @@ def knob_summary(settings: KnobSettings, out: str | Path) -> dict[str, Any]:
     return {
         "settings": settings.to_dict(),
         "rows": rows,
+        "placements": model_placements(settings),
         "mcts_identical": checks,
         "all_mcts_identical": all(c["identical"] for c in checks),
     }

@@ -71,6 +71,28 @@ def format_knob(summary: Mapping[str, Any]) -> str:
             cells += [_rate(r["success"][p]) for p in planners]
             cells += [_diff(r["vs_mcts"].get(p)) for p in others]
             lines.append("| " + " | ".join(cells) + " |")
+    places = summary.get("placements") or []
+    if places:
+        lines += [
+            "",
+            "## Where the practical models sit",
+            "",
+            "The Spearman correlation of each model's own MDE with its mean's true error "
+            "on the held-out pours (the knob's rho, measured the same way):",
+            "",
+        ]
+        models = list(dict.fromkeys(p["model"] for p in places))
+        lines += ["| plant | size | " + " | ".join(models) + " |"]
+        lines += ["|---|---|" + "---|" * len(models)]
+        for plant in s["plants"]:
+            for size in s["sizes"]:
+                got = {
+                    p["model"]: p["rho"]
+                    for p in places
+                    if p["plant"] == plant and p["dataset_size"] == size
+                }
+                cells = ["-" if got.get(m) is None else f"{got[m]:.2f}" for m in models]
+                lines.append(f"| {plant} | {size} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
 
@@ -108,8 +130,22 @@ def _figure(summary: Mapping[str, Any], out: Path) -> Path | None:
                 hi = [100 * r["vs_mcts"][planner]["ci95"][1] for r in rows]
                 err = [[b - a for a, b in zip(lo, y, strict=True)]]
                 err.append([b - a for a, b in zip(y, hi, strict=True)])
-                ax.errorbar(x, y, yerr=err, marker="o", ms=3, capsize=2, label=plant)
+                bars = ax.errorbar(x, y, yerr=err, marker="o", ms=3, capsize=2, label=plant)
+                # the practical models' own rho on this plant, as ticks along the bottom
+                rhos = [
+                    p["rho"]
+                    for p in summary.get("placements") or []
+                    if p["plant"] == plant and p["dataset_size"] == size and p["rho"] is not None
+                ]
+                ax.plot(
+                    rhos,
+                    [-50.0 + 3.0 * k] * len(rhos),
+                    "|",
+                    ms=8,
+                    color=bars.lines[0].get_color(),
+                )
             ax.axhline(0.0, color="0.5", lw=0.8)
+
             if i == 0:
                 ax.set_title(f"{size} points")
             if j == 0:
@@ -130,6 +166,11 @@ def write_knob_report(summary: Mapping[str, Any], out: Path) -> Path:
     text = format_knob(summary)
     fig = _figure(summary, out)
     if fig is not None:
-        text += f"\n![each planner minus MCTS against rho]({fig.name})\n"
+        text += (
+            f"\n![each planner minus MCTS against rho]({fig.name})\n\n"
+            "Each planner minus MCTS (points, 95 % paired bootstrap interval) against rho, "
+            "one line per plant; the ticks along the bottom are the practical models' own "
+            "rho on that plant (the table above).\n"
+        )
     path.write_text(text)
     return path
