@@ -192,7 +192,7 @@ def measured_rho(settings: KnobSettings, plant: str, size: int, rho: float) -> d
     from uamcts.pouring.oracle import NominalPlantModel
 
     cfg = get_plant(plant).config
-    key = (plant, size)
+    key = (plant, size, settings.model, settings.data_seed)
     if key not in _TRUTH_CACHE:
         model = fit_paper_models(settings.data_seed, (size,), settings.model, cfg)[1][size]
         _TRUTH_CACHE[key] = (
@@ -208,7 +208,7 @@ def measured_rho(settings: KnobSettings, plant: str, size: int, rho: float) -> d
     }
 
 
-_TRUTH_CACHE: dict[tuple[str, int], Any] = {}
+_TRUTH_CACHE: dict[tuple[Any, ...], Any] = {}
 
 
 def model_placements(settings: KnobSettings) -> list[dict[str, Any]]:
