@@ -84,8 +84,9 @@ def log_table(needed: int) -> np.ndarray:
     return _LOG
 
 
-# Rows of Tree.ints and Tree.floats (see Tree._INT_ROWS and Tree._FLOAT_ROWS).
-_PARENT, _DEPTH, _FIRST, _NCH = 0, 2, 3, 4
+# Rows of Tree.ints and Tree.floats (see Tree._INT_ROWS and Tree._FLOAT_ROWS); _TRIED
+# is WideTree's n_tried, read only when widening.
+_PARENT, _DEPTH, _FIRST, _NCH, _TRIED = 0, 2, 3, 4, 7
 _N, _Q, _REWARD, _WCV, _TB, _FACTOR, _SIBW, _UA0_Q = 0, 1, 2, 3, 4, 6, 7, 8
 
 
@@ -255,21 +256,32 @@ def _descend(
     gamma: float,
     max_depth: int,
     limit: int,
+    wtab: np.ndarray,
 ) -> tuple[int, int]:
     """Run up to ``limit`` iterations of the planner loop that need no model call (the
     selected leaf is terminal or at the depth limit: no expansion, value 0, backup).
     Stop early at the first leaf that needs the model. Return ``(iterations done,
     path length)``; the path length is 0 when ``limit`` iterations were done, else
-    ``path[:length]`` is the selected path of the next iteration (not done yet)."""
+    ``path[:length]`` is the selected path of the next iteration (not done yet).
+
+    With a widening table ``wtab`` (a continuous action space,
+    :func:`uamcts.engine.widening.widen_table`; empty otherwise) a node that is due to
+    widen needs the model too: the path then ends at it (``widening.walk`` goes on)."""
     n = floats[_N]
     nch = ints[_NCH]
     depth = ints[_DEPTH]
+    wide = wtab.shape[0] > 0
+    tried = ints[_TRIED] if wide else nch
     done = 0
     while done < limit:
         v = 0
         path[0] = 0
         plen = 1
-        while nch[v] > 0:
+        while True:
+            if wide and not terminal[v] and depth[v] < max_depth and tried[v] < wtab[int(n[v])]:
+                return done, plen
+            if nch[v] == 0:
+                break
             npar = n[v]
             lg = logtab[int(npar)] if npar > 0.0 else 0.0
             if kind == KIND_UCT:
@@ -325,8 +337,12 @@ def warm_up() -> None:
     floats[7] = 1.0 / 3.0  # sibling weights
     terminal = np.array([False, True, True, True])
     path = np.zeros(4, dtype=np.int64)
+    wide_ints = np.zeros((8, 4), dtype=np.int64)
+    wide_ints[:6] = ints
+    wide_ints[7, 0] = 3  # candidates of the root
     for kind in (KIND_UCT, KIND_UA1, KIND_UA0):
-        f = floats.copy()
-        descend(ints, f, terminal, log_table(16), path, kind, 1.0, 1.0, 5, 8)
-        backup(ints, f, path, 2, 1.0, kind, 1.0)
+        for i, wtab in ((ints, np.zeros(0, dtype=np.int64)), (wide_ints, np.full(64, 3))):
+            f = floats.copy()
+            descend(i, f, terminal, log_table(16), path, kind, 1.0, 1.0, 5, 8, wtab)
+            backup(i, f, path, 2, 1.0, kind, 1.0)
     _warm = True

@@ -18,6 +18,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "MAX_ITERATIONS",
+    "MAX_K_ACTION",
     "MAX_SECONDS",
     "ChildInfo",
     "PlanInfo",
@@ -29,6 +30,8 @@ __all__ = [
 #: may not fit in memory, so they are refused before anything is allocated.
 MAX_ITERATIONS = 10**9
 MAX_SECONDS = 3600.0
+#: The largest widening constant: a node visited once then samples this many actions.
+MAX_K_ACTION = 10_000.0
 
 
 @dataclass(frozen=True)
@@ -52,6 +55,13 @@ class PlannerConfig:
         n_rollouts: UA-MCTS-0 rollouts per simulation, ``>= 1`` (reference: 10).
         gamma: UA-MCTS-0 discount of the rollout uncertainty and of the backup, in
             ``(0, 1]`` (reference: 1).
+        k_action: progressive widening on a continuous action space
+            (``Problem.action_space``): a node visited ``N`` times before has at most
+            ``ceil(k_action * N ** alpha_action)`` candidate actions; ``> 0``, at most
+            :data:`MAX_K_ACTION`. Default 2: with ``alpha_action`` 0.5, the root of a
+            1000-iteration search holds about as many actions (64) as the pouring grid (60).
+        alpha_action: the widening exponent, in ``(0, 1)``. Default 0.5 (the usual choice,
+            as in MCTS.jl's DPW solver): children and their visits both grow as ``sqrt N``.
         iterations: iteration budget per decision, an integer ``>= 1``, or ``None``.
         seconds: wall-clock budget per decision, ``> 0``, or ``None``. With both set,
             the search stops at whichever comes first; at least one must be set.
@@ -66,6 +76,8 @@ class PlannerConfig:
     max_depth: int = 50
     n_rollouts: int = 10
     gamma: float = 1.0
+    k_action: float = 2.0
+    alpha_action: float = 0.5
     iterations: int | None = None
     seconds: float | None = 0.5
     keep_tree: bool = False
@@ -81,6 +93,10 @@ class PlannerConfig:
         check_int("max_depth", self.max_depth, low=1)
         check_int("n_rollouts", self.n_rollouts, low=1)
         check_real("gamma", self.gamma, low=0.0, high=1.0, low_open=True)
+        check_real("k_action", self.k_action, low=0.0, high=MAX_K_ACTION, low_open=True)
+        check_real(
+            "alpha_action", self.alpha_action, low=0.0, high=1.0, low_open=True, high_open=True
+        )
         check_budget(self.iterations, self.seconds)
         if not isinstance(self.keep_tree, bool):
             raise TypeError(f"keep_tree must be True or False, got {self.keep_tree!r}")

@@ -2,7 +2,10 @@
 
 :class:`SearchContext` is the only place where the engine calls a problem's ``step``,
 ``reward``, ``is_terminal`` and ``legal_mask``; it checks every output's shape and
-values and counts the model calls and rows that ``PlanInfo`` reports.
+values and counts the model calls and rows that ``PlanInfo`` reports. On a continuous
+action space :class:`BoxContext` takes its place: actions are vectors drawn from the
+problem's sampler (checked by :func:`~uamcts.engine.actions.check_sampled`) instead of
+rows of a table.
 """
 
 from __future__ import annotations
@@ -11,10 +14,11 @@ import math
 
 import numpy as np
 
+from uamcts.engine.actions import ActionBox, UniformBoxSampler, check_sampled
 from uamcts.engine.problem import ModelOutputError, Problem
 from uamcts.engine.strategies import ModelStep
 
-__all__ = ["SearchContext"]
+__all__ = ["BoxContext", "SearchContext"]
 
 
 class SearchContext:
@@ -145,3 +149,61 @@ class SearchContext:
         if some.all():
             return choice, False
         return np.where(some, choice, -1), True
+
+
+class BoxContext(SearchContext):
+    """The context of a search on a continuous action space
+    (:attr:`Problem.action_space`): an action is a vector, every action in the box is
+    legal, and new actions come from the problem's sampler (uniform over the box when
+    it sets none). :meth:`transition` and :meth:`_draw` take and give action vectors,
+    so the rollouts of :mod:`~uamcts.engine.strategies` run unchanged."""
+
+    def __init__(self, problem: Problem, model_step: ModelStep, max_depth: int) -> None:
+        box = problem.action_space
+        if not isinstance(box, ActionBox):
+            raise TypeError(
+                f"problem.action_space must be an ActionBox or None, got {type(box).__name__}"
+            )
+        self.problem = problem
+        self.model_step = model_step
+        self.max_depth = max_depth
+        self.box = box
+        self.action_dim = box.dim
+        self.state_dim = int(problem.state_dim)
+        sampler = problem.action_sampler
+        self.sampler = UniformBoxSampler(box) if sampler is None else sampler
+        if not callable(self.sampler):
+            raise TypeError(
+                "problem.action_sampler must be a callable (states, rng) -> actions, got "
+                f"{type(self.sampler).__name__}"
+            )
+        self.model_calls = 0
+        self.model_rows = 0
+
+    def sample(self, states: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """One new action per row of ``states`` from the sampler, checked."""
+        out = self.sampler(states, rng)
+        return check_sampled(self.sampler, out, self.box, states.shape[0])
+
+    def transition(
+        self, states: np.ndarray, actions: np.ndarray, k: int
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``(next_states, mde, reward, terminal)`` of a batch of action vectors."""
+        nxt, mde = self._step(states, actions)
+        r, t = self._outcome(states, actions, nxt, k)
+        return nxt, mde, r, t
+
+    def step(self, states: np.ndarray, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return self._step(states, actions)
+
+    def outcome(
+        self, states: np.ndarray, actions: np.ndarray, next_states: np.ndarray, k: int
+    ) -> tuple[np.ndarray, np.ndarray]:
+        return self._outcome(states, actions, next_states, k)
+
+    def legal_actions(self, state: np.ndarray) -> np.ndarray:
+        raise TypeError("a continuous action space has no table of legal actions")
+
+    def _draw(self, states: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, bool]:
+        """A rollout step's actions: one sampled action per state (none is ever dead)."""
+        return self.sample(states, rng), False

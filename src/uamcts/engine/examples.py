@@ -5,7 +5,8 @@ same sparse reward shape as the pouring task: each action adds a fixed amount to
 the level, the plan ends when the predicted level reaches the lower edge of the
 window (or the depth exceeds ``n_max``), and it earns ``1 + 1/(k+1)`` if it ends
 at or below the upper edge. Each action has its own, state-independent MDE, so a
-problem can make an attractive action untrustworthy.
+problem can make an attractive action untrustworthy. :class:`ToyFillBox` is the same
+problem on a continuous action ``delta`` in an interval (progressive widening).
 """
 
 from __future__ import annotations
@@ -15,9 +16,10 @@ from collections.abc import Sequence
 import numpy as np
 
 from uamcts._validation import check_array, check_int, check_real
+from uamcts.engine.actions import ActionBox
 from uamcts.engine.problem import Problem
 
-__all__ = ["ToyFillProblem", "trap_problem"]
+__all__ = ["ToyFillBox", "ToyFillProblem", "trap_problem"]
 
 
 class ToyFillProblem(Problem):
@@ -81,3 +83,32 @@ def trap_problem() -> ToyFillProblem:
     planners take ``+5`` (MCTS-inflated because ``10 + w * 5`` overshoots).
     """
     return ToyFillProblem(delta=[1.0, 5.0, 10.0], mde=[0.0, 0.0, 5.0], low=8.0, high=12.0)
+
+
+class ToyFillBox(ToyFillProblem):
+    """:class:`ToyFillProblem` with a continuous action ``delta`` in ``[delta_low,
+    delta_high]``: the model predicts ``x + delta`` with MDE
+    ``mde_slope * max(delta - trusted, 0)`` (large amounts are untrusted)."""
+
+    def __init__(
+        self,
+        delta_low: float,
+        delta_high: float,
+        low: float,
+        high: float,
+        n_max: int = 10,
+        trusted: float = 0.0,
+        mde_slope: float = 0.0,
+        sampler: object = None,
+    ) -> None:
+        lo = check_real("delta_low", delta_low)
+        hi = check_real("delta_high", delta_high, low=lo, low_open=True)
+        super().__init__([lo, hi], [0.0, 0.0], low, high, n_max)
+        self.trusted = check_real("trusted", trusted)
+        self.mde_slope = check_real("mde_slope", mde_slope, low=0.0)
+        self.action_space = ActionBox((lo,), (hi,), names=("delta",))
+        self.action_sampler = sampler
+
+    def step(self, states: np.ndarray, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        mde = self.mde_slope * np.maximum(actions[:, 0] - self.trusted, 0.0)
+        return states + actions, mde

@@ -4,7 +4,9 @@ A :class:`Planner` runs the loop with one strategy per phase, chosen by the plan
 registered :class:`~uamcts.engine.registry.PlannerSpec`; ``plan`` returns
 ``(action, info)`` in the manner of JuliaPOMDP's MCTS.jl ``action_info``. Selection and
 backup run in compiled kernels (:mod:`uamcts.engine._kernels`) when numba is installed;
-both paths build the same tree.
+both paths build the same tree. On a continuous action space (``Problem.action_space``)
+the loop widens nodes as it descends (:mod:`uamcts.engine.widening`), on a
+:class:`~uamcts.engine.wide_tree.WideTree`, with the same kernels.
 """
 
 from __future__ import annotations
@@ -16,9 +18,10 @@ from typing import Any
 import numpy as np
 
 from uamcts._validation import check_array, check_int
-from uamcts.engine import _kernels
+from uamcts.engine import _kernels, widening
+from uamcts.engine.actions import ActionBox
 from uamcts.engine.config import ChildInfo, PlanInfo, PlannerConfig, check_budget
-from uamcts.engine.context import SearchContext
+from uamcts.engine.context import BoxContext, SearchContext
 from uamcts.engine.problem import Problem
 from uamcts.engine.registry import Phases, PlannerSpec, get_planner_spec, warn_no_kernel
 from uamcts.engine.strategies import (
@@ -31,6 +34,7 @@ from uamcts.engine.strategies import (
     UncertaintyAwareSelection,
 )
 from uamcts.engine.tree import ROOT, Tree
+from uamcts.engine.wide_tree import WideTree
 
 __all__ = ["Planner", "build_planner", "make_planner"]
 
@@ -40,6 +44,8 @@ _CHUNK = 64
 _CHUNK_MAX = 1 << 16
 #: Target duration of one compiled call in a timed search: the deadline overrun.
 _CHUNK_S = 1e-4
+#: The widening table of a search on a finite action table: none.
+_NO_WIDENING = np.zeros(0, dtype=np.int64)
 
 
 @dataclass
@@ -82,6 +88,14 @@ class Planner:
         self.simulation = phases.simulation
         self.backup = phases.backup
         self.expand_root_first = phases.expand_root_first
+        self.widening = phases.widening
+        self._wide = problem.action_space is not None
+        if self._wide and self.widening is None:
+            raise ValueError(
+                f"planner {config.name!r} has no widening strategy (Phases.widening), so it "
+                "plans on a finite action table only; this problem has a continuous "
+                "action_space"
+            )
         self.rng = _as_generator(rng)
         self._kind, self._c, self._sel_tau, self._backup_tau, self._gamma = _kernel_constants(
             kernel, phases.selection, phases.backup
@@ -113,19 +127,26 @@ class Planner:
         check_budget(iterations, seconds)
         gen = self.rng if rng is None else _as_generator(rng)
         x0 = check_array("state", state, shape=(self.problem.state_dim,))
-        ctx = SearchContext(self.problem, self.model_step, self.config.max_depth)
-        if ctx.legal_actions(x0).size == 0:
-            raise ValueError("state has no legal action: there is nothing to plan")
-        tree = Tree(x0)
+        ctx: SearchContext
+        if self._wide:
+            ctx = BoxContext(self.problem, self.model_step, self.config.max_depth)
+            tree: Tree = WideTree(x0, ctx.action_dim)
+        else:
+            ctx = SearchContext(self.problem, self.model_step, self.config.max_depth)
+            if ctx.legal_actions(x0).size == 0:
+                raise ValueError("state has no legal action: there is nothing to plan")
+            tree = Tree(x0)
         max_iter = iterations if iterations is not None else np.iinfo(np.int64).max
         t0 = time.perf_counter()
         growth = _Growth()
         if self.expand_root_first:
-            self.expansion.expand(tree, ROOT, ctx, gen)
+            self._expand_root(tree, ctx, gen, own=True)
             growth.seconds = time.perf_counter() - t0
         if self._kind >= 0 and _kernels.enabled():
             _kernels.warm_up()  # a no-op after the first time (the kernels may be switched on late)
             done = self._search_compiled(tree, ctx, gen, max_iter, seconds, t0, growth)
+        elif self._wide:
+            done = widening.search(self, tree, ctx, gen, max_iter, seconds, t0, growth)  # type: ignore[arg-type]
         else:
             done = self._search(tree, ctx, gen, max_iter, seconds, t0, growth)
         if tree.n_children[ROOT] == 0:
@@ -133,10 +154,26 @@ class Planner:
             # it now so that the decision is still a legal action; with no visits the
             # random keys make it a uniformly random one. Part of the search's time.
             t_grow = time.perf_counter()
-            FullExpansion().expand(tree, ROOT, ctx, gen)
+            self._expand_root(tree, ctx, gen, own=False)
             growth.seconds += time.perf_counter() - t_grow
         elapsed = time.perf_counter() - t0
         return self._decide(tree, ctx, done, elapsed, growth)
+
+    def _expand_root(
+        self, tree: Tree, ctx: SearchContext, gen: np.random.Generator, *, own: bool
+    ) -> None:
+        """Expand the root by the planner's own expansion (``own``) or by the full one; on
+        a continuous action space, widen it by the planner's own widening or the plain
+        one to the candidates of one visit, ``ceil(k_action)``."""
+        if not self._wide:
+            (self.expansion if own else FullExpansion()).expand(tree, ROOT, ctx, gen)
+            return
+        wide = self.widening if own else widening.PlainWidening()
+        table = widening.widen_table(
+            self.config.k_action, self.config.alpha_action, 1 + widening.LOOKAHEAD
+        )
+        assert wide is not None and isinstance(tree, WideTree) and isinstance(ctx, BoxContext)
+        wide.widen(tree, ROOT, int(table[1]), int(table[widening.LOOKAHEAD]), ctx, gen)
 
     def _grow(
         self, tree: Tree, v: int, ctx: SearchContext, gen: np.random.Generator
@@ -224,6 +261,8 @@ class Planner:
         max_depth = self.config.max_depth
         kind, c, gamma = self._kind, float(self._c), float(self._gamma)
         descend, backup = _kernels.descend, _kernels.backup
+        k_action, alpha_action = self.config.k_action, self.config.alpha_action
+        wtab = _NO_WIDENING
         path = np.zeros(max_depth + 2, dtype=np.int64)
         if tree.n_children[ROOT] > 0:
             self._fill_caches(tree, ROOT)
@@ -247,9 +286,13 @@ class Planner:
                 now = 0.0
                 limit = min(max_iter - done, _CHUNK_MAX)
             logtab = _kernels.log_table(done + limit + 2)
+            if self._wide and wtab.size < widening.table_size(done + limit):
+                wtab = widening.widen_table(
+                    k_action, alpha_action, widening.table_size(done + limit)
+                )
             k, plen = descend(
                 tree.ints, tree.floats, tree.terminal, logtab, path, kind, c, gamma,
-                max_depth, limit,
+                max_depth, limit, wtab,
             )  # fmt: skip
             done += k
             if plen == 0:
@@ -258,12 +301,19 @@ class Planner:
             full_since = -1.0
             # The selected leaf is neither terminal nor at the depth limit.
             t_grow = clock()
-            v = int(path[plen - 1])
-            leaf, value, expanded = self._grow(tree, v, ctx, gen)
-            if expanded:
-                self._fill_caches(tree, v)
-                path[plen] = leaf
-                plen += 1
+            if self._wide:
+                # The rest of the iteration from the node that needs the model.
+                walked = [int(x) for x in path[:plen]]
+                value = widening.walk(self, tree, walked, ctx, gen, wtab)  # type: ignore[arg-type]
+                path[plen : len(walked)] = walked[plen:]
+                plen = len(walked)
+            else:
+                v = int(path[plen - 1])
+                leaf, value, expanded = self._grow(tree, v, ctx, gen)
+                if expanded:
+                    self._fill_caches(tree, v)
+                    path[plen] = leaf
+                    plen += 1
             backup(tree.ints, tree.floats, path, plen, value, kind, gamma)
             done += 1
             growth.iterations += 1
@@ -279,10 +329,15 @@ class Planner:
         order = np.lexsort((-tree.tiebreak[kids], -mean, -n))
         best = int(kids[order[0]])
         a_idx = int(tree.action[best])
+        # The action vectors: rows of the table, or the tree's own on a continuous space.
+        if isinstance(tree, WideTree):
+            rows = tree.action_values[kids]
+        else:
+            rows = ctx.actions[tree.action[kids]]
         children = tuple(
             ChildInfo(
                 action_index=int(tree.action[c]),
-                action=tuple(float(x) for x in ctx.actions[tree.action[c]]),
+                action=tuple(float(x) for x in rows[i]),
                 N=int(tree.N[c]),
                 mean_value=float(mean[i]),
                 mde=float(tree.mde[c]),
@@ -295,7 +350,7 @@ class Planner:
             planner=self.config.name,
             iterations=done,
             elapsed_s=elapsed,
-            tree_size=tree.size,
+            tree_size=tree.n_nodes,
             max_depth=tree.max_depth,
             model_calls=ctx.model_calls,
             model_rows=ctx.model_rows,
@@ -305,7 +360,7 @@ class Planner:
             growth_s=growth.seconds,
             tree=tree if self.config.keep_tree else None,
         )
-        return ctx.actions[a_idx].copy(), info
+        return rows[int(order[0])].copy(), info
 
     def render_tree(self, tree: Tree, max_depth: int | None = 2, min_visits: int = 1) -> str:
         """Readable text of a search tree, with this problem's action and state labels."""
@@ -317,6 +372,7 @@ class Planner:
             describe_action=self.problem.describe_action,
             describe_state=self.problem.describe_state,
             min_visits=min_visits,
+            describe_values=self.problem.describe_action_values,
         )
 
 
@@ -361,6 +417,20 @@ def _check_problem(problem: Problem) -> None:
             f"problem must be an instance of uamcts.Problem, got {type(problem).__name__}"
         )
     check_int("problem.state_dim", problem.state_dim, low=1)
+    space = getattr(problem, "action_space", None)
+    if space is not None:
+        if not isinstance(space, ActionBox):
+            raise TypeError(
+                "problem.action_space must be an uamcts.engine.actions.ActionBox or None, got "
+                f"{type(space).__name__}"
+            )
+        sampler = getattr(problem, "action_sampler", None)
+        if sampler is not None and not callable(sampler):
+            raise TypeError(
+                "problem.action_sampler must be a callable (states, rng) -> actions or None, "
+                f"got {type(sampler).__name__}"
+            )
+        return
     actions = getattr(problem, "actions", None)
     if actions is None:
         raise ValueError("problem.actions must be set to an (A, action_dim) array")
@@ -381,9 +451,9 @@ def make_planner(
     """Build the registered planner ``name`` (``uamcts.planner_names()``) on ``problem``.
 
     ``params`` are fields of :class:`PlannerConfig` (``c_uct``, ``tau``, ``h``, ``w``,
-    ``max_depth``, ``n_rollouts``, ``gamma``, ``iterations``, ``seconds``,
-    ``keep_tree``). Every planner accepts every field, so one set of parameters can
-    drive all of them; each uses the ones its phases need. ``rng`` is a
+    ``max_depth``, ``n_rollouts``, ``gamma``, ``k_action``, ``alpha_action``,
+    ``iterations``, ``seconds``, ``keep_tree``). Every planner accepts every field, so
+    one set of parameters can drive all of them; each uses the ones its phases need. ``rng`` is a
     ``numpy.random.Generator`` or a seed.
     """
     allowed = PlannerConfig.parameter_names()

@@ -2,7 +2,8 @@
 
 They share the loop of Alg. 1 and differ only in the phase strategies below:
 MCTS (eq. 3), UA-MCTS-0 (Kohankhaki et al., AAAI 2024), MCTS-inflated (Sec. VI-A)
-and UA-MCTS-1 (eq. 4, Alg. 2 and Alg. 3).
+and UA-MCTS-1 (eq. 4, Alg. 2 and Alg. 3). Each also names the widening strategy that
+replaces its expansion on a continuous action space (the paper's Remark 2).
 """
 
 from __future__ import annotations
@@ -23,13 +24,19 @@ from uamcts.engine.strategies import (
     UncertaintyAwareSelection,
     UniformRollout,
 )
+from uamcts.engine.widening import PlainWidening, SigmoidWidening, UA0Widening
 
 __all__: list[str] = []
 
 
 def _mcts(cfg: PlannerConfig) -> Phases:
     return Phases(
-        ModelStep(), UCTSelection(cfg.c_uct), FullExpansion(), UniformRollout(), SumBackup()
+        ModelStep(),
+        UCTSelection(cfg.c_uct),
+        FullExpansion(),
+        UniformRollout(),
+        SumBackup(),
+        widening=PlainWidening(),
     )
 
 
@@ -41,6 +48,7 @@ def _ua_mcts_0(cfg: PlannerConfig) -> Phases:
         UA0Rollout(cfg.n_rollouts, cfg.tau, cfg.gamma),
         UA0Backup(cfg.tau, cfg.gamma),
         expand_root_first=True,
+        widening=UA0Widening(cfg.tau),
     )
 
 
@@ -51,6 +59,7 @@ def _mcts_inflated(cfg: PlannerConfig) -> Phases:
         FullExpansion(),
         UniformRollout(),
         SumBackup(),
+        widening=PlainWidening(),
     )
 
 
@@ -61,6 +70,7 @@ def _ua_mcts_1(cfg: PlannerConfig) -> Phases:
         SigmoidExpansion(cfg.h),
         UniformRollout(),
         SumBackup(),
+        widening=SigmoidWidening(cfg.h),
     )
 
 
@@ -70,25 +80,27 @@ C_UCT = (0.05, 10.0)
 TAU = (1e-3, 100.0)
 H = (0.01, 1000.0)
 W = (1e-3, 10.0)
+#: The widening parameters every planner reads on a continuous action space.
+WIDEN = ("k_action", "alpha_action")
 
 for _spec in (
     PlannerSpec(
-        "mcts", "MCTS", _mcts, ("c_uct",),
+        "mcts", "MCTS", _mcts, ("c_uct", *WIDEN),
         "nothing: UCT (eq. 3), full expansion, uniform rollouts", kernel="uct", paper=True,
         search_space={"c_uct": C_UCT},
     ),
     PlannerSpec(
-        "ua-mcts-0", "UA-MCTS-0", _ua_mcts_0, ("c_uct", "tau", "n_rollouts", "gamma"),
+        "ua-mcts-0", "UA-MCTS-0", _ua_mcts_0, ("c_uct", "tau", "n_rollouts", "gamma", *WIDEN),
         "all four phases weighted by the MDE (Kohankhaki et al., AAAI 2024)",
         kernel="ua0", paper=True, search_space={"tau": TAU},
     ),
     PlannerSpec(
-        "mcts-inflated", "MCTS-inflated", _mcts_inflated, ("c_uct", "w"),
+        "mcts-inflated", "MCTS-inflated", _mcts_inflated, ("c_uct", "w", *WIDEN),
         "the model step is f(x, u) + w * MDE(x, u)", kernel="uct", paper=True,
         search_space={"w": W},
     ),
     PlannerSpec(
-        "ua-mcts-1", "UA-MCTS-1", _ua_mcts_1, ("c_uct", "tau", "h"),
+        "ua-mcts-1", "UA-MCTS-1", _ua_mcts_1, ("c_uct", "tau", "h", *WIDEN),
         "selection by eq. 4, expansion by Alg. 3 (the paper's)", kernel="ua1", paper=True,
         search_space={"h": H, "tau": TAU, "c_uct": C_UCT},
     ),

@@ -8,7 +8,11 @@ method takes many states at once, so a search evaluates the model for all the
 children of a node, or for all the rollouts of a simulation, in one call.
 
 Actions are rows of a fixed finite table ``actions`` (shape ``(A, action_dim)``);
-:meth:`Problem.legal_mask` may forbid some of them in some states. Terminal
+:meth:`Problem.legal_mask` may forbid some of them in some states. A problem with a
+continuous action space sets :attr:`Problem.action_space` to an
+:class:`~uamcts.engine.actions.ActionBox` instead: the planners then grow each node's
+children by progressive widening, with actions from :attr:`Problem.action_sampler`
+(uniform over the box by default; ``docs/planners.md``). Terminal
 checks and rewards are functions of a *transition* ``(x_k, u_k, x_{k+1})`` and
 of its depth ``k`` (the number of actions taken before it in the plan), because
 the pouring task defines both on the predicted next level and on ``k``.
@@ -17,8 +21,12 @@ the pouring task defines both on the predicted next level and on ``k``.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from uamcts.engine.actions import ActionBox
 
 __all__ = ["ModelOutputError", "Problem"]
 
@@ -44,6 +52,14 @@ class Problem(ABC):
     action_names: tuple[str, ...] | None = None
     #: Optional names for the components of a state.
     state_names: tuple[str, ...] | None = None
+    #: A continuous action space: every action inside this box is legal, and the planners
+    #: search it by progressive widening (``actions`` and ``legal_mask`` are then unused).
+    #: ``None`` (the default): the finite table ``actions``.
+    action_space: ActionBox | None = None
+    #: The sampler of new actions on a continuous action space,
+    #: ``sampler(states (B, state_dim), rng) -> actions (B, action_dim)``, every action
+    #: inside :attr:`action_space`; ``None``: uniform over the box.
+    action_sampler: Any = None
 
     @abstractmethod
     def step(self, states: np.ndarray, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -93,7 +109,11 @@ class Problem(ABC):
 
     def describe_action(self, index: int) -> str:
         """Short text for action ``index``, used by the tree printer."""
-        row = np.asarray(self.actions)[index]
+        return self.describe_action_values(np.asarray(self.actions)[index])
+
+    def describe_action_values(self, row: np.ndarray) -> str:
+        """Short text for one action vector (of the table, or sampled from
+        :attr:`action_space`), used by the tree printer."""
         if self.action_names is not None:
             return ", ".join(f"{n}={v:.4g}" for n, v in zip(self.action_names, row, strict=False))
         return "[" + ", ".join(f"{v:.4g}" for v in row) + "]"

@@ -25,6 +25,7 @@ if TYPE_CHECKING:
         Selection,
         Simulation,
     )
+    from uamcts.engine.widening import Widening
 
 __all__ = [
     "KERNELS",
@@ -43,7 +44,9 @@ KERNELS = ("uct", "ua1", "ua0")
 @dataclass(frozen=True)
 class Phases:
     """One strategy per phase of Alg. 1; ``expand_root_first`` expands the root before
-    the first iteration (the UA-MCTS-0 reference does)."""
+    the first iteration (the UA-MCTS-0 reference does). ``widening`` is the expansion's
+    counterpart on a continuous action space (:mod:`uamcts.engine.widening`); a planner
+    without one plans on finite action tables only."""
 
     model_step: ModelStep
     selection: Selection
@@ -51,6 +54,7 @@ class Phases:
     simulation: Simulation
     backup: Backup
     expand_root_first: bool = False
+    widening: Widening | None = None
 
 
 @dataclass(frozen=True)

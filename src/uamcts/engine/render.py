@@ -1,7 +1,9 @@
 """Printing and export of a search tree: nested dicts (JSON), Graphviz dot, text.
 
 Kept apart from the storage in :mod:`uamcts.engine.tree`; the planner's
-``render_tree`` passes the problem's action and state labels.
+``render_tree`` passes the problem's action and state labels. A tree of a continuous
+action space (:class:`~uamcts.engine.wide_tree.WideTree`) shows each node's action vector
+(``describe_values``, or the numbers), and its export adds them as ``action_values``.
 """
 
 from __future__ import annotations
@@ -12,6 +14,7 @@ from typing import Any
 import numpy as np
 
 from uamcts.engine.tree import ROOT, Tree
+from uamcts.engine.wide_tree import WideTree
 
 __all__ = ["render_tree", "tree_to_dict", "tree_to_dot"]
 
@@ -26,7 +29,9 @@ def tree_to_dict(
 
     Each node holds its ``id``, depth, action index (and ``action_label`` when
     ``describe_action`` is given), state, ``N``, ``Q`` (value sum), mean value, MDE,
-    reward, terminal flag and ``children``.
+    reward, terminal flag and ``children``. In a tree of a continuous action space the
+    action index is the child's candidate number at its parent, ``action_values`` the
+    action itself, and ``describe_action`` receives the action vector.
     """
     out: dict[str, Any] = {
         "id": int(node),
@@ -40,8 +45,13 @@ def tree_to_dict(
         "reward": float(tree.reward[node]),
         "terminal": bool(tree.terminal[node]),
     }
+    if isinstance(tree, WideTree) and node != ROOT:
+        out["action_values"] = [float(v) for v in tree.action_values[node]]
     if describe_action is not None and tree.action[node] >= 0:
-        out["action_label"] = describe_action(int(tree.action[node]))
+        key: Any = (
+            tree.action_values[node] if isinstance(tree, WideTree) else int(tree.action[node])
+        )
+        out["action_label"] = describe_action(key)
     if max_depth is None or tree.depth[node] < max_depth:
         out["children"] = [
             tree_to_dict(tree, max_depth, describe_action, int(c)) for c in tree.children(node)
@@ -65,7 +75,17 @@ def _walk(tree: Tree, max_depth: int | None, min_visits: int) -> list[int]:
     return order
 
 
-def _action_text(tree: Tree, v: int, describe_action: Callable[[int], str] | None) -> str:
+def _action_text(
+    tree: Tree,
+    v: int,
+    describe_action: Callable[[int], str] | None,
+    describe_values: Callable[[np.ndarray], str] | None = None,
+) -> str:
+    if isinstance(tree, WideTree):
+        row = tree.action_values[v]
+        if describe_values is not None:
+            return describe_values(row)
+        return "[" + ", ".join(f"{x:.4g}" for x in row) + "]"
     a = int(tree.action[v])
     return describe_action(a) if describe_action is not None else f"a{a}"
 
@@ -75,13 +95,15 @@ def tree_to_dot(
     max_depth: int | None = 2,
     describe_action: Callable[[int], str] | None = None,
     min_visits: int = 0,
+    describe_values: Callable[[np.ndarray], str] | None = None,
 ) -> str:
     """Graphviz ``dot`` text of the tree down to ``max_depth``."""
     lines = ["digraph mcts {", "  node [shape=box, fontname=monospace];"]
     for v in _walk(tree, max_depth, min_visits):
         label = f"#{v} N={int(tree.N[v])}\\nV={tree.mean_value(v):.3g}"
         if v != ROOT:
-            label = f"{_action_text(tree, v, describe_action)}\\n{label} MDE={tree.mde[v]:.3g}"
+            act = _action_text(tree, v, describe_action, describe_values)
+            label = f"{act}\\n{label} MDE={tree.mde[v]:.3g}"
             if tree.terminal[v]:
                 label += f"\\nterminal r={tree.reward[v]:.3g}"
         lines.append(f'  n{v} [label="{label}"];')
@@ -97,9 +119,11 @@ def render_tree(
     describe_action: Callable[[int], str] | None = None,
     describe_state: Callable[[np.ndarray], str] | None = None,
     min_visits: int = 1,
+    describe_values: Callable[[np.ndarray], str] | None = None,
 ) -> str:
     """Readable text of the tree down to ``max_depth``, children sorted by visits;
-    children with fewer than ``min_visits`` visits are left out."""
+    children with fewer than ``min_visits`` visits are left out. ``describe_values``
+    labels the action vectors of a continuous action space."""
 
     def label(v: int) -> str:
         st = (
@@ -110,7 +134,8 @@ def render_tree(
         text = f"N={int(tree.N[v])} V={tree.mean_value(v):.3f} {st}"
         if v == ROOT:
             return "root " + text
-        text = f"{_action_text(tree, v, describe_action)}  {text} MDE={tree.mde[v]:.3g}"
+        act = _action_text(tree, v, describe_action, describe_values)
+        text = f"{act}  {text} MDE={tree.mde[v]:.3g}"
         if tree.terminal[v]:
             text += f" terminal r={tree.reward[v]:.3g}"
         return text

@@ -41,9 +41,16 @@ class Tree:
     """
 
     #: Rows of the integer block (:attr:`ints`), each also an attribute of that name.
-    _INT_ROWS = ("parent", "action", "depth", "first_child", "n_children", "cache_flags")
+    _INT_ROWS: tuple[str, ...] = (
+        "parent",
+        "action",
+        "depth",
+        "first_child",
+        "n_children",
+        "cache_flags",
+    )
     #: Rows of the float block (:attr:`floats`), each also an attribute of that name.
-    _FLOAT_ROWS = (
+    _FLOAT_ROWS: tuple[str, ...] = (
         "N",
         "Q",
         "reward",
@@ -124,7 +131,7 @@ class Tree:
     states: np.ndarray
 
     #: The per-node statistics that define a search tree (equal searches agree on all).
-    FIELDS = (
+    FIELDS: tuple[str, ...] = (
         "parent",
         "action",
         "depth",
@@ -258,6 +265,11 @@ class Tree:
         return float(self.Q[node] / n) if n > 0 else 0.0
 
     @property
+    def n_nodes(self) -> int:
+        """The number of nodes (every slot of a tree of complete child blocks is one)."""
+        return self.size
+
+    @property
     def max_depth(self) -> int:
         """Depth of the deepest node."""
         return int(self.depth[: self.size].max())
@@ -284,11 +296,12 @@ class Tree:
         max_depth: int | None = 2,
         describe_action: Callable[[int], str] | None = None,
         min_visits: int = 0,
+        describe_values: Callable[[np.ndarray], str] | None = None,
     ) -> str:
         """Graphviz ``dot`` text (:func:`uamcts.engine.render.tree_to_dot`)."""
         from uamcts.engine.render import tree_to_dot
 
-        return tree_to_dot(self, max_depth, describe_action, min_visits)
+        return tree_to_dot(self, max_depth, describe_action, min_visits, describe_values)
 
     def render(
         self,
@@ -296,8 +309,12 @@ class Tree:
         describe_action: Callable[[int], str] | None = None,
         describe_state: Callable[[np.ndarray], str] | None = None,
         min_visits: int = 1,
+        describe_values: Callable[[np.ndarray], str] | None = None,
     ) -> str:
-        """Readable text (:func:`uamcts.engine.render.render_tree`)."""
+        """Readable text (:func:`uamcts.engine.render.render_tree`); ``describe_values``
+        labels the action vectors of a continuous action space."""
         from uamcts.engine.render import render_tree
 
-        return render_tree(self, max_depth, describe_action, describe_state, min_visits)
+        return render_tree(
+            self, max_depth, describe_action, describe_state, min_visits, describe_values
+        )

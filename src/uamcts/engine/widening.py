@@ -1,0 +1,294 @@
+"""Progressive widening: the four planners on a continuous action space.
+
+On a problem with an :attr:`~uamcts.engine.problem.Problem.action_space` (a box), a node
+cannot be expanded with every action. Instead, each time a non-terminal node above the
+depth limit is visited, having been visited ``N`` times before, it takes new candidate
+actions until it has taken ``ceil(k_action * N ** alpha_action)`` (Couëtoux et al.,
+2011; :func:`widen_table`). So the first visit of a node only simulates from it, as in
+Alg. 1, and a node gains a few candidates on its later visits.
+
+The candidates are sampled and stepped through the model in batches, ahead of need: when
+a node has no candidate waiting, it samples all those it will take until its visit count
+has grown :data:`LOOKAHEAD`-fold, in one model call, and takes them one visit at a time.
+That changes no distribution (a sampler sees only the node's state and the generator, and
+the model step is deterministic); it turns about ``k N^alpha`` model calls of a node into
+about ``log N``. What becomes of a candidate when its node takes it is the planner's
+**widening strategy**, the counterpart of its expansion (``docs/planners.md``,
+"Continuous actions"):
+
+- :class:`PlainWidening` (MCTS, MCTS-inflated): every candidate becomes a child.
+- :class:`SigmoidWidening` (UA-MCTS-1, Alg. 3): a candidate is kept with probability
+  ``1 / (1 + exp(h (MDE - theta)))``, ``theta`` the mean MDE of every candidate sampled
+  at the node so far, this visit's included (for a node's first candidates: their own
+  mean); a node left without children keeps its least uncertain candidate.
+- :class:`UA0Widening` (UA-MCTS-0): with probability ``1 - tau`` one member of the pool
+  of the node's children and the new candidates is drawn with probability proportional
+  to its MDE; if it is a new candidate, it is dropped (a child stays).
+
+A dropped candidate counts toward the node's widening. After the widening the planner's
+own selection picks the child to descend into (every selection rule tries unvisited
+children first), and the search goes on: the loop is :func:`walk`. The next states are
+the model's, one per action: the model step is deterministic, so there is no state
+widening (``k_state``, ``alpha_state`` of double progressive widening have nothing to
+widen).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from uamcts.engine.tree import ROOT
+from uamcts.engine.wide_tree import WideTree
+
+if TYPE_CHECKING:
+    from uamcts.engine.context import BoxContext
+
+__all__ = [
+    "LOOKAHEAD",
+    "PlainWidening",
+    "SigmoidWidening",
+    "UA0Widening",
+    "Widening",
+    "search",
+    "walk",
+    "widen_table",
+]
+
+_TABLES: dict[tuple[float, float], np.ndarray] = {}
+
+#: A node that runs out of waiting candidates samples those it will take until it has
+#: been visited this many times as often as now.
+LOOKAHEAD = 4
+
+
+def widen_table(k: float, alpha: float, needed: int) -> np.ndarray:
+    """``table[N] = ceil(k N ** alpha)`` (int64, ``table[0] = 0``), at least ``needed``
+    entries: the candidates a node visited ``N`` times before may have sampled. One table
+    serves the numpy search and the compiled kernel, so both widen at the same visits."""
+    key = (float(k), float(alpha))
+    tab = _TABLES.get(key)
+    if tab is None or tab.size < needed:
+        size = max(int(needed), 2 * (0 if tab is None else tab.size), 4096)
+        n = np.arange(size, dtype=np.float64)
+        tab = np.ceil(key[0] * n ** key[1]).astype(np.int64)
+        if len(_TABLES) >= 8:
+            _TABLES.clear()
+        _TABLES[key] = tab
+    return tab
+
+
+_Candidates = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+
+
+def _candidates(
+    tree: WideTree, node: int, m: int, ahead: int, ctx: BoxContext, rng: np.random.Generator
+) -> _Candidates:
+    """The next ``m`` candidates of ``node``: ``(actions, next states, MDE, rewards,
+    terminal flags)``. If fewer are waiting, ``ahead - waiting`` (at least the missing
+    ones) are sampled and stepped through the model first, in one call."""
+    left = int(tree.pool_left[node])
+    if left < m:
+        n_new = max(m, ahead) - left
+        states = np.repeat(tree.states[node][None, :], n_new, axis=0)
+        acts = ctx.sample(states, rng)
+        nxt, mde, r, t = ctx.transition(states, acts, int(tree.depth[node]))
+        tree.put_candidates(node, acts, nxt, mde, r, t)
+    acts, nxt, mde, r, t = tree.take_candidates(node, m)
+    return acts, nxt, mde, r, t
+
+
+def _running_mean(tree: WideTree, node: int, mde: np.ndarray) -> float:
+    """The mean MDE of every candidate of ``node`` with ``mde`` added (computed as a
+    weighted sum of means, so that it cannot overflow)."""
+    n0 = int(tree.n_tried[node])
+    total = n0 + mde.size
+    return float(tree.cand_mde_mean[node]) * (n0 / total) + float((mde / total).sum())
+
+
+class Widening:
+    """Takes ``m`` new candidate actions of a node (see the module; ``ahead``: how many to
+    sample if the node has fewer waiting) and turns them into children or drops them."""
+
+    def widen(
+        self,
+        tree: WideTree,
+        node: int,
+        m: int,
+        ahead: int,
+        ctx: BoxContext,
+        rng: np.random.Generator,
+    ) -> None:
+        raise NotImplementedError
+
+    @staticmethod
+    def _add(
+        tree: WideTree,
+        node: int,
+        cand: _Candidates,
+        keep: np.ndarray | None,
+        rng: np.random.Generator,
+    ) -> None:
+        acts, nxt, mde, r, t = cand
+        m = acts.shape[0]
+        first = int(tree.n_tried[node])
+        number = np.arange(first, first + m)
+        tree.cand_mde_mean[node] = _running_mean(tree, node, mde)
+        tree.n_tried[node] = first + m
+        if keep is not None:
+            acts, nxt, mde, r, t = acts[keep], nxt[keep], mde[keep], r[keep], t[keep]
+            number = number[keep]
+        if number.size:
+            tree.add_widened(node, number, acts, nxt, mde, r, t, rng.random(number.size))
+
+
+class PlainWidening(Widening):
+    """Every candidate becomes a child (MCTS, MCTS-inflated)."""
+
+    def widen(
+        self,
+        tree: WideTree,
+        node: int,
+        m: int,
+        ahead: int,
+        ctx: BoxContext,
+        rng: np.random.Generator,
+    ) -> None:
+        self._add(tree, node, _candidates(tree, node, m, ahead, ctx, rng), None, rng)
+
+
+@dataclass(frozen=True)
+class SigmoidWidening(Widening):
+    """Alg. 3 for each new candidate against every candidate of the node so far: kept with
+    probability ``0.5 (1 - tanh(h (MDE - theta) / 2))``, ``theta`` their mean MDE (the
+    grid's rule when a node samples all its candidates at once); a node without children
+    keeps its least uncertain new candidate."""
+
+    h: float
+
+    def widen(
+        self,
+        tree: WideTree,
+        node: int,
+        m: int,
+        ahead: int,
+        ctx: BoxContext,
+        rng: np.random.Generator,
+    ) -> None:
+        cand = _candidates(tree, node, m, ahead, ctx, rng)
+        mde = cand[2]
+        theta = _running_mean(tree, node, mde)
+        keep = rng.random(m) < 0.5 * (1.0 - np.tanh(0.5 * self.h * (mde - theta)))
+        if not keep.any() and tree.n_children[node] == 0:
+            keep[int(mde.argmin())] = True
+        self._add(tree, node, cand, keep, rng)
+
+
+@dataclass(frozen=True)
+class UA0Widening(Widening):
+    """UA-MCTS-0's exclusion over the growing child set: with probability ``1 - tau``
+    (when the pool of children and new candidates has two members or more and MDEs that
+    sum to more than 0) one member is drawn with probability ``MDE_i / sum MDE``; a drawn
+    new candidate is dropped, a drawn child stays. The weighted child-visit sum of the
+    node is then recomputed with the new sibling weights."""
+
+    tau: float
+
+    def widen(
+        self,
+        tree: WideTree,
+        node: int,
+        m: int,
+        ahead: int,
+        ctx: BoxContext,
+        rng: np.random.Generator,
+    ) -> None:
+        cand = _candidates(tree, node, m, ahead, ctx, rng)
+        kids = tree.children(node)
+        pool = np.concatenate([tree.mde[kids], cand[2]])
+        total = float(pool.sum())
+        keep = None
+        if pool.size >= 2 and total > 0.0 and rng.random() < 1.0 - self.tau:
+            drop = int(rng.choice(pool.size, p=pool / total)) - kids.size
+            if drop >= 0:
+                keep = np.ones(m, dtype=bool)
+                keep[drop] = False
+        self._add(tree, node, cand, keep, rng)
+        tree.fill_weight(node, self.tau)
+        kids = tree.children(node)
+        tree.weighted_child_visits[node] = float(tree.sib_weight[kids] @ tree.N[kids])
+
+
+def table_size(iterations: int) -> int:
+    """The widening-table entries a search of ``iterations`` iterations reads (the
+    lookahead of its most visited node, the root, included)."""
+    return LOOKAHEAD * (iterations + 2) + 1
+
+
+def walk(
+    planner: Any,
+    tree: WideTree,
+    path: list[int],
+    ctx: BoxContext,
+    rng: np.random.Generator,
+    table: np.ndarray,
+) -> float:
+    """The rest of one iteration from the last node of ``path``: at each node, stop at a
+    terminal node or the depth limit (value 0), widen if the node is due, simulate from a
+    node without children (its first visit), else descend to the child the selection
+    picks. Appends the nodes it descends to and returns the value to back up. ``table``:
+    :func:`widen_table` of at least :func:`table_size` entries for the iterations so far."""
+    sel = planner.selection
+    widening = planner.widening
+    max_depth = planner.config.max_depth
+    v = path[-1]
+    while True:
+        if tree.terminal[v] or tree.depth[v] >= max_depth:
+            return 0.0
+        n = int(tree.N[v])
+        tried = int(tree.n_tried[v])
+        due = int(table[n]) - tried
+        if due > 0:
+            widening.widen(tree, v, due, int(table[LOOKAHEAD * (n + 1)]) - tried, ctx, rng)
+            planner._fill_caches(tree, v)
+        if tree.n_children[v] == 0:
+            return float(planner.simulation.simulate(ctx, tree.states[v], int(tree.depth[v]), rng))
+        v = sel.select_child(tree, v)
+        path.append(v)
+
+
+def search(
+    planner: Any,
+    tree: WideTree,
+    ctx: BoxContext,
+    rng: np.random.Generator,
+    max_iter: int,
+    deadline: float | None,
+    t0: float,
+    growth: Any,
+) -> int:
+    """The loop of Alg. 1 with widening, on the numpy strategies; returns the iterations.
+    An iteration that calls the model counts as growing, all of its time included."""
+    k, alpha = planner.config.k_action, planner.config.alpha_action
+    bak = planner.backup
+    clock = time.perf_counter
+    table = widen_table(k, alpha, 4096)
+    done = 0
+    while done < max_iter:
+        if deadline is not None and clock() - t0 >= deadline:
+            break
+        if table_size(done + 1) > table.size:
+            table = widen_table(k, alpha, table_size(done + 1))
+        t_iter = clock()
+        calls = ctx.model_calls
+        path = [ROOT]
+        value = walk(planner, tree, path, ctx, rng, table)
+        bak.backup(tree, path, value)
+        done += 1
+        if ctx.model_calls != calls:
+            growth.iterations += 1
+            growth.seconds += clock() - t_iter
+    return done
