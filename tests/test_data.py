@@ -211,3 +211,14 @@ def test_make_paper_datasets_validation_names_the_parameter() -> None:
         make_paper_datasets(seed=0, sizes=(40, 0))
     with pytest.raises(TypeError, match="seed"):
         make_paper_datasets(seed=1.5)  # type: ignore[arg-type]
+
+
+def test_collect_pours_continuous_draws_inside_the_plant_limits() -> None:
+    plant = PouringPlant(PlantConfig(), seed=3)
+    data = collect_pours(plant, 30, 5, continuous=True)
+    assert len(data.x) == 30
+    assert np.all((data.alpha >= 1.5) & (data.alpha <= 2.25))
+    assert np.all((data.d >= 0.1) & (data.d <= 1.5))
+    assert np.unique(data.alpha).size == 30  # off the grid
+    with pytest.raises(ValueError, match="give no alpha_grid"):
+        collect_pours(plant, 3, 5, continuous=True, alpha_grid=[1.5])

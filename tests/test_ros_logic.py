@@ -419,6 +419,24 @@ def test_planner_never_commands_outside_its_limits() -> None:
     assert s.within_limits(float(action[0]), float(action[1]))
 
 
+def test_continuous_planner_plans_any_action_inside_its_limits() -> None:
+    from uamcts.ros.planning import build_planner, build_task
+
+    s = PlannerSettings(actions="continuous", alpha_min=1.6, alpha_max=1.9, d_max=0.55)
+    task = build_task(s, 50.0, model=LinearModel())
+    assert task.action_space.low == (1.6, 0.1) and task.action_space.high == (1.9, 0.55)
+    planner = build_planner(replace(s, iterations=200, seconds=None), task, 0)
+    for level in (0.0, 20.0):
+        action, _ = planner.plan(np.array([level]))
+        assert s.within_limits(float(action[0]), float(action[1]))
+    with pytest.raises(ValueError, match="continuous actions need alpha_min < alpha_max"):
+        PlannerSettings(actions="continuous", alpha_min=1.75, alpha_max=1.75)
+    with pytest.raises(ValueError, match="actions must be one of grid, continuous"):
+        PlannerSettings(actions="box")
+    with pytest.raises(ValueError, match=r"k_action must be in \(0, 10000\]"):
+        PlannerSettings(k_action=0)
+
+
 def test_planner_settings_validation_and_params() -> None:
     with pytest.raises(ValueError, match="budget is required"):
         PlannerSettings(seconds=None, iterations=None)

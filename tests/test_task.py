@@ -121,3 +121,51 @@ def test_planners_run_on_the_task(name):
     assert any(np.array_equal(action, row) for row in task.actions)
     assert info.iterations == 200
     assert "alpha=" in task.describe_action(info.action_index)
+
+
+def test_continuous_task_has_the_plant_limits_and_plans_inside_them():
+    task = _task(actions="continuous")
+    box = task.action_space
+    assert box.low == (1.5, 0.1) and box.high == (2.25, 1.5) and box.names == ("alpha", "d")
+    for name in uamcts.planner_names(paper=True):
+        planner = uamcts.make_planner(name, task, rng=0, iterations=200, seconds=None)
+        action, info = planner.plan(np.array([10.0]))
+        assert box.contains(action[None, :]).all()
+        assert info.action_index >= 0 and len(info.children) >= 1
+    narrow = _task(actions="continuous", alpha_box=(1.6, 1.7), d_box=(0.2, 0.3))
+    assert narrow.action_space.low == (1.6, 0.2) and narrow.with_target(30.0).action_space
+
+
+def test_continuous_task_takes_a_sampler_and_refuses_one_on_the_grid():
+    def near_data(states, rng):
+        return np.column_stack([np.full(len(states), 2.0), rng.uniform(0.4, 0.6, len(states))])
+
+    task = _task(actions="continuous")
+    task = PouringTask(task.model, task.config, sampler=near_data)
+    planner = uamcts.make_planner("ua-mcts-1", task, rng=0, iterations=100, seconds=None)
+    action, _ = planner.plan(np.array([0.0]))
+    assert action[0] == 2.0 and 0.4 <= action[1] <= 0.6
+    assert task.with_target(40.0).action_sampler is near_data
+    with pytest.raises(ValueError, match="sampler proposes continuous actions"):
+        PouringTask(LinearModel(), PouringTaskConfig(x_ref=50.0), sampler=near_data)
+
+
+@pytest.mark.parametrize(
+    ("kw", "match"),
+    [
+        ({"actions": "box"}, "actions must be one of grid, continuous; got 'box'"),
+        ({"alpha_box": (2.0, 1.5)}, r"alpha_box must be \(low, high\) with low < high"),
+        ({"d_box": (0.1,)}, "d_box must have shape"),
+    ],
+)
+def test_continuous_config_validation(kw, match):
+    with pytest.raises(ValueError, match=match):
+        PouringTaskConfig(x_ref=50.0, **kw)
+
+
+def test_the_oracle_refuses_continuous_actions():
+    from uamcts.pouring.oracle import NominalPlantModel
+
+    oracle = NominalPlantModel.__new__(NominalPlantModel)  # the check needs no table
+    with pytest.raises(ValueError, match="NominalPlantModel predicts the actions of its grid"):
+        PouringTask(oracle, PouringTaskConfig(x_ref=50.0, actions="continuous"))

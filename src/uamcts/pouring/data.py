@@ -140,6 +140,7 @@ def collect_pours(
     d_grid: Sequence[float] | np.ndarray | None = None,
     nearly_full_pct: float = 90.0,
     max_pours_per_sequence: int = 100,
+    continuous: bool = False,
 ) -> PourDataset:
     """``n`` random pours from ``plant``.
 
@@ -147,12 +148,20 @@ def collect_pours(
     container); a sequence ends when the measured level reaches ``nearly_full_pct`` or the
     bottle can no longer pour at the largest grid tilt (``plant.can_pour``), and the last
     sequence is cut at ``n`` pours. ``rng`` draws the actions; the plant's own generator draws
-    its noise (reset without re-seeding, so the plant's stream continues).
+    its noise (reset without re-seeding, so the plant's stream continues). ``continuous``:
+    actions uniform over the plant's limits (``alpha_range`` x ``d_range``) instead of the
+    grid, which must then not be given.
     """
     n = check_int("n", n, low=1)
     nearly_full_pct = check_real("nearly_full_pct", nearly_full_pct, low=0.0, high=200.0)
     max_pours_per_sequence = check_int("max_pours_per_sequence", max_pours_per_sequence, low=1)
     gen = make_rng(rng)
+    if not isinstance(continuous, bool):
+        raise TypeError(f"continuous must be True or False, got {continuous!r}")
+    if continuous and (alpha_grid is not None or d_grid is not None):
+        raise ValueError(
+            "continuous pours draw from the plant's limits: give no alpha_grid, d_grid"
+        )
     a_grid = default_alpha_grid() if alpha_grid is None else np.asarray(alpha_grid, dtype=float)
     d_grid_ = default_d_grid() if d_grid is None else np.asarray(d_grid, dtype=float)
     if a_grid.ndim != 1 or a_grid.size == 0 or d_grid_.ndim != 1 or d_grid_.size == 0:
@@ -161,7 +170,7 @@ def collect_pours(
         plant.check_action(float(a), float(d_grid_[0]))
     for d in d_grid_:
         plant.check_action(float(a_grid[0]), float(d))
-    alpha_top = float(np.max(a_grid))
+    alpha_top = plant.alpha_range[1] if continuous else float(np.max(a_grid))
     rows: list[tuple[float, float, float, float]] = []
     while len(rows) < n:
         x = plant.reset()
@@ -170,8 +179,12 @@ def collect_pours(
                 f"alpha_grid: a full bottle does not pour at the largest tilt {alpha_top:g} rad"
             )
         for _ in range(max_pours_per_sequence):
-            alpha = float(a_grid[gen.integers(a_grid.size)])
-            d = float(d_grid_[gen.integers(d_grid_.size)])
+            if continuous:
+                alpha = float(gen.uniform(*plant.alpha_range))
+                d = float(gen.uniform(*plant.d_range))
+            else:
+                alpha = float(a_grid[gen.integers(a_grid.size)])
+                d = float(d_grid_[gen.integers(d_grid_.size)])
             x_next = plant.pour(alpha, d).measured_level_pct
             rows.append((x, alpha, d, x_next))
             x = x_next

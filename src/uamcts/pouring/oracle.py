@@ -35,12 +35,16 @@ class NominalPlantModel:
     """Noise-free plant predictions on features ``(level %, alpha rad, d s)``, variance 0.
 
     Only actions of the grid ``alphas x durations`` can be predicted; another action
-    raises :class:`ValueError`. Implements :class:`uamcts.models.UncertainRegressor`;
-    every MDE of an exact model is 0.
+    raises :class:`ValueError`, and a continuous pouring task refuses the model
+    (``grid_only``): a table fine enough to interpolate the plant's pours in the tilt would
+    take tens of seconds to build in every process, so no interpolation is offered. Implements
+    :class:`uamcts.models.UncertainRegressor`; every MDE of an exact model is 0.
     """
 
     n_features = 3
     mde_kinds: tuple[str, ...] = MDE_KINDS
+    #: Predicts grid actions only: a continuous pouring task refuses it.
+    grid_only = True
 
     def __init__(
         self,

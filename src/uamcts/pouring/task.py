@@ -2,7 +2,9 @@
 
 State: the level ``x`` of the receiving container, in % of its maximum fill.
 Action: ``u = (alpha, d)``, the tool's tilt in rad and the hold time in s, from
-a grid with steps of 0.25 rad and 0.1 s. Model: ``x_{k+1} = f_hat(x_k, u_k)``,
+a grid with steps of 0.25 rad and 0.1 s, or (``actions="continuous"``) any action of
+the box ``alpha_box x d_box``, searched by progressive widening (the paper's Remark 2;
+``docs/planners.md``). Model: ``x_{k+1} = f_hat(x_k, u_k)``,
 the mean of a model with uncertainty (a GP) on features ``(x, alpha, d)``; the
 MDE is a named transform of its prediction (the GP variance by default).
 
@@ -21,14 +23,24 @@ from typing import Any
 import numpy as np
 
 from uamcts._validation import check_array, check_int, check_real
+from uamcts.engine.actions import ActionBox
 from uamcts.engine.problem import Problem
 from uamcts.models import UncertainRegressor
 from uamcts.models.mde import MDE_KINDS
-from uamcts.pouring.plant import DEFAULT_ALPHA_GRID, DEFAULT_D_GRID
+from uamcts.pouring.plant import DEFAULT_ALPHA_GRID, DEFAULT_D_GRID, PlantConfig
 
-__all__ = ["MDE_KINDS", "REWARDS", "PouringTask", "PouringTaskConfig", "action_grid"]
+__all__ = [
+    "ACTION_KINDS",
+    "MDE_KINDS",
+    "REWARDS",
+    "PouringTask",
+    "PouringTaskConfig",
+    "action_grid",
+]
 
 REWARDS = ("paper", "goal-only")
+#: The action spaces of the task: the paper's grid, or the continuous box.
+ACTION_KINDS = ("grid", "continuous")
 
 
 def action_grid(alphas: Sequence[float], durations: Sequence[float]) -> np.ndarray:
@@ -61,6 +73,10 @@ class PouringTaskConfig:
             ``"normalized"`` (variance / prior variance, in [0, 1]).
         monotone: clip the predicted level at the current one (liquid cannot flow
             back); off by default, keeping the model's raw output.
+        actions: ``"grid"`` (``alphas x durations``, the paper's) or ``"continuous"``
+            (any action of ``alpha_box x d_box``, by progressive widening).
+        alpha_box, d_box: ``(low, high)`` of the continuous actions, in rad and s; default
+            the simulated plant's limits (``PlantConfig``: 1.5 to 2.25 rad, 0.1 to 1.5 s).
     """
 
     x_ref: float
@@ -71,6 +87,9 @@ class PouringTaskConfig:
     reward: str = "paper"
     mde: str = "variance"
     monotone: bool = False
+    actions: str = "grid"
+    alpha_box: tuple[float, float] = (PlantConfig.alpha_min, PlantConfig.alpha_max)
+    d_box: tuple[float, float] = (PlantConfig.d_min, PlantConfig.d_max)
 
     def __post_init__(self) -> None:
         check_real("x_ref", self.x_ref, low=0.0, high=100.0, low_open=True, high_open=True)
@@ -88,6 +107,21 @@ class PouringTaskConfig:
             raise ValueError(f"mde must be one of {', '.join(MDE_KINDS)}; got {self.mde!r}")
         if not isinstance(self.monotone, bool):
             raise TypeError(f"monotone must be True or False, got {self.monotone!r}")
+        if self.actions not in ACTION_KINDS:
+            raise ValueError(
+                f"actions must be one of {', '.join(ACTION_KINDS)}; got {self.actions!r}"
+            )
+        for name in ("alpha_box", "d_box"):
+            box = check_array(name, getattr(self, name), shape=(2,))
+            if not box[0] < box[1]:
+                raise ValueError(f"{name} must be (low, high) with low < high, got {box.tolist()}")
+            object.__setattr__(self, name, (float(box[0]), float(box[1])))
+
+    def action_box(self) -> ActionBox:
+        """The continuous actions ``alpha_box x d_box`` as an :class:`ActionBox`."""
+        return ActionBox(
+            (self.alpha_box[0], self.d_box[0]), (self.alpha_box[1], self.d_box[1]), ("alpha", "d")
+        )
 
     @classmethod
     def from_settings(cls, settings: Any, x_ref: float) -> PouringTaskConfig:
@@ -98,13 +132,19 @@ class PouringTaskConfig:
 
 
 class PouringTask(Problem):
-    """The pouring MDP on a fitted model of ``x_{k+1}`` from ``(x_k, alpha_k, d_k)``."""
+    """The pouring MDP on a fitted model of ``x_{k+1}`` from ``(x_k, alpha_k, d_k)``.
+
+    With ``config.actions == "continuous"`` the task has an ``action_space`` (the box of
+    the config) and the planners widen; ``sampler`` then proposes the new actions
+    (``sampler(states, rng) -> (B, 2)`` actions inside the box; default uniform)."""
 
     state_dim = 1
     state_names = ("level",)
     action_names = ("alpha", "d")
 
-    def __init__(self, model: UncertainRegressor, config: PouringTaskConfig) -> None:
+    def __init__(
+        self, model: UncertainRegressor, config: PouringTaskConfig, sampler: Any = None
+    ) -> None:
         if not isinstance(model, UncertainRegressor):
             raise TypeError(
                 "model must be a uamcts.models.UncertainRegressor: n_features, mde_kinds, "
@@ -118,6 +158,16 @@ class PouringTask(Problem):
         self.model = model
         self.config = config
         self.actions = action_grid(config.alphas, config.durations)
+        self.action_sampler = sampler
+        if config.actions == "continuous":
+            if getattr(model, "grid_only", False):
+                raise ValueError(
+                    f"{type(model).__name__} predicts the actions of its grid only; it cannot "
+                    "plan on continuous actions (use actions='grid')"
+                )
+            self.action_space = self.config.action_box()
+        elif sampler is not None:
+            raise ValueError("sampler proposes continuous actions: it needs actions='continuous'")
         self.lower = config.x_ref - config.tolerance
         self.upper = config.x_ref + config.tolerance
         if config.mde not in model.mde_kinds:
@@ -179,4 +229,4 @@ class PouringTask(Problem):
         """The same task and model with another target level."""
         from dataclasses import replace
 
-        return PouringTask(self.model, replace(self.config, x_ref=x_ref))
+        return PouringTask(self.model, replace(self.config, x_ref=x_ref), self.action_sampler)

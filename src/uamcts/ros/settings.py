@@ -14,10 +14,10 @@ from dataclasses import dataclass, fields
 from typing import Any
 
 from uamcts._validation import check_int, check_real
-from uamcts.engine.config import PlannerConfig, check_budget
+from uamcts.engine.config import MAX_K_ACTION, PlannerConfig, check_budget
 from uamcts.engine.registry import get_planner_spec
 from uamcts.pouring.plant import DEFAULT_ALPHA_GRID, DEFAULT_D_GRID
-from uamcts.pouring.task import MDE_KINDS, PouringTaskConfig
+from uamcts.pouring.task import ACTION_KINDS, MDE_KINDS, PouringTaskConfig
 from uamcts.ros.protocol import LEVEL_MAX
 
 __all__ = [
@@ -49,7 +49,8 @@ class PlannerSettings:
     ``model_file``: a GP model file (``GPModel.save``), ``"oracle"`` for the noise-free plant
     (simulation only), or ``""`` to fit a GP at start-up on ``train_size`` simulated pours of
     data seed ``data_seed``. Actions are the grid points (0.25 rad, 0.1 s) inside
-    ``[alpha_min, alpha_max] x [d_min, d_max]``.
+    ``[alpha_min, alpha_max] x [d_min, d_max]``, or with ``actions="continuous"`` any
+    action of that box (progressive widening with ``k_action``, ``alpha_action``).
     """
 
     planner: str = "ua-mcts-1"
@@ -75,6 +76,9 @@ class PlannerSettings:
     seed: int = 0
     command_timeout: float = 30.0
     max_rejections: int = 3
+    actions: str = PouringTaskConfig.actions
+    k_action: float = PlannerConfig.k_action
+    alpha_action: float = PlannerConfig.alpha_action
 
     def __post_init__(self) -> None:
         def put(name: str, value: Any) -> None:
@@ -129,11 +133,42 @@ class PlannerSettings:
             check_real("command_timeout", self.command_timeout, low=0.0, low_open=True),
         )
         put("max_rejections", check_int("max_rejections", self.max_rejections, low=1))
+        if self.actions not in ACTION_KINDS:
+            raise ValueError(
+                f"actions must be one of {', '.join(ACTION_KINDS)}; got {self.actions!r}"
+            )
+        put(
+            "k_action",
+            check_real("k_action", self.k_action, low=0.0, high=MAX_K_ACTION, low_open=True),
+        )
+        put(
+            "alpha_action",
+            check_real(
+                "alpha_action", self.alpha_action, low=0.0, high=1.0, low_open=True, high_open=True
+            ),
+        )
+        if self.actions == "continuous" and not (
+            self.alpha_min < self.alpha_max and self.d_min < self.d_max
+        ):
+            raise ValueError(
+                "continuous actions need alpha_min < alpha_max and d_min < d_max, got alpha "
+                f"[{self.alpha_min:g}, {self.alpha_max:g}], d [{self.d_min:g}, {self.d_max:g}]"
+            )
 
     @property
     def alphas(self) -> tuple[float, ...]:
         """The tilts of the grid inside the limits."""
         return tuple(a for a in DEFAULT_ALPHA_GRID if self.alpha_min <= a <= self.alpha_max)
+
+    @property
+    def alpha_box(self) -> tuple[float, float]:
+        """The tilts of continuous actions: the limits."""
+        return (self.alpha_min, self.alpha_max)
+
+    @property
+    def d_box(self) -> tuple[float, float]:
+        """The hold durations of continuous actions: the limits."""
+        return (self.d_min, self.d_max)
 
     @property
     def durations(self) -> tuple[float, ...]:
@@ -220,6 +255,7 @@ PLANNER_OPTIONS: tuple[PlannerOption, ...] = (
     ),
     PlannerOption("max_actions", int, "pours per episode at most"),
     PlannerOption("tolerance", float, "goal tolerance, % level"),
+    PlannerOption("actions", str, "grid, or continuous (any action inside the limits)"),
 )
 """The settings ``ros-episode`` sets, in the order of its help."""
 

@@ -30,6 +30,7 @@
   <arg name="model_file" default="" doc="GP model JSON; oracle; empty: fit on simulated pours"/>
   <arg name="tolerance" default="" doc="goal tolerance, % level"/>
   <arg name="max_actions" default="" doc="pours per episode at most"/>
+  <arg name="actions" default="" doc="grid, or continuous (any action inside the limits)"/>
   <arg name="max_age" default="" doc="oldest measurement planned from, s"/>
   <arg name="command_timeout" default="" doc="wait for the robot's answer, s"/>
   <arg name="planner_seed" default="" doc="seed of the planner's generator"/>
@@ -76,6 +77,8 @@
       <param name="tolerance" value="$(arg tolerance)" unless="$(eval arg('tolerance') == '')"/>
       <param name="max_actions" value="$(arg max_actions)"
              unless="$(eval arg('max_actions') == '')"/>
+      <param name="actions" type="str" value="$(arg actions)"
+             unless="$(eval arg('actions') == '')"/>
       <param name="max_age" value="$(arg max_age)" unless="$(eval arg('max_age') == '')"/>
       <param name="command_timeout" value="$(arg command_timeout)"
              unless="$(eval arg('command_timeout') == '')"/>
