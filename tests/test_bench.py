@@ -130,6 +130,33 @@ def test_bench_and_sweep_options_default_to_the_settings():
                 assert "(default: " in fmt._expand_help(action), action.option_strings
 
 
+def test_bench_continuous_actions_beside_the_grid(model):
+    settings = BenchSettings(
+        targets=1, sizes=(5,), planners=("mcts", "ua-mcts-1"), iterations=60,
+        actions="continuous",
+    )  # fmt: skip
+    result = run_bench(settings, models={5: model})
+    json.dumps(result)
+    assert result["settings"]["actions"] == "continuous"
+    assert [r["planner"] for r in result["rows"]] == ["mcts", "ua-mcts-1"]
+    for r in result["rows"]:
+        # Both searches of each decision ran the same iteration budget (2 decisions).
+        assert r["grid_iterations"] == r["continuous_iterations"] == 120
+        assert r["slowdown"] == pytest.approx(
+            r["grid_iterations_per_s"] / r["continuous_iterations_per_s"]
+        )
+        assert r["continuous_tree_size"] > 1 and r["grid_tree_size"] > 1
+    text = format_bench(result)
+    assert "slowdown" in text and "60 iterations per decision" in text
+
+
+def test_bench_iterations_need_continuous_actions():
+    with pytest.raises(ValueError, match="an iteration budget is for actions 'continuous'"):
+        BenchSettings(iterations=100)
+    with pytest.raises(ValueError, match="actions must be one of grid, continuous"):
+        BenchSettings(actions="box")
+
+
 def test_bench_settings_validate():
     with pytest.raises(ValueError, match="seconds"):
         BenchSettings(seconds=0.0)

@@ -108,6 +108,18 @@ CASES = [
         ["reproduce", "--model", "gp-ensemble", "--sizes", "5", "--iterations", "5", "--out", "r"],
         "needs at least 10 rows of data; sizes 5 are too small",
     ),
+    (["reproduce", "--k-action", "0", "--out", "r"], "--k-action must be in (0, 10000], got 0.0"),
+    (["reproduce", "--alpha-action", "1", "--out", "r"], "--alpha-action must be in (0, 1)"),
+    (
+        ["reproduce", "--actions", "continuous", "--model", "oracle", "--out", "r"],
+        "--model 'oracle' predicts grid actions only",
+    ),
+    (
+        ["reproduce", "--actions", "continuous", "--mde-rho", "0.5", "--out", "r"],
+        "it cannot run with continuous actions",
+    ),
+    (["bench", "--iterations", "100"], "an iteration budget is for actions 'continuous'"),
+    (["bench", "--actions", "continuous", "--iterations", "0"], "--iterations must be"),
 ]
 
 

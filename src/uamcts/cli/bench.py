@@ -18,12 +18,27 @@ __all__ = ["add_parser", "run"]
 
 def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     """Add the ``bench`` subcommand to an ``argparse`` subparsers object."""
+    from uamcts.pouring.task import ACTION_KINDS
+
     p = add_command(subparsers, "bench", "search speed of the planners against a naive reference")
     p.set_defaults(func=run)
     d = BenchSettings()  # every default comes from here; the help shows it
     add = p.add_argument
     on_off = argparse.BooleanOptionalAction
     add("--seconds", type=float, default=d.seconds, help="budget per decision")
+    add(
+        "--iterations",
+        type=int,
+        default=None,
+        help="with --actions continuous: an iteration budget per decision instead of --seconds",
+    )
+    add(
+        "--actions",
+        choices=ACTION_KINDS,
+        default=d.actions,
+        help="continuous: every planner with progressive widening beside the grid, at the "
+        "same budget (iterations per second, their ratio)",
+    )
     add("--targets", type=int, default=d.targets, help="targets; two decisions each")
     add("--sizes", nargs="+", type=int, default=list(d.sizes), metavar="N", help="GP sizes")
     names = planner_names()
@@ -67,6 +82,8 @@ def run(args: argparse.Namespace) -> int:
         mcts_package=args.mcts_package,
         compiled=args.compiled,
         models=_models(args.models),
+        iterations=args.iterations,
+        actions=args.actions,
     )
 
     def say(msg: str) -> None:

@@ -20,7 +20,7 @@ __all__ = ["add_parser", "run"]
 def add_parser(sub: Any) -> argparse.ArgumentParser:
     from uamcts.experiments.reproduce import MEASURES, ReproduceSettings
     from uamcts.models import get_model_spec, model_names
-    from uamcts.pouring.task import MDE_KINDS, REWARDS
+    from uamcts.pouring.task import ACTION_KINDS, MDE_KINDS, REWARDS
 
     d = ReproduceSettings()
     p = add_command(
@@ -72,6 +72,26 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
         + "; ".join(f"{n}: {get_model_spec(n).help}" for n in model_names()),
     )
     add_plant_option(p)
+    p.add_argument(
+        "--actions",
+        choices=ACTION_KINDS,
+        default=d.actions,
+        help="the planners' actions: the paper's grid, or any action of the plant's limits "
+        "by progressive widening (docs/planners.md)",
+    )
+    p.add_argument(
+        "--k-action",
+        type=float,
+        default=d.k_action,
+        help="with --actions continuous: a node visited N times has at most "
+        "ceil(k N^alpha) actions; k > 0",
+    )
+    p.add_argument(
+        "--alpha-action",
+        type=float,
+        default=d.alpha_action,
+        help="with --actions continuous: the widening exponent alpha, in (0, 1)",
+    )
     p.add_argument(
         "--mde-rho",
         type=float,

@@ -303,7 +303,7 @@ class Planner:
             t_grow = clock()
             if self._wide:
                 # The rest of the iteration from the node that needs the model.
-                walked = [int(x) for x in path[:plen]]
+                walked = path[:plen].tolist()
                 value = widening.walk(self, tree, walked, ctx, gen, wtab)  # type: ignore[arg-type]
                 path[plen : len(walked)] = walked[plen:]
                 plen = len(walked)

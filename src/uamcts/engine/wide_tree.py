@@ -134,6 +134,14 @@ class WideTree(Tree):
             self.block_cap[node] = cap
             s = start
         lo, hi = s + n, s + n + m
+        if m == 1:  # the usual case: scalar stores are cheaper than slices
+            self._store_one(
+                node, lo, candidate, action_values, next_states, mde, reward, terminal, tiebreak
+            )
+            self.n_children[node] = n + 1
+            self.cache_flags[node] &= ~(self._FACTOR_BIT | self._WEIGHT_BIT)
+            self._live += 1
+            return lo
         self.parent[lo:hi] = node
         self.action[lo:hi] = candidate
         self.depth[lo:hi] = int(self.depth[node]) + 1
@@ -147,6 +155,29 @@ class WideTree(Tree):
         self.cache_flags[node] &= ~(self._FACTOR_BIT | self._WEIGHT_BIT)
         self._live += m
         return lo
+
+    def _store_one(
+        self,
+        node: int,
+        i: int,
+        candidate: np.ndarray,
+        action_values: np.ndarray,
+        next_states: np.ndarray,
+        mde: np.ndarray,
+        reward: np.ndarray,
+        terminal: np.ndarray,
+        tiebreak: np.ndarray,
+    ) -> None:
+        """:meth:`add_widened`'s stores of one child at slot ``i``."""
+        self.parent[i] = node
+        self.action[i] = candidate[0]
+        self.depth[i] = self.depth[node] + 1
+        self.states[i] = next_states[0]
+        self.mde[i] = mde[0]
+        self.reward[i] = reward[0]
+        self.terminal[i] = terminal[0]
+        self.tiebreak[i] = tiebreak[0]
+        self.action_values[i] = action_values[0]
 
     # ------------------------------------------------------------ candidate pool
     def _pool_arrays(self, capacity: int) -> tuple[np.ndarray, ...]:
@@ -189,12 +220,13 @@ class WideTree(Tree):
         self.pool_left[node] = left + m
 
     def take_candidates(self, node: int, m: int) -> tuple[np.ndarray, ...]:
-        """The next ``m`` waiting candidates of ``node`` (copies): actions, next states,
-        MDE, rewards, terminal flags."""
+        """The next ``m`` waiting candidates of ``node``: actions, next states, MDE,
+        rewards, terminal flags (views of the pool, valid until the next
+        :meth:`put_candidates`)."""
         left = int(self.pool_left[node])
         if m > left:
             raise ValueError(f"node {node} has {left} candidates waiting, {m} asked for")
         s = int(self.pool_start[node])
         self.pool_start[node] = s + m
         self.pool_left[node] = left - m
-        return tuple(arr[s : s + m].copy() for arr in self._pool)
+        return tuple([arr[s : s + m] for arr in self._pool])

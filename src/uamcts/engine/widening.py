@@ -35,6 +35,7 @@ widen).
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
@@ -102,11 +103,14 @@ def _candidates(
 
 
 def _running_mean(tree: WideTree, node: int, mde: np.ndarray) -> float:
-    """The mean MDE of every candidate of ``node`` with ``mde`` added (computed as a
-    weighted sum of means, so that it cannot overflow)."""
+    """The mean MDE of every candidate of ``node`` with ``mde`` added (a weighted sum of
+    means; where the sum of ``mde`` overflows, the mean of ``mde`` is taken first)."""
     n0 = int(tree.n_tried[node])
     total = n0 + mde.size
-    return float(tree.cand_mde_mean[node]) * (n0 / total) + float((mde / total).sum())
+    added = float(mde.sum())
+    if not math.isfinite(added):
+        added = float((mde / total).sum()) * total
+    return float(tree.cand_mde_mean[node]) * (n0 / total) + added / total
 
 
 class Widening:

@@ -19,12 +19,12 @@ from typing import Any
 import numpy as np
 
 from uamcts._validation import check_int, check_real
-from uamcts.engine.config import PlannerConfig, check_budget
+from uamcts.engine.config import MAX_K_ACTION, PlannerConfig, check_budget
 from uamcts.engine.registry import get_planner_spec, planner_names, planner_seed_key
 from uamcts.experiments.paper import DATASET_SIZES
 from uamcts.models import get_model_spec, model_names
 from uamcts.pouring.plants import DEFAULT_PLANT, get_plant
-from uamcts.pouring.task import MDE_KINDS, REWARDS, PouringTaskConfig
+from uamcts.pouring.task import ACTION_KINDS, MDE_KINDS, REWARDS, PouringTaskConfig
 
 __all__ = [
     "ADDED",
@@ -45,11 +45,17 @@ MAX_TRIALS = 100_000
 #: Fields renamed since result folders were first written: old name -> new name.
 RENAMED = {"c": "tolerance"}
 
+_PLANNER = PlannerConfig()
+
 #: Fields added since result folders were first written, with the value every older
 #: folder had: a field at that value is left out of the settings id, so they resume.
-ADDED: dict[str, Any] = {"plant": DEFAULT_PLANT, "mde_rho": None}
-
-_PLANNER = PlannerConfig()
+ADDED: dict[str, Any] = {
+    "plant": DEFAULT_PLANT,
+    "mde_rho": None,
+    "actions": "grid",
+    "k_action": _PLANNER.k_action,
+    "alpha_action": _PLANNER.alpha_action,
+}
 
 
 class SettingsMismatchError(ValueError):
@@ -98,6 +104,9 @@ class ReproduceSettings:
     model: str = "gp"
     plant: str = DEFAULT_PLANT
     mde_rho: float | None = None
+    actions: str = PouringTaskConfig.actions
+    k_action: float = _PLANNER.k_action
+    alpha_action: float = _PLANNER.alpha_action
 
     def __post_init__(self) -> None:
         check_int("trials", self.trials, low=1, high=MAX_TRIALS)
@@ -145,10 +154,26 @@ class ReproduceSettings:
             ("reward", REWARDS),
             ("model", model_names()),
             ("measure", MEASURES),
+            ("actions", ACTION_KINDS),
         ):
             value = getattr(self, name)
             if value not in allowed:
                 raise ValueError(f"{name} must be one of {', '.join(allowed)}; got {value!r}")
+        check_real("k_action", self.k_action, low=0.0, high=MAX_K_ACTION, low_open=True)
+        check_real(
+            "alpha_action", self.alpha_action, low=0.0, high=1.0, low_open=True, high_open=True
+        )
+        if self.actions == "continuous":
+            if spec is not None and getattr(spec.make, "grid_only", False):
+                raise ValueError(
+                    f"model {self.model!r} predicts grid actions only; continuous actions "
+                    "need a model fitted from data"
+                )
+            if self.mde_rho is not None:
+                raise ValueError(
+                    "mde_rho needs the oracle's true error, which it knows for grid actions "
+                    "only; it cannot run with continuous actions"
+                )
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> ReproduceSettings:

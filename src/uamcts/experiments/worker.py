@@ -11,6 +11,7 @@ from __future__ import annotations
 import logging
 import time
 from collections.abc import Sequence
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -78,6 +79,15 @@ def _model(settings: ReproduceSettings, doc: dict[str, Any], size: int) -> Any:
     return _MODEL_CACHE[knob_key]
 
 
+def _task_config(settings: ReproduceSettings, x_ref: float) -> PouringTaskConfig:
+    """The episode's task; continuous actions span the limits of the settings' plant."""
+    cfg = PouringTaskConfig.from_settings(settings, x_ref)
+    if cfg.actions != "continuous":
+        return cfg
+    pc = plant_config(settings.plant)
+    return replace(cfg, alpha_box=(pc.alpha_min, pc.alpha_max), d_box=(pc.d_min, pc.d_max))
+
+
 def _make_measure(settings: ReproduceSettings, seed: np.random.SeedSequence) -> Any:
     if settings.measure == "direct":
         return None
@@ -101,7 +111,7 @@ def run_one(
     settings = ReproduceSettings.from_dict(settings_dict)
     model = _model(settings, model_doc, size)
     x_ref = trial_x_ref(settings, trial)
-    task = PouringTask(model, PouringTaskConfig.from_settings(settings, x_ref))
+    task = PouringTask(model, _task_config(settings, x_ref))
     p = make_planner(
         planner,
         task,

@@ -7,8 +7,10 @@ naive reference (:mod:`uamcts.experiments.bench.naive`, for the planners it impl
 and to the ``mcts`` package (:mod:`uamcts.experiments.bench.package`), each measured
 side by side on the same decisions. With other models named (``models``), it adds their
 prediction cost and UA-MCTS-1 rate beside the GP's
-(:mod:`uamcts.experiments.bench.model_cost`). What the fields mean and the numbers
-measured: ``docs/performance.md``. Nothing here asserts a speed.
+(:mod:`uamcts.experiments.bench.model_cost`). With continuous actions it compares each
+planner with widening to the grid instead (:mod:`uamcts.experiments.bench.widening`).
+What the fields mean and the numbers measured: ``docs/performance.md``. Nothing here
+asserts a speed.
 """
 
 from __future__ import annotations
@@ -23,14 +25,16 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from uamcts.engine import _kernels
+from uamcts.engine.config import check_budget
 from uamcts.engine.planner import make_planner
 from uamcts.engine.registry import get_planner_spec, planner_names
 from uamcts.experiments.bench import model_cost
 from uamcts.experiments.bench.naive import has_naive_reference
 from uamcts.experiments.bench.package import mcts_package_version, package_search
-from uamcts.experiments.bench.timed import timed_task
+from uamcts.experiments.bench.timed import Tally, timed_task
 from uamcts.experiments.settings import ReproduceSettings, check_sizes, trial_x_ref
 from uamcts.plugins import load_plugins
+from uamcts.pouring.task import ACTION_KINDS
 
 if TYPE_CHECKING:
     from uamcts.models.gp import GPModel
@@ -49,7 +53,10 @@ class BenchSettings:
     ``seed``); each gives two decisions, from the empty container and from half-way
     to the goal. ``seconds``: the budget per decision (the paper's). ``models``: the
     registered models to compare with the GP (:mod:`~uamcts.experiments.bench.model_cost`;
-    the GP alone adds nothing).
+    the GP alone adds nothing). ``iterations``: an iteration budget per decision instead
+    of ``seconds``. ``actions``: ``"continuous"`` compares every planner with progressive
+    widening to the grid, side by side (no naive reference, package or other models: they
+    plan on the grid only).
     """
 
     seconds: float = 0.5
@@ -62,10 +69,22 @@ class BenchSettings:
     mcts_package: bool = True
     compiled: bool = True
     models: tuple[str, ...] = (model_cost.REFERENCE_MODEL,)
+    iterations: int | None = None
+    actions: str = "grid"
 
     def __post_init__(self) -> None:
         if not self.seconds > 0:
             raise ValueError(f"seconds must be > 0, got {self.seconds!r}")
+        check_budget(self.iterations, None if self.iterations else self.seconds)
+        if self.iterations is not None and self.actions == "grid":
+            raise ValueError(
+                "iterations: an iteration budget is for actions 'continuous' (the grid "
+                "benchmark's naive reference and mcts package run on time budgets)"
+            )
+        if self.actions not in ACTION_KINDS:
+            raise ValueError(
+                f"actions must be one of {', '.join(ACTION_KINDS)}; got {self.actions!r}"
+            )
         if self.targets < 1:
             raise ValueError(f"targets must be >= 1, got {self.targets!r}")
         for p in self.planners:
@@ -97,46 +116,18 @@ def fit_bench_models(settings: BenchSettings) -> dict[int, GPModel]:
     return fit_paper_models(settings.data_seed, settings.sizes)[1]
 
 
-@dataclass
-class _Tally:
-    iterations: int = 0
-    seconds: float = 0.0
-    model_s: float = 0.0
-    model_calls: int = 0
-    growth_iterations: int = 0
-    growth_s: float = 0.0
-
-    def add(
-        self,
-        iterations: int,
-        seconds: float,
-        model_s: float,
-        calls: int,
-        growth_iterations: int = 0,
-        growth_s: float = 0.0,
-    ) -> None:
-        self.iterations += iterations
-        self.seconds += seconds
-        self.model_s += model_s
-        self.model_calls += calls
-        self.growth_iterations += growth_iterations
-        self.growth_s += growth_s
-
-    @property
-    def rate(self) -> float:
-        return self.iterations / self.seconds if self.seconds > 0 else float("nan")
-
-    @property
-    def share(self) -> float:
-        return self.model_s / self.seconds if self.seconds > 0 else float("nan")
-
-    @property
-    def growth_share(self) -> float:
-        return self.model_s / self.growth_s if self.growth_s > 0 else float("nan")
+_Tally = Tally
 
 
 def _seed(settings: BenchSettings, *key: int) -> np.random.Generator:
     return np.random.default_rng(np.random.SeedSequence([settings.seed, 7, *key]))
+
+
+def budget(settings: BenchSettings) -> dict[str, Any]:
+    """The budget of every decision: ``iterations`` if set, else ``seconds``."""
+    if settings.iterations is not None:
+        return {"iterations": settings.iterations, "seconds": None}
+    return {"iterations": None, "seconds": settings.seconds}
 
 
 def _ours(model: GPModel, name: str, x_ref: float, level: float, seconds: float, rng: Any) -> tuple:
@@ -186,6 +177,8 @@ def run_bench(
     previous = _kernels.set_enabled(settings.compiled)
     try:
         models = models if models is not None else fit_bench_models(settings)
+        if settings.actions == "continuous":
+            return _run_actions(settings, models, say)
         if compared is None and model_cost.compared_names(settings.models):
             say("fitting the compared models")
             compared = model_cost.fit_compared_models(
@@ -252,6 +245,43 @@ def run_bench(
         _kernels.set_enabled(previous)
 
 
+def _meta(settings: BenchSettings, decisions: list[tuple[float, float]]) -> dict[str, Any]:
+    """The settings and the machine of a run (its load average at the start)."""
+    return {
+        **asdict(settings),
+        "sizes": list(settings.sizes),
+        "planners": list(settings.planners),
+        "models": list(settings.models),
+        "decisions": [[x, lv] for x, lv in decisions],
+        "compiled_kernels": _kernels.enabled(),
+        "numba": _numba_version(),
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "cpu_count": os.cpu_count(),
+        "load_average_start": _loadavg(),
+    }
+
+
+def _run_actions(settings: BenchSettings, models: dict[int, GPModel], say: Any) -> dict[str, Any]:
+    """``--actions continuous``: every planner with widening beside the grid."""
+    from uamcts.experiments.bench.widening import compare_actions
+
+    decisions = bench_decisions(settings)
+    meta = _meta(settings, decisions)
+    t_start = time.perf_counter()
+    rows = compare_actions(
+        settings.sizes,
+        settings.planners,
+        models,
+        decisions,
+        budget(settings),
+        lambda *key: _seed(settings, *key),
+        say,
+    )
+    meta.update(load_average_end=_loadavg(), wall_s=time.perf_counter() - t_start)
+    return {"settings": meta, "rows": rows}
+
+
 def _row(
     settings: BenchSettings,
     name: str,
@@ -308,6 +338,10 @@ def _fmt(x: float | None, spec: str) -> str:
 def format_bench(result: dict[str, Any]) -> str:
     """The benchmark as a plain-text table."""
     s = result["settings"]
+    if s.get("actions") == "continuous":
+        from uamcts.experiments.bench.widening import format_action_rows
+
+        return format_action_rows(result)
     head = (
         f"{'size':>4}  {'planner':<14} {'model':>6} {'all':>6} {'iter/s':>10} {'calls/it':>8} "
         f"{'naive it/s':>10} {'x naive':>8} {'mcts pkg it/s':>13} {'x mcts pkg':>10}"

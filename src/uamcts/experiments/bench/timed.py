@@ -1,9 +1,10 @@
 """The pouring task with a stopwatch on its model call, for the benchmark's model
-shares (``docs/performance.md``)."""
+shares, and the tally of timed searches (``docs/performance.md``)."""
 
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -11,14 +12,14 @@ import numpy as np
 if TYPE_CHECKING:
     from uamcts.pouring.task import PouringTask
 
-__all__ = ["timed_task"]
+__all__ = ["Tally", "timed_task"]
 
 _TIMED: type | None = None
 
 
-def timed_task(model: Any, x_ref: float) -> PouringTask:
-    """The pouring task (default settings, target ``x_ref``) with a stopwatch on its
-    model call: ``task.model_s`` seconds inside :meth:`PouringTask.step` over
+def timed_task(model: Any, x_ref: float, actions: str = "grid") -> PouringTask:
+    """The pouring task (default settings, target ``x_ref``, the ``actions`` space) with a
+    stopwatch on its model call: ``task.model_s`` seconds inside :meth:`PouringTask.step` over
     ``task.model_calls`` calls. (The pouring package is imported on first use, so
     that building the command line stays quick.)"""
     global _TIMED
@@ -42,5 +43,49 @@ def timed_task(model: Any, x_ref: float) -> PouringTask:
                 return out
 
         _TIMED = TimedPouringTask
-    task: PouringTask = _TIMED(model, PouringTaskConfig(x_ref=x_ref))
+    task: PouringTask = _TIMED(model, PouringTaskConfig(x_ref=x_ref, actions=actions))
     return task
+
+
+@dataclass
+class Tally:
+    """Sums over timed searches: iterations, seconds, seconds inside the model, model
+    calls, and the iterations that grew the tree with their seconds."""
+
+    iterations: int = 0
+    seconds: float = 0.0
+    model_s: float = 0.0
+    model_calls: int = 0
+    growth_iterations: int = 0
+    growth_s: float = 0.0
+
+    def add(
+        self,
+        iterations: int,
+        seconds: float,
+        model_s: float,
+        calls: int,
+        growth_iterations: int = 0,
+        growth_s: float = 0.0,
+    ) -> None:
+        self.iterations += iterations
+        self.seconds += seconds
+        self.model_s += model_s
+        self.model_calls += calls
+        self.growth_iterations += growth_iterations
+        self.growth_s += growth_s
+
+    @property
+    def rate(self) -> float:
+        """Iterations per second."""
+        return self.iterations / self.seconds if self.seconds > 0 else float("nan")
+
+    @property
+    def share(self) -> float:
+        """The model's share of the search time."""
+        return self.model_s / self.seconds if self.seconds > 0 else float("nan")
+
+    @property
+    def growth_share(self) -> float:
+        """The model's share of the growing iterations' time."""
+        return self.model_s / self.growth_s if self.growth_s > 0 else float("nan")
