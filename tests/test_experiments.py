@@ -206,6 +206,27 @@ def test_reproduction_writes_outputs_resumes_and_extends(tmp_path, capsys):
         run_reproduction(ReproduceSettings(trials=2, tau=0.5, **SMALL), out, progress=False)
 
 
+def test_continuous_reproduction_runs_and_resumes(tmp_path):
+    out = tmp_path / "run"
+    kw = dict(SMALL, actions="continuous", k_action=1.5)
+    res = run_reproduction(ReproduceSettings(trials=2, **kw), out, progress=False)
+    assert res.ran == 4 and res.skipped == 0
+    records = [json.loads(x) for x in (out / "results.jsonl").read_text().splitlines()]
+    grid_alphas = {1.5, 1.75, 2.0, 2.25}
+    steps = [s for r in records for s in r["steps"]]
+    assert steps and all(1.5 <= s["alpha"] <= 2.25 and 0.1 <= s["d"] <= 1.5 for s in steps)
+    assert any(s["alpha"] not in grid_alphas for s in steps)  # off the grid
+    report = (out / "report.md").read_text()
+    assert "--actions continuous --k-action 1.5" in report
+    again = run_reproduction(ReproduceSettings(trials=3, **kw), out, progress=False)
+    assert again.ran == 2 and again.skipped == 4
+    # The grid run of the same settings is another run: its id differs.
+    grid = ReproduceSettings(trials=2, **SMALL)
+    assert grid.identity_hash() != ReproduceSettings(trials=2, **kw).identity_hash()
+    with pytest.raises(SettingsMismatchError, match="actions"):
+        run_reproduction(grid, out, progress=False)
+
+
 def test_torn_last_line_is_left_by_readers_and_moved_by_the_writer(tmp_path):
     out = tmp_path / "run"
     run_reproduction(ReproduceSettings(trials=1, **SMALL), out, progress=False, report=False)

@@ -23,7 +23,20 @@ __all__ = ["command_line", "write_report"]
 
 
 #: Settings with a command-line option of their own, given when not the default.
-_OPTIONS = ("h", "tau", "w", "mde", "reward", "measure", "model")
+_OPTIONS = (
+    "h",
+    "tau",
+    "w",
+    "mde",
+    "reward",
+    "measure",
+    "model",
+    "plant",
+    "mde_rho",
+    "actions",
+    "k_action",
+    "alpha_action",
+)
 
 
 def command_line(settings: ReproduceSettings) -> str:
@@ -41,7 +54,7 @@ def command_line(settings: ReproduceSettings) -> str:
     for name in _OPTIONS:
         value = getattr(s, name)
         if value != getattr(default, name):
-            parts.append(f"--{name} {value}")
+            parts.append(f"--{name.replace('_', '-')} {value}")
     return " ".join(parts)
 
 
