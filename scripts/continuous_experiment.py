@@ -52,6 +52,11 @@ def _run(settings: Any, out: Path, jobs: int) -> tuple[list[dict[str, Any]], flo
     return list(outcome.records), wall
 
 
+def _minus(text: str) -> str:
+    """The typographic minus of docs/results.md."""
+    return text.replace("-", "−")
+
+
 def _by(records: list[dict[str, Any]], planner: str, size: int) -> dict[int, dict[str, Any]]:
     return {
         int(r["trial"]): r
@@ -88,7 +93,7 @@ def compare(
                     "grid": diff.rate_b,
                     "continuous": diff.rate_a,
                     "difference": diff.to_dict(),
-                    "difference_text": diff.text(),
+                    "difference_text": _minus(diff.text()),
                     "actions_grid": float(np.mean([g[t]["n_actions"] for t in trials])),
                     "actions_continuous": float(np.mean([c[t]["n_actions"] for t in trials])),
                     "error_grid": float(np.mean([_error(g[t]) for t in trials])),
@@ -96,6 +101,75 @@ def compare(
                 }
             )
     return rows
+
+
+def executed_mde(
+    grid: list[dict[str, Any]], cont: list[dict[str, Any]], planners: tuple[str, ...],
+    sizes: tuple[int, ...],
+) -> str:  # fmt: skip
+    """The mean MDE of the executed actions (the model's, at the level planned from), per
+    planner and GP, grid / continuous, as a markdown table."""
+
+    def mean(records: list[dict[str, Any]], p: str, size: int) -> float:
+        return float(np.mean([
+            s["mde"] for r in records
+            if r["planner"] == p and int(r["dataset_size"]) == size for s in r["steps"]
+        ]))  # fmt: skip
+
+    lines = [
+        "| GP | " + " | ".join(_label(p) for p in planners) + " |",
+        "|---:|" + "---:|" * len(planners),
+    ]
+    for size in sizes:
+        cells = [f"{mean(grid, p, size):.2f} / {mean(cont, p, size):.2f}" for p in planners]
+        lines.append(f"| {size} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def _keyed(records: list[dict[str, Any]], planner: str) -> dict[tuple[int, int], bool]:
+    return {
+        (int(r["dataset_size"]), int(r["trial"])): bool(r["success"])
+        for r in records
+        if r["planner"] == planner
+    }
+
+
+def _pair(a: dict[tuple[int, int], bool], b: dict[tuple[int, int], bool]) -> Any:
+    from uamcts.experiments.paired import paired_difference
+
+    keys = sorted(set(a) & set(b))
+    return paired_difference([a[k] for k in keys], [b[k] for k in keys])
+
+
+def _iterations(records: list[dict[str, Any]], planner: str) -> float:
+    """Mean iterations per decision of a planner."""
+    its = [s["iterations"] for r in records if r["planner"] == planner for s in r["steps"]]
+    return float(np.mean(its))
+
+
+def pooled(
+    grid: list[dict[str, Any]], cont: list[dict[str, Any]], planners: tuple[str, ...]
+) -> str:
+    """Per planner, over every GP's trials together (paired by GP and trial): continuous
+    minus grid, and minus MCTS on each action space, as a markdown table."""
+    lines = [
+        "| planner | trials | grid | continuous | continuous − grid [95 %] (McNemar p) "
+        "| − MCTS, grid | − MCTS, continuous | iterations per decision, grid / cont. |",
+        "|---|---:|---:|---:|---|---|---|---:|",
+    ]
+    base_g, base_c = _keyed(grid, planners[0]), _keyed(cont, planners[0])
+    for p in planners:
+        g, c = _keyed(grid, p), _keyed(cont, p)
+        d = _pair(c, g)
+        vs = ("—", "—")
+        if p != planners[0]:
+            vs = (_minus(_pair(g, base_g).text()), _minus(_pair(c, base_c).text()))
+        lines.append(
+            f"| {_label(p)} | {d.n} | {100 * d.rate_b:.0f} % | {100 * d.rate_a:.0f} % "
+            f"| {_minus(d.text())} | {vs[0]} | {vs[1]} "
+            f"| {_iterations(grid, p):,.0f} / {_iterations(cont, p):,.0f} |"
+        )
+    return "\n".join(lines)
 
 
 def versus_mcts(
@@ -109,7 +183,7 @@ def versus_mcts(
     for size in sizes:
         for p in planners[1:]:
             a, b = paired_successes(records, p, base, size)
-            out[(p, size)] = paired_difference(a, b).text()
+            out[(p, size)] = _minus(paired_difference(a, b).text())
     return out
 
 
@@ -151,6 +225,7 @@ def sensitivity_figure(
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    import matplotlib.ticker
 
     from uamcts.experiments.stats import wilson_interval
 
@@ -174,6 +249,7 @@ def sensitivity_figure(
         g = list(_by(grid, p, SENS_SIZE).values())
         ax.axhline(np.mean([bool(r["success"]) for r in g]), ls="--", color="grey", label="grid")
         ax.set_xscale("log")
+        ax.xaxis.set_minor_locator(matplotlib.ticker.NullLocator())
         ax.set_xticks(SENS_K, [f"{k:g}" for k in SENS_K])
         ax.set_title(_label(p))
         ax.set_xlabel("k_action")
@@ -234,7 +310,9 @@ def main(argv: list[str] | None = None) -> int:
             "continuous": versus_mcts(cont, planners, sizes),
         }
         doc[b] = rows
-        print(f"\n### {b}\n\n{table(rows, vs)}")
+        print(f"\n### {b}\n\n{table(rows, vs)}\n\n{pooled(grid, cont, planners)}")
+        print("\nmean MDE of the executed actions, grid / continuous\n")
+        print(executed_mde(grid, cont, planners, sizes))
     doc["sensitivity"] = sensitivity_figure(sens, runs[f"grid-it{ITERATIONS}"], planners,
                                             Path(args.figure))  # fmt: skip
     print("\n### sensitivity (success, %)\n")
