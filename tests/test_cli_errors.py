@@ -246,3 +246,21 @@ def test_plain_path_helpers_name_the_option():
         check_input_file("nope", "--x")
     with pytest.raises(UsageError, match=r"the folder '/no/dir' does not exist"):
         check_output_file("/no/dir/f", "--y")
+
+
+@pytest.mark.parametrize(
+    ("argv", "words"),
+    [
+        (["reproduce", "--plant", "nope"], "argument --plant: invalid choice: 'nope'"),
+        (["reproduce", "--model", "nope"], "argument --model: invalid choice: 'nope'"),
+        (["reproduce", "--trials", "x"], "argument --trials: invalid int value: 'x'"),
+        (["knob", "--plants", "nope"], "argument --plants: invalid choice"),
+        (["nope"], "invalid choice: 'nope'"),
+    ],
+)
+def test_usage_errors_are_one_line_too(capsys, argv, words):
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    err = capsys.readouterr().err
+    assert exc.value.code == 2
+    assert err.count("\n") == 1 and words in err and "--help" in err, err

@@ -14,6 +14,7 @@ import importlib
 import sys
 import warnings
 from collections.abc import Sequence
+from typing import NoReturn
 
 __all__ = ["COMMANDS", "build_parser", "main"]
 
@@ -41,9 +42,17 @@ def _version() -> str:
     return __version__
 
 
+class _OneLineParser(argparse.ArgumentParser):
+    """An argument parser whose usage errors are one line (the flag, what is allowed and
+    where the help is), exit status 2, instead of the usage text and then the error."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The full parser: the global options and every command of :data:`COMMANDS`."""
-    parser = argparse.ArgumentParser(
+    parser = _OneLineParser(
         prog="uamcts", description="Uncertainty-aware MCTS for planning with inaccurate models."
     )
     parser.add_argument("--version", action="version", version=f"uamcts {_version()}")
