@@ -76,7 +76,15 @@ def pour_spread(plant: str, settings: EvidenceSettings) -> dict[str, float]:
     grid = default_action_grid()
     noisy = PouringPlant(cfg, seed=rng)
     stds: list[float] = []
+    attempts = 0
     while len(stds) < settings.pours:
+        attempts += 1
+        if attempts > 1000 * settings.pours:
+            raise ValueError(
+                f"plant {plant!r}: no grid pour from levels 10-70 % adds "
+                f"{FINAL_POUR_PCT[0]:g}-{FINAL_POUR_PCT[1]:g} % of level; its pour spread "
+                "cannot be measured"
+            )
         level = float(rng.uniform(10.0, 70.0))
         a = grid[rng.integers(len(grid))]
         step = truth.predict_mean_var(np.array([[level, a[0], a[1]]]))[0][0] - level
