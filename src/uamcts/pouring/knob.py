@@ -86,7 +86,7 @@ class KnobMDE:
     plant_config:
         The plant the model's data came from; its noise-free version gives the truth.
     seed:
-        The noise field's seed, an integer >= 0.
+        The noise field's seed, an integer in [0, 2**64 - 1].
     truth:
         A ready noise-free plant model of ``plant_config`` (tabulating one takes a few
         seconds; share it between knobs).
@@ -105,7 +105,7 @@ class KnobMDE:
     ) -> None:
         self.model = model
         self.rho = check_real("rho", rho, low=0.0, high=1.0)
-        self.seed = check_int("seed", seed, low=0)
+        self.seed = check_int("seed", seed, low=0, high=2**64 - 1)
         self.truth = truth if truth is not None else NominalPlantModel(plant_config)
         self.mde_kinds: tuple[str, ...] = tuple(model.mde_kinds)
         self.r = 2.0 * math.sin(math.pi * self.rho / 6.0)
