@@ -10,6 +10,7 @@ from typing import Any
 from uamcts.cli._common import (
     add_backend_options,
     add_command,
+    add_plant_option,
     backend_from_args,
     check_output_folder,
 )
@@ -50,6 +51,7 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     p.add_argument("--sampler-seed", type=int, default=d.sampler_seed, help="seed of TPE")
     p.add_argument("--jobs", type=int, default=1, help="worker processes (-1: all cores)")
     add_backend_options(p)
+    add_plant_option(p)
     p.add_argument("--out", default="runs/tune", help="output folder (resumable)")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     p.set_defaults(func=run)

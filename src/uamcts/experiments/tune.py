@@ -26,6 +26,7 @@ from uamcts.experiments.paired import paired_difference, paired_successes
 from uamcts.experiments.reproduce import run_reproduction
 from uamcts.experiments.settings import ReproduceSettings, check_sizes
 from uamcts.experiments.store import folder_lock
+from uamcts.pouring.plants import DEFAULT_PLANT, get_plant
 
 __all__ = ["TuneSettings", "run_tune", "tunable_planners"]
 
@@ -36,6 +37,10 @@ JOURNAL = "studies.journal"
 def tunable_planners() -> tuple[str, ...]:
     """The registered planners with a search space, in registration order."""
     return tuple(n for n in planner_names() if get_planner_spec(n).search_space)
+
+
+#: Fields added since study folders were first written, with the value older folders had.
+TUNE_ADDED = {"plant": DEFAULT_PLANT}
 
 
 @dataclass(frozen=True)
@@ -59,8 +64,10 @@ class TuneSettings:
     held_out_seed: int = 2
     data_seed: int = 0
     sampler_seed: int = 0
+    plant: str = DEFAULT_PLANT
 
     def __post_init__(self) -> None:
+        get_plant(self.plant, "plant")
         if not self.planners:
             raise ValueError("planners must name at least one planner")
         for p in self.planners:
@@ -97,6 +104,7 @@ class TuneSettings:
             data_seed=self.data_seed,
             planners=(planner,),
             sizes=(size,),
+            plant=self.plant,
         )
 
 
@@ -109,11 +117,13 @@ def _check_folder(out: Path, settings: TuneSettings) -> None:
             old = json.loads(path.read_text())
         except ValueError as exc:
             raise ValueError(f"{path} is not valid JSON ({exc})") from exc
-        if old != settings.to_dict():
+        new = settings.to_dict()
+        for name, legacy in TUNE_ADDED.items():
+            if name not in old and new.get(name) == legacy:
+                del new[name]  # a study from before the field existed
+        if old != new:
             diffs = [
-                f"{k}: was {old.get(k)!r}, now {v!r}"
-                for k, v in settings.to_dict().items()
-                if old.get(k) != v
+                f"{k}: was {old.get(k)!r}, now {v!r}" for k, v in new.items() if old.get(k) != v
             ]
             raise ValueError(
                 f"{out} holds a study with other settings ({'; '.join(diffs)}); run with the "

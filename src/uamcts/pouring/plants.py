@@ -2,9 +2,9 @@
 
 A named plant is a :class:`~uamcts.pouring.plant_config.PlantConfig` with a name, a one-line
 description and the evidence its parameters answer to (``docs/plant.md``, "Named
-plants"). The commands that simulate pours (``table1``, ``calibrate``, ``reproduce``, ``sweep``,
-``knob``, ``plants``) take ``--plant NAME``; the data sets, the episodes and the
-oracle of a run all come from that plant. A plugin adds its own with
+plants"). The commands that simulate pours (``table1``, ``calibrate``, ``reproduce``,
+``sweep``, ``tune``, ``knob``, ``plants``) take ``--plant NAME``; the data sets, the
+episodes and the oracle of a run all come from that plant. A plugin adds its own with
 :func:`register_plant`.
 
 The built-in plants:
