@@ -18,6 +18,7 @@ ALLOWED = {
     "engine": set(),
     "models": set(),
     "pouring": {"engine", "models"},
+    "mixing": {"engine", "models", "pouring"},
     "experiments": {"engine", "models", "pouring"},
     "ros": {"engine", "models", "pouring", "experiments"},
     "cli": {"engine", "models", "pouring", "experiments", "ros"},

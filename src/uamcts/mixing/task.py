@@ -1,0 +1,232 @@
+"""The mixing task (issue #13) as a problem for the search engine (``docs/mixing.md``).
+
+State: ``(level %, concentration g/l)`` of the receiver. Action: ``(bottle, alpha, d)``,
+bottle 0 (water) or 1 (dye concentrate) times the pouring grid (2 x 60 = 120 actions).
+Model: a 2-output model of the next state on features ``(level, concentration, bottle,
+alpha, d)`` (:mod:`uamcts.mixing.model`). Reward (eq. 7-9 on the goal box): a transition
+at depth ``k`` is terminal when the predicted level reaches ``x_ref - tolerance`` or
+``k > N_max``; a terminal transition earns ``1 + 1/(k+1)`` if the predicted level is at
+most ``x_ref + tolerance`` and the predicted concentration lies in ``y_ref +-
+tolerance_y``, else 0.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from uamcts._validation import check_int, check_real
+from uamcts.engine.problem import Problem
+from uamcts.mixing.plant import MixingPlantConfig
+from uamcts.pouring.plant import DEFAULT_ALPHA_GRID, DEFAULT_D_GRID
+from uamcts.pouring.task import REWARDS, action_grid
+
+__all__ = [
+    "MIXING_MDE_KINDS",
+    "MixingTask",
+    "MixingTaskConfig",
+    "mixing_action_table",
+    "mixing_mde",
+    "reachable_concentrations",
+    "reachable_levels",
+]
+
+#: The rules that make one MDE of the per-dimension predictive variances (the first is
+#: the default): the sum of the variances in units of each tolerance squared, or the
+#: probability that the model's error exceeds the tolerance in some dimension.
+MIXING_MDE_KINDS = ("normalized-variance", "exceed-tolerance")
+
+
+def mixing_action_table(alphas: Sequence[float], durations: Sequence[float]) -> np.ndarray:
+    """Rows ``(bottle, alpha, d)``: bottle 0's pouring grid, then bottle 1's."""
+    grid = action_grid(alphas, durations)
+    rows = [np.column_stack([np.full(grid.shape[0], float(b)), grid]) for b in (0, 1)]
+    return np.vstack(rows)
+
+
+def mixing_mde(var: np.ndarray, tolerances: np.ndarray, kind: str) -> np.ndarray:
+    """One MDE ``(B,)`` from per-dimension variances ``var`` ``(B, 2)``.
+
+    ``"normalized-variance"``: ``sum_i var_i / tol_i^2`` (the tolerance is each
+    dimension's unit). ``"exceed-tolerance"``: ``1 - prod_i erf(tol_i / (sigma_i sqrt 2))``,
+    the probability (Gaussian, independent outputs) that the true next state lies farther
+    than the tolerance from the prediction in some dimension, in ``[0, 1]``."""
+    v = np.maximum(np.asarray(var, dtype=np.float64), 0.0)
+    tol = np.asarray(tolerances, dtype=np.float64)
+    if kind == "normalized-variance":
+        return np.asarray((v / tol**2).sum(axis=1))
+    if kind == "exceed-tolerance":
+        sigma = np.sqrt(v)
+        with np.errstate(divide="ignore"):
+            z = np.where(sigma > 0.0, tol / (np.maximum(sigma, 1e-300) * math.sqrt(2.0)), np.inf)
+        inside = np.prod(np.vectorize(math.erf, otypes=[float])(z), axis=1)
+        return np.clip(1.0 - inside, 0.0, 1.0)
+    raise ValueError(f"mde must be one of {', '.join(MIXING_MDE_KINDS)}; got {kind!r}")
+
+
+def _available_ml(plant: MixingPlantConfig, index: int) -> float:
+    cfg = plant.bottle(index)
+    retained = float(cfg.bottle.retained_volume(cfg.alpha_max))
+    return max(cfg.initial_volume_ml - retained, 0.0)
+
+
+def reachable_levels(plant: MixingPlantConfig) -> tuple[float, float]:
+    """``(0, highest level)`` in % the two bottles can fill the receiver to (all their
+    pourable liquid, at most the 100 % mark)."""
+    rec = plant.water.receiver
+    total = min(_available_ml(plant, 0) + _available_ml(plant, 1), rec.max_fill_volume_ml)
+    return 0.0, float(rec.level_pct(total))
+
+
+def reachable_concentrations(plant: MixingPlantConfig, level_pct: float) -> tuple[float, float]:
+    """``(lowest, highest)`` concentration in g/l of a receiver filled to ``level_pct``."""
+    volume = float(plant.water.receiver.volume_for_level(level_pct))
+    if volume <= 0.0:
+        return 0.0, 0.0
+    water, dye = _available_ml(plant, 0), _available_ml(plant, 1)
+    c = plant.concentrate
+    return c * max(volume - water, 0.0) / volume, c * min(volume, dye) / volume
+
+
+@dataclass(frozen=True)
+class MixingTaskConfig:
+    """Settings of the mixing task.
+
+    Attributes:
+        x_ref: target level in %; ``tolerance`` its half width (% level, > 0).
+        y_ref: target concentration in g/l; ``tolerance_y`` its half width (g/l, > 0).
+        plant: the :class:`MixingPlantConfig` the targets must be reachable on: a level
+            above what both bottles can pour, or a concentration the two cannot mix at
+            ``x_ref``, is refused here with the reachable range.
+        n_max, alphas, durations, reward: as :class:`~uamcts.pouring.task.PouringTaskConfig`.
+        mde: one of :data:`MIXING_MDE_KINDS` (default ``"normalized-variance"``).
+        inflation_signs: ``(s_level, s_concentration)``, each -1, 0 or +1, the direction
+            MCTS-inflated pushes each component (``f_i + w * MDE * s_i * tol_i``); ``None``
+            (the default) makes MCTS-inflated refuse the task until you choose.
+    """
+
+    x_ref: float
+    y_ref: float
+    tolerance: float = 2.5
+    tolerance_y: float = 0.25
+    plant: MixingPlantConfig = field(default_factory=MixingPlantConfig)
+    n_max: int = 8
+    alphas: tuple[float, ...] = DEFAULT_ALPHA_GRID
+    durations: tuple[float, ...] = DEFAULT_D_GRID
+    reward: str = "paper"
+    mde: str = MIXING_MDE_KINDS[0]
+    inflation_signs: tuple[int, int] | None = None
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.plant, MixingPlantConfig):
+            raise TypeError(f"plant must be a MixingPlantConfig, got {self.plant!r}")
+        lo, hi = reachable_levels(self.plant)
+        reach = " (what the two bottles can reach)"
+        try:
+            check_real("x_ref", self.x_ref, low=lo, high=hi, low_open=True)
+        except ValueError as exc:
+            raise ValueError(f"{exc}{reach}") from None
+        check_real("tolerance", self.tolerance, low=0.0, high=50.0, low_open=True)
+        c_lo, c_hi = reachable_concentrations(self.plant, self.x_ref)
+        try:
+            check_real("y_ref", self.y_ref, low=c_lo, high=c_hi)
+        except ValueError as exc:
+            raise ValueError(f"{exc}{reach} at x_ref={self.x_ref:g} %") from None
+        check_real(
+            "tolerance_y", self.tolerance_y, low=0.0, high=self.plant.concentrate, low_open=True
+        )
+        check_int("n_max", self.n_max, low=0)
+        action_grid(self.alphas, self.durations)
+        if self.reward not in REWARDS:
+            raise ValueError(f"reward must be one of {', '.join(REWARDS)}; got {self.reward!r}")
+        if self.mde not in MIXING_MDE_KINDS:
+            raise ValueError(f"mde must be one of {', '.join(MIXING_MDE_KINDS)}; got {self.mde!r}")
+        if self.inflation_signs is not None:
+            signs = tuple(self.inflation_signs)
+            if len(signs) != 2 or any(isinstance(s, bool) or s not in (-1, 0, 1) for s in signs):
+                raise ValueError(
+                    "inflation_signs must be (s_level, s_concentration), each -1, 0 or 1; "
+                    f"got {self.inflation_signs!r}"
+                )
+            object.__setattr__(self, "inflation_signs", (int(signs[0]), int(signs[1])))
+
+    @property
+    def tolerances(self) -> np.ndarray:
+        """``(tolerance, tolerance_y)``, the units of the normalised MDE."""
+        return np.array([self.tolerance, self.tolerance_y])
+
+
+class MixingTask(Problem):
+    """The mixing MDP on a fitted 2-output model (``predict_mean_var(Z)`` returning
+    ``(B, 2)`` means and variances on ``Z = (level, concentration, bottle, alpha, d)``)."""
+
+    state_dim = 2
+    state_names = ("level", "concentration")
+    action_names = ("bottle", "alpha", "d")
+
+    def __init__(self, model: Any, config: MixingTaskConfig) -> None:
+        if getattr(model, "n_features", None) != 5 or getattr(model, "n_outputs", None) != 2:
+            raise ValueError(
+                "model must take 5 features (level, concentration, bottle, alpha, d) and "
+                f"predict 2 outputs; got {type(model).__name__}"
+            )
+        if not isinstance(config, MixingTaskConfig):
+            raise TypeError(f"config must be a MixingTaskConfig, got {config!r}")
+        self.model = model
+        self.config = config
+        self.actions = mixing_action_table(config.alphas, config.durations)
+        self.lower = config.x_ref - config.tolerance
+        self.upper = config.x_ref + config.tolerance
+        self.y_lower = config.y_ref - config.tolerance_y
+        self.y_upper = config.y_ref + config.tolerance_y
+        self._tol = config.tolerances
+
+    @property
+    def inflation_direction(self) -> np.ndarray:
+        """Per-component factor of MCTS-inflated's ``w * MDE``: ``s_i * tol_i``."""
+        if self.config.inflation_signs is None:
+            raise ValueError(
+                "MCTS-inflated on the mixing task needs inflation_signs=(s_level, "
+                "s_concentration), each -1, 0 or 1 (docs/mixing.md)"
+            )
+        return np.asarray(self.config.inflation_signs, dtype=np.float64) * self._tol
+
+    def predict(self, states: np.ndarray, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Model means ``(B, 2)`` and per-dimension variances ``(B, 2)``."""
+        Z = np.empty((states.shape[0], 5))
+        Z[:, :2] = states
+        Z[:, 2:] = actions
+        mean, var = self.model.predict_mean_var(Z, check_input=False)
+        return np.asarray(mean, dtype=np.float64), np.asarray(var, dtype=np.float64)
+
+    def step(self, states: np.ndarray, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        mean, var = self.predict(states, actions)
+        return mean, mixing_mde(var, self._tol, self.config.mde)
+
+    def reward_and_terminal(
+        self, states: np.ndarray, actions: np.ndarray, next_states: np.ndarray, k: int
+    ) -> tuple[np.ndarray, np.ndarray]:
+        x, y = next_states[:, 0], next_states[:, 1]
+        done = k > self.config.n_max
+        terminal = np.ones(x.shape[0], dtype=bool) if done else x >= self.lower
+        ok = terminal & (x <= self.upper) & (y >= self.y_lower) & (y <= self.y_upper)
+        if self.config.reward == "goal-only":
+            ok &= x >= self.lower
+        return np.where(ok, 1.0 + 1.0 / (k + 1.0), 0.0), terminal
+
+    def is_terminal(
+        self, states: np.ndarray, actions: np.ndarray, next_states: np.ndarray, k: int
+    ) -> np.ndarray:
+        """The level reaches ``x_ref - tolerance``, or ``k > N_max``."""
+        return self.reward_and_terminal(states, actions, next_states, k)[1]
+
+    def reward(
+        self, states: np.ndarray, actions: np.ndarray, next_states: np.ndarray, k: int
+    ) -> np.ndarray:
+        """``1 + 1/(k+1)`` at a terminal transition inside the goal box (level at most
+        ``x_ref + tolerance``, concentration within ``y_ref +- tolerance_y``), else 0."""
+        return self.reward_and_terminal(states, actions, next_states, k)[0]
