@@ -189,3 +189,31 @@ def test_inflation_direction_must_be_chosen():
         _Linear2(), MixingTaskConfig(x_ref=50.0, y_ref=2.0, inflation_signs=(1, -1))
     )
     np.testing.assert_allclose(signed.inflation_direction, [2.5, -0.25])
+
+
+def test_directed_inflation_in_the_engine():
+    from uamcts.engine.examples import ToyFillProblem
+    from uamcts.engine.strategies import DirectedInflatedModelStep, InflatedModelStep
+
+    plain = InflatedModelStep(0.5)
+    assert (
+        plain.for_problem(ToyFillProblem([1.0], [0.0], 5.0, 6.0)) is plain
+    )  # the 1-d path is unchanged
+    task = MixingTask(_Linear2(), MixingTaskConfig(x_ref=50.0, y_ref=2.0, inflation_signs=(1, -1)))
+    step = plain.for_problem(task)
+    assert isinstance(step, DirectedInflatedModelStep)
+    out = step.next_states(np.array([[10.0, 1.0]]), np.array([2.0]))
+    np.testing.assert_allclose(out, [[10.0 + 0.5 * 2 * 2.5, 1.0 - 0.5 * 2 * 0.25]])
+    unsigned = MixingTask(_Linear2(), MixingTaskConfig(x_ref=50.0, y_ref=2.0))
+    with pytest.raises(ValueError, match="needs inflation_signs"):
+        plain.for_problem(unsigned)
+
+
+@pytest.mark.parametrize("name", __import__("uamcts").planner_names())
+def test_every_planner_plans_on_the_mixing_task(name):
+    from uamcts.engine.planner import make_planner
+
+    cfg = MixingTaskConfig(x_ref=50.0, y_ref=2.0, inflation_signs=(1, 0))
+    planner = make_planner(name, MixingTask(_Linear2(), cfg), rng=0, w=0.1, iterations=50)
+    action, _ = planner.plan(np.array([0.0, 0.0]))
+    assert any((row == action).all() for row in planner.problem.actions)

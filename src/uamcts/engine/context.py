@@ -32,7 +32,7 @@ class SearchContext:
         max_depth: int,
     ) -> None:
         self.problem = problem
-        self.model_step = model_step
+        self.model_step = model_step.for_problem(problem)
         self.max_depth = max_depth
         self.actions = np.asarray(problem.actions, dtype=np.float64)
         self.n_actions = int(self.actions.shape[0])
@@ -165,7 +165,7 @@ class BoxContext(SearchContext):
                 f"problem.action_space must be an ActionBox or None, got {type(box).__name__}"
             )
         self.problem = problem
-        self.model_step = model_step
+        self.model_step = model_step.for_problem(problem)
         self.max_depth = max_depth
         self.box = box
         self.action_dim = box.dim

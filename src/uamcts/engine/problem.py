@@ -60,6 +60,10 @@ class Problem(ABC):
     #: ``sampler(states (B, state_dim), rng) -> actions (B, action_dim)``, every action
     #: inside :attr:`action_space`; ``None``: uniform over the box.
     action_sampler: Any = None
+    #: MCTS-inflated's per-component factor: ``None`` (the default) adds ``w * MDE`` to
+    #: every state component (the paper's 1-d step); a vector of length ``state_dim``
+    #: adds ``w * MDE * direction`` (a sign and a scale per component; the mixing task's).
+    inflation_direction: Any = None
 
     @abstractmethod
     def step(self, states: np.ndarray, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

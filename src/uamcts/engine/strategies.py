@@ -17,7 +17,7 @@ The registry (:mod:`uamcts.engine.planners`) assembles them into planners.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -29,6 +29,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "Backup",
+    "DirectedInflatedModelStep",
     "Expansion",
     "FullExpansion",
     "InflatedModelStep",
@@ -55,16 +56,45 @@ class ModelStep:
         """States the search propagates, given the model's prediction and MDE."""
         return predicted
 
+    def for_problem(self, problem: Any) -> ModelStep:
+        """The step to use on ``problem`` (this one, unless a subclass adapts to it)."""
+        return self
+
 
 @dataclass(frozen=True)
 class InflatedModelStep(ModelStep):
     """MCTS-inflated's conservative step: ``f_hat(x, u) + w * MDE(x, u)`` (Sec. VI-A),
-    added to every state component."""
+    added to every state component; on a problem with an ``inflation_direction`` (a
+    vector of length ``state_dim``), ``f_hat + w * MDE * direction`` component by
+    component (:class:`DirectedInflatedModelStep`)."""
 
     w: float
 
     def next_states(self, predicted: np.ndarray, mde: np.ndarray) -> np.ndarray:
         return predicted + self.w * mde[:, None]
+
+    def for_problem(self, problem: Any) -> ModelStep:
+        direction = getattr(problem, "inflation_direction", None)
+        if direction is None:
+            return self
+        d = np.asarray(direction, dtype=np.float64)
+        if d.shape != (problem.state_dim,) or not np.isfinite(d).all():
+            raise ValueError(
+                f"inflation_direction must be {problem.state_dim} finite numbers, got {direction!r}"
+            )
+        return DirectedInflatedModelStep(self.w, d)
+
+
+@dataclass(frozen=True)
+class DirectedInflatedModelStep(ModelStep):
+    """``f_hat(x, u) + w * MDE(x, u) * direction``: the inflated step with a sign and a
+    scale per state component (the mixing task's, ``docs/mixing.md``)."""
+
+    w: float
+    direction: np.ndarray
+
+    def next_states(self, predicted: np.ndarray, mde: np.ndarray) -> np.ndarray:
+        return predicted + (self.w * mde)[:, None] * self.direction[None, :]
 
 
 def _argmax_tiebreak(score: np.ndarray, key: np.ndarray) -> int:
