@@ -51,6 +51,9 @@ class ModelSpec:
             before they write anything).
         format: the ``"format"`` string of the documents ``from_dict`` reads; given
             exactly when ``from_dict`` is.
+        task: the task whose features and targets the model is fitted on (default
+            ``"pouring"``: features ``(level, alpha, d)``, one target); ``model_names()``
+            lists one task's models.
     """
 
     name: str
@@ -60,6 +63,7 @@ class ModelSpec:
     make: Callable[[], Any] | None = None
     format: str | None = None
     min_rows: int = 2
+    task: str = "pouring"
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name or self.name != self.name.strip():
@@ -78,6 +82,8 @@ class ModelSpec:
             raise ValueError(f"model {self.name!r}: give format exactly when from_dict is given")
         if self.format is not None and (not isinstance(self.format, str) or not self.format):
             raise ValueError(f"model {self.name!r}: format must be a non-empty string")
+        if not isinstance(self.task, str) or not self.task:
+            raise ValueError(f"model {self.name!r}: task must be a non-empty string")
 
 
 _SPECS: dict[str, ModelSpec] = {}
@@ -118,9 +124,10 @@ def unregister_model(name: str) -> ModelSpec:
     return spec
 
 
-def model_names() -> tuple[str, ...]:
-    """The registered model names, in registration order."""
-    return tuple(_SPECS)
+def model_names(task: str | None = "pouring") -> tuple[str, ...]:
+    """The registered model names of ``task`` (``None``: of every task), in registration
+    order."""
+    return tuple(n for n, s in _SPECS.items() if task is None or s.task == task)
 
 
 def get_model_spec(name: str) -> ModelSpec:

@@ -1,0 +1,97 @@
+"""The mixing task's data sets and its 2-output model (issue #13)."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+
+from uamcts.mixing import MixingPlant, MixingPlantConfig, MixingTask, MixingTaskConfig
+from uamcts.mixing.data import collect_mixing_pours, make_mixing_datasets
+from uamcts.mixing.model import MIXING_GP_NAME, PerOutputGP
+from uamcts.models import fit_model, load_model, model_names
+from uamcts.models.fileformat import ModelFileError
+from uamcts.pouring.plant import PlantConfig
+
+
+@pytest.fixture(scope="module")
+def data():
+    return make_mixing_datasets(0)
+
+
+@pytest.fixture(scope="module")
+def model(data):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return PerOutputGP.fit(data.train[40].features, data.train[40].targets, 0)
+
+
+def test_datasets_are_nested_seeded_and_use_both_bottles(data):
+    assert {k: len(v) for k, v in data.train.items()} == {40: 40, 20: 20, 10: 10, 5: 5}
+    assert len(data.test) == 20
+    full = data.train[40].features
+    for n in (20, 10, 5):
+        np.testing.assert_array_equal(data.train[n].features, full[data.train_indices[n]])
+    assert set(data.train_indices[5]) <= set(data.train_indices[10]) <= set(data.train_indices[20])
+    assert set(np.unique(full[:, 2])) == {0.0, 1.0}
+    again = make_mixing_datasets(0)
+    np.testing.assert_array_equal(again.test.targets, data.test.targets)
+    assert not np.array_equal(make_mixing_datasets(1).test.targets, data.test.targets)
+    # within a sequence, the measured state after a pour is the state before the next
+    f, t = data.train[40].features, data.train[40].targets
+    same = f[1:, 0] > 5.0  # not a new sequence (those start at 0 +- the 1 % noise)
+    np.testing.assert_array_equal(f[1:][same, :2], t[:-1][same])
+
+
+def test_collection_skips_an_empty_bottle():
+    cfg = MixingPlantConfig(dye=PlantConfig(initial_volume_ml=120.0))
+    pours = collect_mixing_pours(MixingPlant(cfg, seed=0), 30, 1)
+    assert len(pours) == 30  # never raises EmptyBottleError
+
+
+def test_model_predicts_both_outputs_with_uncertainty(model, data):
+    mean, var = model.predict_mean_var(data.test.features)
+    assert mean.shape == var.shape == (20, 2) and (var > 0).all()
+    mse = ((mean - data.test.targets) ** 2).mean(axis=0)
+    spread = data.test.targets.var(axis=0)
+    assert (mse < spread).all()  # better than the test set's mean
+    far = data.test.features.copy()
+    far[:, 0] += 80.0
+    assert (model.predict_mean_var(far)[1][:, 0] > var[:, 0]).all()
+
+
+def test_model_saves_and_loads_with_its_checksum(model, data, tmp_path):
+    path = model.save(tmp_path / "mix.json")
+    back = load_model(path)
+    assert isinstance(back, PerOutputGP)
+    np.testing.assert_array_equal(
+        back.predict_mean_var(data.test.features)[0], model.predict_mean_var(data.test.features)[0]
+    )
+    doc = model.to_dict()
+    doc["content"]["outputs"] = doc["content"]["outputs"][:1]
+    with pytest.raises(ModelFileError, match="checksum mismatch"):
+        PerOutputGP.from_dict(doc, "edited")
+    with pytest.raises(ModelFileError, match=r"format must be 'uamcts\.mixing\.PerOutputGP'"):
+        PerOutputGP.from_dict(model.outputs[0].to_dict(), "a gp")
+
+
+def test_registry_entry_is_the_mixing_task_s(data):
+    assert MIXING_GP_NAME in model_names(task="mixing")
+    assert MIXING_GP_NAME not in model_names()  # the pouring models' list
+    assert MIXING_GP_NAME in model_names(task=None)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        m = fit_model(MIXING_GP_NAME, data.train[10].features, data.train[10].targets, seed=1)
+    assert isinstance(m, PerOutputGP)
+
+
+def test_a_planner_plans_on_the_fitted_model(model):
+    from uamcts import planner_names
+    from uamcts.engine.planner import make_planner
+
+    cfg = MixingTaskConfig(x_ref=60.0, y_ref=3.0, inflation_signs=(1, 0))
+    task = MixingTask(model, cfg)
+    for name in planner_names():
+        action, _ = make_planner(name, task, rng=0, iterations=30).plan(np.array([0.0, 0.0]))
+        assert action.shape == (3,)
