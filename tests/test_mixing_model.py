@@ -95,3 +95,51 @@ def test_a_planner_plans_on_the_fitted_model(model):
     for name in planner_names():
         action, _ = make_planner(name, task, rng=0, iterations=30).plan(np.array([0.0, 0.0]))
         assert action.shape == (3,)
+
+
+def test_targets_are_drawn_reachable_and_seeded():
+    from uamcts.mixing.episode import draw_mixing_targets
+
+    cfg = MixingPlantConfig()
+    draws = [draw_mixing_targets(s, cfg) for s in range(20)]
+    assert draws[3] == draw_mixing_targets(3, cfg)
+    for x, y in draws:
+        MixingTaskConfig(x_ref=x, y_ref=y, plant=cfg)  # reachable: not refused
+        assert 20.0 <= x <= 80.0
+
+
+def test_closed_loop_episodes_on_the_plant(model):
+    from uamcts import planner_names
+    from uamcts.engine.planner import make_planner
+    from uamcts.mixing.episode import run_mixing_episode
+
+    cfg = MixingTaskConfig(x_ref=60.0, y_ref=4.0, inflation_signs=(1, 0))
+    task = MixingTask(model, cfg)
+    wins = 0
+    for name in planner_names():
+        planner = make_planner(name, task, rng=0, iterations=100, w=0.05)
+        res = run_mixing_episode(planner, task, MixingPlant(cfg.plant), plant_seed=1)
+        assert 1 <= res.n_actions <= 10 and not res.empty_bottle
+        assert res.n_actions == len(res.actions)
+        assert res.hit_action_limit or res.final_measured_state[0] >= 57.5
+        wins += res.success
+    assert wins >= 1  # at least one planner mixes into the box with the 40-point model
+
+
+def test_an_episode_reports_a_planned_pour_from_an_empty_bottle():
+    from uamcts.mixing.episode import run_mixing_episode
+
+    class _AlwaysDye:  # a planner that always pours the longest dye pour
+        def plan(self, state):
+            return np.array([1.0, 2.25, 1.5]), None
+
+    plant_cfg = MixingPlantConfig(dye=PlantConfig(initial_volume_ml=120.0))
+    cfg = MixingTaskConfig(x_ref=30.0, y_ref=5.0, plant=plant_cfg)
+    task = MixingTask(_Stub(), cfg)
+    res = run_mixing_episode(_AlwaysDye(), task, MixingPlant(plant_cfg), plant_seed=0)
+    # the first pour drains the 120 ml bottle (about 24 % level), the second finds it empty
+    assert res.empty_bottle and not res.success and res.n_actions == 1
+
+
+class _Stub:
+    n_features, n_outputs = 5, 2
