@@ -143,3 +143,16 @@ def test_an_episode_reports_a_planned_pour_from_an_empty_bottle():
 
 class _Stub:
     n_features, n_outputs = 5, 2
+
+
+def test_importing_the_package_registers_the_model_for_load_model(model, tmp_path):
+    import subprocess
+    import sys
+
+    path = model.save(tmp_path / "m.json")
+    code = (
+        "import uamcts.mixing, uamcts.models as m; "
+        f"print(type(m.load_model({str(path)!r})).__name__, m.model_names(task='mixing'))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.split()[0] == "PerOutputGP" and "mixing-gp" in out.stdout

@@ -1,7 +1,15 @@
 """The mixing task (issue #13): two bottles, water and a dye concentrate, one receiver;
 state level and concentration (``docs/mixing.md``). Imports engine, models and pouring's
-physics only."""
+physics only.
 
+- :mod:`uamcts.mixing.plant`, :mod:`uamcts.mixing.task`, :mod:`uamcts.mixing.data`,
+  :mod:`uamcts.mixing.episode`; :mod:`uamcts.mixing.env` (``uamcts/Mixing-v0``, imported
+  on demand as the pouring environment is).
+- :mod:`uamcts.mixing.model`: ``PerOutputGP``, registered as ``"mixing-gp"`` on import of
+  this package.
+"""
+
+from uamcts.mixing import model as _model  # registers the "mixing-gp" model
 from uamcts.mixing.plant import (
     BOTTLES,
     EmptyBottleError,
@@ -10,6 +18,8 @@ from uamcts.mixing.plant import (
     MixingPourResult,
 )
 from uamcts.mixing.task import MIXING_MDE_KINDS, MixingTask, MixingTaskConfig
+
+del _model
 
 __all__ = [
     "BOTTLES",
