@@ -156,3 +156,15 @@ def test_importing_the_package_registers_the_model_for_load_model(model, tmp_pat
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.split()[0] == "PerOutputGP" and "mixing-gp" in out.stdout
+
+
+def test_mixing_table1(data):
+    from uamcts.mixing.evaluate import mixing_table1
+
+    rows = mixing_table1(data)
+    assert [r.size for r in rows] == [40, 20, 10, 5]
+    assert all(np.isfinite([r.mse_level, r.mse_concentration]).all() for r in rows)
+    # more data, a better level model (the 5-point GP barely knows the actions)
+    assert rows[0].mse_level < rows[-1].mse_level
+    with pytest.raises(ValueError, match="model 'gp' is a model of the pouring task"):
+        mixing_table1(data, "gp")
