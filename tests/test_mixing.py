@@ -217,3 +217,14 @@ def test_every_planner_plans_on_the_mixing_task(name):
     planner = make_planner(name, MixingTask(_Linear2(), cfg), rng=0, w=0.1, iterations=50)
     action, _ = planner.plan(np.array([0.0, 0.0]))
     assert any((row == action).all() for row in planner.problem.actions)
+
+
+def test_the_other_mde_rule_through_the_task_and_a_planner():
+    from uamcts.engine.planner import make_planner
+
+    cfg = MixingTaskConfig(x_ref=50.0, y_ref=2.0, mde="exceed-tolerance")
+    task = MixingTask(_Linear2(var=(2.5**2, 0.0)), cfg)
+    _, mde = task.step(np.zeros((3, 2)), task.actions[:3])
+    np.testing.assert_allclose(mde, 0.31731, atol=1e-4)
+    action, _ = make_planner("ua-mcts-1", task, rng=0, iterations=30).plan(np.zeros(2))
+    assert action.shape == (3,)

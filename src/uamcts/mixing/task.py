@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from scipy.special import erf
 
 from uamcts._validation import check_int, check_real
 from uamcts.engine.problem import Problem
@@ -61,10 +62,9 @@ def mixing_mde(var: np.ndarray, tolerances: np.ndarray, kind: str) -> np.ndarray
         return np.asarray((v / tol**2).sum(axis=1))
     if kind == "exceed-tolerance":
         sigma = np.sqrt(v)
-        with np.errstate(divide="ignore"):
-            z = np.where(sigma > 0.0, tol / (np.maximum(sigma, 1e-300) * math.sqrt(2.0)), np.inf)
-        inside = np.prod(np.vectorize(math.erf, otypes=[float])(z), axis=1)
-        return np.clip(1.0 - inside, 0.0, 1.0)
+        z = np.where(sigma > 0.0, tol / (np.maximum(sigma, 1e-300) * math.sqrt(2.0)), np.inf)
+        inside = np.prod(erf(z), axis=1)
+        return np.asarray(np.clip(1.0 - inside, 0.0, 1.0))
     raise ValueError(f"mde must be one of {', '.join(MIXING_MDE_KINDS)}; got {kind!r}")
 
 
