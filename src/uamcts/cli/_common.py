@@ -91,10 +91,17 @@ RAY_MISSING = "--backend ray needs Ray: pip install uamcts[ray]"
 _ADDRESS = re.compile(r"^(ray://)?(\[[0-9A-Fa-f:]+\]|[^\s:\[\]]+):\d{1,5}$")
 
 
-def add_backend_options(p: argparse.ArgumentParser) -> None:
-    """``--backend local|ray`` and ``--address HOST:PORT``; read them with
-    :func:`backend_from_args`. ``--jobs``, where the command has it, caps the tasks in
-    flight on Ray."""
+def add_backend_options(p: argparse.ArgumentParser, jobs: int = 1) -> None:
+    """``--jobs`` (default ``jobs``), ``--backend local|ray`` and ``--address HOST:PORT``;
+    read the last two with :func:`backend_from_args`. On Ray, ``--jobs`` caps the tasks
+    in flight."""
+    p.add_argument(
+        "--jobs",
+        type=int,
+        default=jobs,
+        help="worker processes (-1: all cores); with --backend ray, tasks in flight (-1: "
+        "all the cluster's CPUs)",
+    )
     p.add_argument(
         "--backend",
         choices=BACKENDS,

@@ -57,7 +57,6 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
         default=d.model,
         help="the model whose mean the planners use",
     )
-    add("--jobs", type=int, default=1, help="worker processes (-1: all cores)")
     add_backend_options(p)
     add("--out", default="runs/knob", help="output folder (resumable)")
     add("--quiet", action="store_true", help="no progress lines")

@@ -43,13 +43,6 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     )
     p.add_argument("--seed", type=int, default=d.seed, help="seed of targets, plant, planners")
     p.add_argument("--data-seed", type=int, default=d.data_seed, help="seed of the GP data")
-    p.add_argument(
-        "--jobs",
-        type=int,
-        default=1,
-        help="worker processes (-1: all cores); with --backend ray, tasks in flight (-1: "
-        "all the cluster's CPUs)",
-    )
     add_backend_options(p)
     p.add_argument("--out", default="runs/reproduce", help="output folder (resumable)")
     add_planners_option(p)

@@ -49,14 +49,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     add("--planners", nargs="+", choices=names, default=list(d.planners), help="planners to run")
     add("--seed", type=int, default=d.seed, help="seed of targets, plant and planners")
     add("--data-seed", type=int, default=d.data_seed, help="seed of the GP training data")
-    add(
-        "--jobs",
-        type=int,
-        default=DEFAULT_JOBS,
-        help="worker processes (-1: all cores); with --backend ray, tasks in flight (-1: "
-        "all the cluster's CPUs)",
-    )
-    add_backend_options(p)
+    add_backend_options(p, jobs=DEFAULT_JOBS)
     from uamcts.models import get_model_spec, model_names
     from uamcts.pouring.task import MDE_KINDS
 

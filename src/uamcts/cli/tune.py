@@ -49,7 +49,6 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     )
     p.add_argument("--data-seed", type=int, default=d.data_seed, help="seed of the GP data")
     p.add_argument("--sampler-seed", type=int, default=d.sampler_seed, help="seed of TPE")
-    p.add_argument("--jobs", type=int, default=1, help="worker processes (-1: all cores)")
     add_backend_options(p)
     add_plant_option(p)
     p.add_argument("--out", default="runs/tune", help="output folder (resumable)")

@@ -91,7 +91,14 @@ def _keep_probability(mde: np.ndarray, h: float) -> np.ndarray:
     # Below 1e300 the sum of any array that fits in memory is finite; above, the mean
     # is taken about the largest value so that it cannot overflow.
     theta = mde.mean() if top < 1e300 else top + (mde - top).mean()
-    return 0.5 * (1.0 - np.tanh(0.5 * h * (mde - theta)))
+    return _sigmoid_keep(mde, theta, h)
+
+
+def _sigmoid_keep(mde: np.ndarray, theta: float, h: float) -> np.ndarray:
+    """Alg. 3's keep probability ``1 / (1 + exp(h (MDE - theta)))``, as ``(1 - tanh(h
+    (MDE - theta) / 2)) / 2`` (no overflow for any finite argument)."""
+    out: np.ndarray = 0.5 * (1.0 - np.tanh(0.5 * h * (mde - theta)))
+    return out
 
 
 def _ua0_weighted_value(

@@ -42,6 +42,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from uamcts.engine import scores
 from uamcts.engine.tree import ROOT
 from uamcts.engine.wide_tree import WideTree
 
@@ -185,7 +186,7 @@ class SigmoidWidening(Widening):
         cand = _candidates(tree, node, m, ahead, ctx, rng)
         mde = cand[2]
         theta = _running_mean(tree, node, mde)
-        keep = rng.random(m) < 0.5 * (1.0 - np.tanh(0.5 * self.h * (mde - theta)))
+        keep = rng.random(m) < scores._sigmoid_keep(mde, theta, self.h)
         if not keep.any() and tree.n_children[node] == 0:
             keep[int(mde.argmin())] = True
         self._add(tree, node, cand, keep, rng)

@@ -30,7 +30,13 @@ from uamcts.experiments.paper import DATASET_SIZES
 from uamcts.experiments.reproduce import ReproduceSettings, run_reproduction
 from uamcts.experiments.settings import MAX_TRIALS, check_sizes
 from uamcts.experiments.stats import unique_episodes
-from uamcts.experiments.store import RESULTS, SETTINGS, folder_lock, load_results
+from uamcts.experiments.store import (
+    RESULTS,
+    SETTINGS,
+    check_study_folder,
+    folder_lock,
+    load_results,
+)
 from uamcts.pouring.plants import get_plant
 
 __all__ = ["BASELINE", "KnobSettings", "knob_summary", "run_knob"]
@@ -81,12 +87,6 @@ class KnobSettings:
             d[k] = list(d[k])
         return d
 
-    def identity(self) -> dict[str, Any]:
-        """What must match for a folder to resume (all but ``trials``)."""
-        d = self.to_dict()
-        d.pop("trials")
-        return d
-
     def reproduction(self, plant: str, rho: float) -> ReproduceSettings:
         """The reproduction of one plant and ``rho``."""
         return ReproduceSettings(
@@ -108,28 +108,6 @@ def folder(out: Path, plant: str, rho: float) -> Path:
     return out / plant / f"rho-{rho:g}"
 
 
-def _check_study_folder(out: Path, settings: KnobSettings) -> None:
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"out {str(out)!r} is a file, not a folder")
-    path = out / SETTINGS
-    if path.exists():
-        try:
-            old = json.loads(path.read_text())
-        except ValueError as exc:
-            raise ValueError(f"{path} is not valid JSON ({exc})") from exc
-        old.pop("trials", None)
-        if old != settings.identity():
-            diffs = [
-                f"{k}: was {old.get(k)!r}, now {v!r}"
-                for k, v in settings.identity().items()
-                if old.get(k) != v
-            ]
-            raise ValueError(
-                f"{out} holds a study with other settings ({'; '.join(diffs)}); run with the "
-                "same settings to resume, or choose another --out folder"
-            )
-
-
 def run_knob(
     settings: KnobSettings,
     out: str | Path,
@@ -144,7 +122,7 @@ def run_knob(
     written to ``out/knob_summary.json``, with ``out/knob.md`` and ``out/knob.png``)."""
     tell = say or (lambda m: print(m, file=sys.stderr))
     out = Path(out)
-    _check_study_folder(out, settings)
+    check_study_folder(out, SETTINGS, settings.to_dict(), ignore=("trials",))
     out.mkdir(parents=True, exist_ok=True)
     with folder_lock(out):
         (out / SETTINGS).write_text(json.dumps(settings.to_dict(), indent=2) + "\n")

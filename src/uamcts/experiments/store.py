@@ -20,7 +20,7 @@ import os
 import shlex
 import sys
 import warnings
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass
 from pathlib import Path
@@ -43,6 +43,7 @@ __all__ = [
     "OutputFolderError",
     "ResultsWriter",
     "check_folder",
+    "check_study_folder",
     "folder_lock",
     "load_results",
 ]
@@ -163,6 +164,41 @@ def check_folder(out: Path, settings: ReproduceSettings) -> _Scan:
                 "run with the same settings to resume, or choose another --out folder"
             )
     return _scan(out / RESULTS, settings.identity_hash())
+
+
+def check_study_folder(
+    out: Path,
+    name: str,
+    current: Mapping[str, Any],
+    *,
+    ignore: Sequence[str] = (),
+    added: Mapping[str, Any] | None = None,
+) -> None:
+    """Refuse a study folder ``out`` (of ``uamcts tune``, ``uamcts knob``) that is a
+    file, or whose settings file ``name`` is not valid JSON or holds other settings than
+    ``current``. Keys of ``ignore`` (for example ``trials``, which a study may extend)
+    are not compared; a key of ``added`` missing from the file is not compared while
+    ``current`` holds its legacy value there (a folder from before the field existed)."""
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"out {str(out)!r} is a file, not a folder")
+    path = out / name
+    if not path.exists():
+        return
+    try:
+        old = json.loads(path.read_text())
+    except ValueError as exc:
+        raise ValueError(f"{path} is not valid JSON ({exc})") from exc
+    new = {k: v for k, v in current.items() if k not in ignore}
+    old = {k: v for k, v in old.items() if k not in ignore}
+    for key, legacy in (added or {}).items():
+        if key not in old and new.get(key) == legacy:
+            del new[key]
+    if old != new:
+        diffs = [f"{k}: was {old.get(k)!r}, now {v!r}" for k, v in new.items() if old.get(k) != v]
+        raise ValueError(
+            f"{out} holds a study with other settings ({'; '.join(diffs)}); run with the "
+            "same settings to resume, or choose another --out folder"
+        )
 
 
 @contextmanager

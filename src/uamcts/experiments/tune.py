@@ -25,7 +25,7 @@ from uamcts.experiments.backend import Backend
 from uamcts.experiments.paired import paired_difference, paired_successes
 from uamcts.experiments.reproduce import run_reproduction
 from uamcts.experiments.settings import ReproduceSettings, check_sizes
-from uamcts.experiments.store import folder_lock
+from uamcts.experiments.store import check_study_folder, folder_lock
 from uamcts.pouring.plants import DEFAULT_PLANT, get_plant
 
 __all__ = ["TuneSettings", "run_tune", "tunable_planners"]
@@ -109,26 +109,7 @@ class TuneSettings:
 
 
 def _check_folder(out: Path, settings: TuneSettings) -> None:
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"out {str(out)!r} is a file, not a folder")
-    path = out / SETTINGS
-    if path.exists():
-        try:
-            old = json.loads(path.read_text())
-        except ValueError as exc:
-            raise ValueError(f"{path} is not valid JSON ({exc})") from exc
-        new = settings.to_dict()
-        for name, legacy in TUNE_ADDED.items():
-            if name not in old and new.get(name) == legacy:
-                del new[name]  # a study from before the field existed
-        if old != new:
-            diffs = [
-                f"{k}: was {old.get(k)!r}, now {v!r}" for k, v in new.items() if old.get(k) != v
-            ]
-            raise ValueError(
-                f"{out} holds a study with other settings ({'; '.join(diffs)}); run with the "
-                "same settings to resume, or choose another --out folder"
-            )
+    check_study_folder(out, SETTINGS, settings.to_dict(), added=TUNE_ADDED)
 
 
 def _study(storage: Any, planner: str, size: int, sampler_seed: int) -> Any:

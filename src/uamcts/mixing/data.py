@@ -13,11 +13,13 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from uamcts._validation import check_int, check_real
 from uamcts.mixing.plant import MixingPlant, MixingPlantConfig
+from uamcts.pouring.data import nested_datasets
 from uamcts.pouring.plant import SeedLike, default_alpha_grid, default_d_grid, make_rng
 
 __all__ = [
@@ -107,21 +109,10 @@ def make_mixing_datasets(
 ) -> MixingDatasets:
     """The nested training sets and a separate test set, all from ``seed`` (split into
     independent streams for the plants, the actions and the subsets)."""
-    seed = check_int("seed", seed, low=0)
-    n_test = check_int("n_test", n_test, low=1)
-    size_list = sorted({check_int("sizes[i]", s, low=1) for s in sizes}, reverse=True)
-    if not size_list:
-        raise ValueError("sizes must hold at least one dataset size")
     cfg = MixingPlantConfig() if plant_config is None else plant_config
-    s_plant, s_act, s_tplant, s_tact, s_sub = np.random.SeedSequence(seed).spawn(5)
-    full = collect_mixing_pours(MixingPlant(cfg, seed=s_plant), size_list[0], s_act)
-    test = collect_mixing_pours(MixingPlant(cfg, seed=s_tplant), n_test, s_tact)
-    order = np.random.default_rng(s_sub).permutation(size_list[0])
-    train: dict[int, MixingPours] = {}
-    indices: dict[int, np.ndarray] = {}
-    for size in size_list:
-        idx = np.sort(order[:size])
-        idx.setflags(write=False)
-        indices[size] = idx
-        train[size] = full.subset(idx)
+
+    def collect(n: int, plant_seed: np.random.SeedSequence, action_seed: Any) -> MixingPours:
+        return collect_mixing_pours(MixingPlant(cfg, seed=plant_seed), n, action_seed)
+
+    train, test, indices = nested_datasets(seed, sizes, n_test, collect)
     return MixingDatasets(train=train, test=test, train_indices=indices, seed=seed)

@@ -19,9 +19,10 @@ from __future__ import annotations
 import csv
 import math
 import os
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -47,6 +48,7 @@ __all__ = [
     "collect_pours",
     "load_csv",
     "make_paper_datasets",
+    "nested_datasets",
     "write_csv",
 ]
 
@@ -221,37 +223,46 @@ def make_paper_datasets(
     training plant, the training actions, the test plant, the test actions and the subsets,
     so the test set does not depend on the training size.
     """
+    cfg = PlantConfig() if plant_config is None else plant_config
+
+    def collect(n: int, plant_seed: np.random.SeedSequence, action_seed: Any) -> PourDataset:
+        plant = PouringPlant(cfg, seed=plant_seed)
+        return collect_pours(plant, n, action_seed, nearly_full_pct=nearly_full_pct)
+
+    train, test, indices = nested_datasets(seed, sizes, n_test, collect)
+    return PaperDatasets(train=train, test=test, train_indices=indices, seed=seed)
+
+
+def nested_datasets(
+    seed: int,
+    sizes: Sequence[int],
+    n_test: int,
+    collect: Callable[[int, np.random.SeedSequence, np.random.SeedSequence], Any],
+) -> tuple[dict[int, Any], Any, dict[int, np.ndarray]]:
+    """The paper's data design for any task: ``collect(n, plant_seed, action_seed)``
+    makes a data set of ``n`` pours (with a ``subset(indices)`` method); the largest of
+    ``sizes`` is collected and the others are nested random subsets of it, and ``n_test``
+    pours are collected apart. ``seed`` is split into independent streams for the
+    training plant, the training actions, the test plant, the test actions and the
+    subsets, so the test set does not depend on the training size. Returns ``(train,
+    test, train_indices)``."""
     seed = check_int("seed", seed, low=0)
     n_test = check_int("n_test", n_test, low=1)
     size_list = sorted({check_int("sizes[i]", s, low=1) for s in sizes}, reverse=True)
     if not size_list:
         raise ValueError("sizes must hold at least one dataset size")
-    cfg = PlantConfig() if plant_config is None else plant_config
-    ss_train_plant, ss_train_act, ss_test_plant, ss_test_act, ss_subset = np.random.SeedSequence(
-        seed
-    ).spawn(5)
-    n_max = size_list[0]
-    full = collect_pours(
-        PouringPlant(cfg, seed=ss_train_plant),
-        n_max,
-        ss_train_act,
-        nearly_full_pct=nearly_full_pct,
-    )
-    test = collect_pours(
-        PouringPlant(cfg, seed=ss_test_plant),
-        n_test,
-        ss_test_act,
-        nearly_full_pct=nearly_full_pct,
-    )
-    order = np.random.default_rng(ss_subset).permutation(n_max)
-    train: dict[int, PourDataset] = {}
+    train_plant, train_act, test_plant, test_act, subset = np.random.SeedSequence(seed).spawn(5)
+    full = collect(size_list[0], train_plant, train_act)
+    test = collect(n_test, test_plant, test_act)
+    order = np.random.default_rng(subset).permutation(size_list[0])
+    train: dict[int, Any] = {}
     indices: dict[int, np.ndarray] = {}
     for size in size_list:
         idx = np.sort(order[:size])
         idx.setflags(write=False)
         indices[size] = idx
         train[size] = full.subset(idx)
-    return PaperDatasets(train=train, test=test, train_indices=indices, seed=seed)
+    return train, test, indices
 
 
 def write_csv(dataset: PourDataset, path: str | os.PathLike[str]) -> Path:

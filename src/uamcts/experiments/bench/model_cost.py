@@ -31,8 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from uamcts.engine.planner import make_planner
-from uamcts.experiments.bench.timed import timed_task
+from uamcts.experiments.bench.timed import timed_search, timed_task
 from uamcts.models import get_model_spec, load_model, model_names
 
 __all__ = [
@@ -191,17 +190,8 @@ def _predict_pair(
 
 
 def _search(model: Any, x_ref: float, level: float, seconds: float, seed: Any) -> tuple:
-    task: Any = timed_task(model, x_ref)
-    planner = make_planner(RATE_PLANNER, task, rng=np.random.default_rng(seed), seconds=seconds)
-    _, info = planner.plan(np.array([level]))
-    return (
-        info.iterations,
-        info.elapsed_s,
-        task.model_s,
-        task.model_calls,
-        info.growth_iterations,
-        info.growth_s,
-    )
+    rng = np.random.default_rng(seed)
+    return timed_search(model, RATE_PLANNER, x_ref, level, rng, seconds=seconds)[0]
 
 
 def _ratio(mine: Sequence[float], ref: Sequence[float], it: int, s: int) -> float:

@@ -26,12 +26,11 @@ import numpy as np
 
 from uamcts.engine import _kernels
 from uamcts.engine.config import check_budget
-from uamcts.engine.planner import make_planner
 from uamcts.engine.registry import get_planner_spec, planner_names
 from uamcts.experiments.bench import model_cost
 from uamcts.experiments.bench.naive import has_naive_reference
 from uamcts.experiments.bench.package import mcts_package_version, package_search
-from uamcts.experiments.bench.timed import Tally, timed_task
+from uamcts.experiments.bench.timed import Tally, timed_search
 from uamcts.experiments.settings import ReproduceSettings, check_sizes, trial_x_ref
 from uamcts.plugins import load_plugins
 from uamcts.pouring.task import ACTION_KINDS
@@ -131,17 +130,7 @@ def budget(settings: BenchSettings) -> dict[str, Any]:
 
 
 def _ours(model: GPModel, name: str, x_ref: float, level: float, seconds: float, rng: Any) -> tuple:
-    task: Any = timed_task(model, x_ref)
-    planner = make_planner(name, task, rng=rng, seconds=seconds)
-    _, info = planner.plan(np.array([level]))
-    return (
-        info.iterations,
-        info.elapsed_s,
-        task.model_s,
-        task.model_calls,
-        info.growth_iterations,
-        info.growth_s,
-    )
+    return timed_search(model, name, x_ref, level, rng, seconds=seconds)[0]
 
 
 def _naive(
@@ -186,7 +175,7 @@ def run_bench(
             )
         pkg = mcts_package_version() if settings.mcts_package else None
         decisions = bench_decisions(settings)
-        load0 = _loadavg()
+        meta = _meta(settings, decisions)
         ours: dict[tuple[int, str], _Tally] = {}
         naive: dict[tuple[int, str], _Tally] = {}
         package: dict[int, _Tally] = {}
@@ -221,22 +210,9 @@ def run_bench(
                 settings, models, decisions, compared, say
             )
             extra = {"model_rows": model_rows, "models_not_fitted": not_fitted}
-        meta = {
-            **asdict(settings),
-            "sizes": list(settings.sizes),
-            "planners": list(settings.planners),
-            "models": list(settings.models),
-            "decisions": [[x, lv] for x, lv in decisions],
-            "compiled_kernels": _kernels.enabled(),
-            "numba": _numba_version(),
-            "mcts_package": pkg,
-            "python": platform.python_version(),
-            "numpy": np.__version__,
-            "cpu_count": os.cpu_count(),
-            "load_average_start": load0,
-            "load_average_end": _loadavg(),
-            "wall_s": time.perf_counter() - t_start,
-        }
+        meta.update(
+            mcts_package=pkg, load_average_end=_loadavg(), wall_s=time.perf_counter() - t_start
+        )
         if extra:
             meta["model_predict_rounds"] = model_cost.PREDICT_ROUNDS
             meta["model_predict_chunk_s"] = model_cost.chunk_seconds(settings.seconds)

@@ -12,7 +12,7 @@ import numpy as np
 if TYPE_CHECKING:
     from uamcts.pouring.task import PouringTask
 
-__all__ = ["Tally", "timed_task"]
+__all__ = ["Tally", "timed_search", "timed_task"]
 
 _TIMED: type | None = None
 
@@ -45,6 +45,35 @@ def timed_task(model: Any, x_ref: float, actions: str = "grid") -> PouringTask:
         _TIMED = TimedPouringTask
     task: PouringTask = _TIMED(model, PouringTaskConfig(x_ref=x_ref, actions=actions))
     return task
+
+
+def timed_search(
+    model: Any,
+    planner: str,
+    x_ref: float,
+    level: float,
+    rng: Any,
+    *,
+    actions: str = "grid",
+    **budget: Any,
+) -> tuple[tuple[int, float, float, int, int, float], Any]:
+    """One decision of ``planner`` from ``level`` on the timed task: ``(counts, info)``,
+    ``counts`` the arguments of :meth:`Tally.add` (iterations, seconds, seconds in the
+    model, model calls, growing iterations and their seconds), ``info`` the planner's
+    search info. ``budget``: ``seconds`` and/or ``iterations``."""
+    from uamcts.engine.planner import make_planner
+
+    task: Any = timed_task(model, x_ref, actions=actions)
+    _, info = make_planner(planner, task, rng=rng, **budget).plan(np.array([level]))
+    counts = (
+        info.iterations,
+        info.elapsed_s,
+        task.model_s,
+        task.model_calls,
+        info.growth_iterations,
+        info.growth_s,
+    )
+    return counts, info
 
 
 @dataclass

@@ -18,8 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from uamcts.engine.planner import make_planner
-from uamcts.experiments.bench.timed import Tally, timed_task
+from uamcts.experiments.bench.timed import Tally, timed_search
 from uamcts.pouring.task import ACTION_KINDS
 
 __all__ = ["compare_actions", "format_action_rows"]
@@ -34,18 +33,9 @@ def _plan(
     actions: str,
 ) -> tuple[Tally, int]:
     x_ref, level = decision
-    task: Any = timed_task(model, x_ref, actions=actions)
-    planner = make_planner(name, task, rng=rng, **budget)
-    _, info = planner.plan(np.array([level]))
+    counts, info = timed_search(model, name, x_ref, level, rng, actions=actions, **budget)
     tally = Tally()
-    tally.add(
-        info.iterations,
-        info.elapsed_s,
-        task.model_s,
-        task.model_calls,
-        info.growth_iterations,
-        info.growth_s,
-    )
+    tally.add(*counts)
     return tally, info.tree_size
 
 
