@@ -19,9 +19,9 @@ ALLOWED = {
     "models": set(),
     "pouring": {"engine", "models"},
     "mixing": {"engine", "models", "pouring"},
-    "experiments": {"engine", "models", "pouring"},
-    "ros": {"engine", "models", "pouring", "experiments"},
-    "cli": {"engine", "models", "pouring", "experiments", "ros"},
+    "experiments": {"engine", "models", "pouring", "mixing"},
+    "ros": {"engine", "models", "pouring", "mixing", "experiments"},
+    "cli": {"engine", "models", "pouring", "mixing", "experiments", "ros"},
 }
 SHARED = {"_validation", "plugins"}
 

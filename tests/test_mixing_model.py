@@ -144,6 +144,9 @@ def test_an_episode_reports_a_planned_pour_from_an_empty_bottle():
 class _Stub:
     n_features, n_outputs = 5, 2
 
+    def predict_mean_var(self, Z, check_input=True):  # the episode records a prediction
+        return np.asarray(Z)[:, :2].copy(), np.ones((len(Z), 2))
+
 
 def test_importing_the_package_registers_the_model_for_load_model(model, tmp_path):
     import subprocess

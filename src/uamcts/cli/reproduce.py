@@ -19,12 +19,20 @@ __all__ = ["add_parser", "run"]
 
 def add_parser(sub: Any) -> argparse.ArgumentParser:
     from uamcts.experiments.reproduce import MEASURES, ReproduceSettings
+    from uamcts.experiments.tasks import DEFAULT_TASK, get_task, task_names
     from uamcts.models import get_model_spec, model_names
-    from uamcts.pouring.task import ACTION_KINDS, MDE_KINDS, REWARDS
+    from uamcts.pouring.task import ACTION_KINDS, REWARDS
 
     d = ReproduceSettings()
     p = add_command(
         sub, "reproduce", "the paper's experiment: planners x models x trials (Tables I, II)"
+    )
+    tasks = [get_task(n) for n in task_names()]
+    p.add_argument(
+        "--task",
+        choices=task_names(),
+        default=DEFAULT_TASK,
+        help="the task: " + "; ".join(f"{t.name}: {t.help}" for t in tasks),
     )
     p.add_argument("--trials", type=int, default=d.trials, help="trials per planner and model")
     p.add_argument(
@@ -52,17 +60,29 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     p.add_argument("--h", type=float, default=d.h, help="sigmoid steepness of Alg. 3")
     p.add_argument("--tau", type=float, default=d.tau, help="softmax temperature (eq. 4)")
     p.add_argument("--w", type=float, default=d.w, help="MCTS-inflated's inflation factor")
-    p.add_argument("--mde", choices=MDE_KINDS, default=d.mde, help="what the MDE reports")
+    mdes = list(dict.fromkeys(k for t in tasks for k in t.mde_kinds))
+    p.add_argument(
+        "--mde",
+        choices=mdes,
+        default=None,
+        help="what the MDE reports; default the task's first: "
+        + "; ".join(f"{t.name}: {', '.join(t.mde_kinds)}" for t in tasks),
+    )
     p.add_argument("--reward", choices=REWARDS, default=d.reward, help="reward of eq. 8")
     p.add_argument(
         "--measure", choices=MEASURES, default=d.measure, help="how the level is measured"
     )
     p.add_argument(
         "--model",
-        choices=model_names(),
-        default=d.model,
-        help="the planners' model: "
-        + "; ".join(f"{n}: {get_model_spec(n).help}" for n in model_names()),
+        choices=model_names(task=None),
+        default=None,
+        help="the planners' model, one of the task's; default "
+        + ", ".join(f"{t.default_model} ({t.name})" for t in tasks)
+        + ": "
+        + "; ".join(
+            f"{n}: {get_model_spec(n).help} ({get_model_spec(n).task})"
+            for n in model_names(task=None)
+        ),
     )
     add_plant_option(p)
     p.add_argument(
@@ -93,6 +113,21 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
         help="replace the model's MDE by one whose rank correlation with the mean's true "
         "error is RHO in [0, 1] (the MDE-quality knob, docs/model.md)",
     )
+    p.add_argument(
+        "--inflation-signs",
+        nargs=2,
+        type=int,
+        default=None,
+        metavar=("S_LEVEL", "S_CONC"),
+        help="--task mixing: the direction MCTS-inflated pushes the level and the "
+        "concentration, each -1, 0 or 1 (docs/mixing.md); required with mcts-inflated",
+    )
+    p.add_argument(
+        "--tolerance-y",
+        type=float,
+        default=d.tolerance_y,
+        help="--task mixing: half width of the concentration's goal, g/l",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress line")
     p.set_defaults(func=run)
     return p
@@ -102,7 +137,7 @@ def run(args: argparse.Namespace) -> int:
     import logging
 
     from uamcts.experiments.reproduce import ReproduceSettings, format_table2, run_reproduction
-    from uamcts.experiments.table1 import format_table1
+    from uamcts.experiments.tasks import get_task
 
     logging.getLogger("uamcts").setLevel(logging.ERROR)  # fit warnings go to the report
     check_output_folder(args.out, "--out")
@@ -119,7 +154,7 @@ def run(args: argparse.Namespace) -> int:
         plugins=args.plugins,
         backend=backend_from_args(args),
     )
-    print(f"\nTable I: test MSE of the models, (% level)^2\n{format_table1(outcome.table1)}")
+    print(f"\n{get_task(settings.task).study().format_table1(outcome.table1)}")
     print(f"\nTable II\n{format_table2(outcome.table2)}")
     print(f"\nran {outcome.ran} episodes ({outcome.skipped} resumed) with {outcome.jobs} job(s)")
     print(f"results in {outcome.out}: results.jsonl, summary.json, summary.csv, report.md")

@@ -1,23 +1,20 @@
-"""The reproduction report: ``report.md`` with Table I and Table II beside the paper's,
-and the figures (the paper's Figs. 3 and 4). How to read them: ``docs/results.md``.
+"""The reproduction report: ``report.md`` with the task's Table I, Table II (beside the
+paper's where the paper has numbers, and paired against MCTS) and the task's figures (for
+pouring the paper's Figs. 3 and 4). How to read them: ``docs/results.md``.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-import numpy as np
-
 from uamcts.experiments.analysis import format_paired
-from uamcts.experiments.paper import TABLE1_MSE
 from uamcts.experiments.settings import ReproduceSettings
-from uamcts.pouring.plant import default_alpha_grid, default_d_grid
+from uamcts.experiments.tasks import DEFAULT_TASK, get_task
 
 if TYPE_CHECKING:
     from uamcts.experiments.outcome import ReproductionOutcome
-    from uamcts.models.gp import GPModel
 
 __all__ = ["command_line", "write_report"]
 
@@ -36,14 +33,18 @@ _OPTIONS = (
     "actions",
     "k_action",
     "alpha_action",
+    "inflation_signs",
 )
 
 
 def command_line(settings: ReproduceSettings) -> str:
     """The ``uamcts reproduce`` command that produces these settings."""
     s = settings
-    default = ReproduceSettings()
-    parts = ["uamcts reproduce", f"--trials {s.trials}"]
+    default = ReproduceSettings(task=s.task, planners=("mcts",))
+    parts = ["uamcts reproduce"]
+    if s.task != DEFAULT_TASK:
+        parts.append(f"--task {s.task}")
+    parts.append(f"--trials {s.trials}")
     if s.seconds is not None:
         parts.append(f"--seconds {s.seconds:g}")
     if s.iterations is not None:
@@ -54,141 +55,17 @@ def command_line(settings: ReproduceSettings) -> str:
     for name in _OPTIONS:
         value = getattr(s, name)
         if value != getattr(default, name):
-            parts.append(f"--{name.replace('_', '-')} {value}")
+            text = " ".join(map(str, value)) if isinstance(value, tuple) else str(value)
+            parts.append(f"--{name.replace('_', '-')} {text}")
     return " ".join(parts)
 
 
-def _fig_levels(records: Sequence[dict[str, Any]], size: int, path: Path) -> tuple[str, str] | None:
-    """Fig. 3: the level after each action of MCTS and UA-MCTS-1 in a few trials. Returns
-    the file name and a caption that says how the trials were chosen."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    base, ours = "mcts", "ua-mcts-1"  # the pair the paper's Fig. 3 shows
-    by = {(r["planner"], r["trial"]): r for r in records if int(r["dataset_size"]) == size}
-    trials = sorted({t for (p, t) in by if p == base} & {t for (p, t) in by if p == ours})
-    if not trials:
-        return None
-    wins = [t for t in trials if not by[(base, t)]["success"] and by[(ours, t)]["success"]]
-    losses = [t for t in trials if by[(base, t)]["success"] and not by[(ours, t)]["success"]]
-    # Up to two trials where UA-MCTS-1 succeeds and MCTS fails (what the paper's Fig. 3
-    # shows), and one trial drawn at random, so that the picture is not only the best case.
-    chosen = wins[:2]
-    rest = [t for t in trials if t not in chosen]
-    rng = np.random.default_rng(0)
-    chosen += [int(rng.choice(rest))] if rest else []
-    chosen += [t for t in rest if t not in chosen][: max(0, 3 - len(chosen))]
-    chosen = chosen[:3]
-    fig, axes = plt.subplots(1, len(chosen), figsize=(4.2 * len(chosen), 3.4), squeeze=False)
-    for ax, t in zip(axes[0], chosen, strict=True):
-        rec = by[("mcts", t)]
-        x_ref, c = rec["x_ref"], rec["tolerance"]
-        ax.axhspan(x_ref - c, x_ref + c, color="tab:green", alpha=0.2, label="goal")
-        for planner, colour in (("mcts", "tab:red"), ("ua-mcts-1", "tab:blue")):
-            r = by[(planner, t)]
-            levels = [0.0] + [s["true_level"] for s in r["steps"]]
-            ok = "success" if r["success"] else "failure"
-            ax.plot(range(len(levels)), levels, "o-", color=colour, label=f"{planner} ({ok})")
-        ax.set_xlabel("action")
-        ax.xaxis.get_major_locator().set_params(integer=True)
-        ax.set_ylabel("true level [%]")
-        how = "chosen: UA-MCTS-1 wins" if t in wins[:2] else "drawn at random"
-        ax.set_title(f"trial {t} ({how}), x_ref = {x_ref:.1f} %", fontsize=9)
-        ax.legend(fontsize=7, loc="lower right")
-    fig.suptitle(f"Level after each action, {size}-point GP (cf. the paper's Fig. 3)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    caption = (
-        f"The panels show up to two trials in which UA-MCTS-1 succeeds and MCTS fails, "
-        f"chosen for that, and one trial drawn at random. In this run UA-MCTS-1 succeeded "
-        f"where MCTS failed in {len(wins)} of {len(trials)} trials, and MCTS succeeded where "
-        f"UA-MCTS-1 failed in {len(losses)}."
-    )
-    return path.name, caption
-
-
-def _fig_actions(
-    records: Sequence[dict[str, Any]],
-    model: GPModel,
-    size: int,
-    planners: Sequence[str],
-    path: Path,
-) -> str:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    alphas = default_alpha_grid()
-    ds = default_d_grid()
-    a_fine = np.linspace(alphas[0] - 0.1, alphas[-1] + 0.1, 80)
-    d_fine = np.linspace(ds[0] - 0.05, ds[-1] + 0.05, 80)
-    aa, dd = np.meshgrid(a_fine, d_fine, indexing="ij")
-    Z = np.column_stack([np.zeros(aa.size), aa.ravel(), dd.ravel()])
-    steps = {
-        p: [
-            (s, i)
-            for r in records
-            if r["planner"] == p and int(r["dataset_size"]) == size
-            for i, s in enumerate(r["steps"])
-        ]
-        for p in planners
-    }
-    later_levels = [s["level_before"] for v in steps.values() for s, i in v if i > 0]
-    # Row 1: first actions, all taken from the empty container, over the std at level 0.
-    # Row 2: later actions over the std at the mean level they were taken from.
-    bands = [(0.0, "first actions (o)\nfrom level 0", 0)]
-    if later_levels:
-        lv = float(np.mean(later_levels))
-        bands.append((lv, f"later actions (x)\nfrom {lv:.0f} % on average", 1))
-    fig, axes = plt.subplots(
-        len(bands),
-        len(planners),
-        figsize=(3.6 * len(planners), 3.2 * len(bands)),
-        squeeze=False,
-        sharex=True,
-        sharey=True,
-    )
-    rng = np.random.default_rng(0)  # jitter only spreads overlapping markers
-    for row, (level, label, which) in enumerate(bands):
-        Z = np.column_stack([np.full(aa.size, level), aa.ravel(), dd.ravel()])
-        _, var = model.predict_mean_var(Z)
-        std = np.sqrt(var).reshape(aa.shape)
-        mesh = None
-        for ax, planner in zip(axes[row], planners, strict=True):
-            mesh = ax.pcolormesh(aa, dd, std, shading="auto", cmap="viridis")
-            pick = [s for s, i in steps[planner] if (i > 0) == bool(which)]
-            pts = np.array([[s["alpha"], s["d"]] for s in pick]).reshape(-1, 2)
-            if len(pts):
-                jit = rng.normal(0.0, [0.02, 0.012], size=pts.shape)
-                style = "x" if which else "o"
-                ax.plot(*(pts + jit).T, style, color="white", ms=4, mew=1.0, alpha=0.85)
-            if row == 0:
-                ax.set_title(planner, fontsize=9)
-            if row == len(bands) - 1:
-                ax.set_xlabel("alpha [rad]")
-        axes[row][0].set_ylabel(f"{label}\nd [s]", fontsize=8)
-        if mesh is not None:
-            fig.colorbar(mesh, ax=axes[row].tolist(), label=f"GP std at level {level:.0f} %")
-    fig.suptitle(
-        f"Executed actions on the {size}-point GP's standard deviation at the level they "
-        "were taken from (cf. the paper's Fig. 4)",
-        fontsize=9,
-    )
-    fig.savefig(path, dpi=110, bbox_inches="tight")
-    plt.close(fig)
-    return path.name
-
-
-def write_report(outcome: ReproductionOutcome, models: Mapping[int, GPModel]) -> Path:
+def write_report(outcome: ReproductionOutcome, models: Mapping[int, Any]) -> Path:
     """Write ``report.md`` (and its PNG figures) into the outcome's folder."""
     s = outcome.settings
+    study = get_task(s.task).study()
     records = outcome.records
-    out = outcome.out
-    lines = ["# uamcts reproduction report", ""]
+    lines = [f"# uamcts reproduction report ({s.task} task)", ""]
     lines += [
         "Produced by:",
         "",
@@ -202,16 +79,8 @@ def write_report(outcome: ReproductionOutcome, models: Mapping[int, GPModel]) ->
         "",
         "Settings (`settings.json`): " + ", ".join(f"{k}={v}" for k, v in s.to_dict().items()),
         "",
-        "## Table I: GP test MSE, (% level)^2",
-        "",
-        "| dataset size | " + " | ".join(str(r.dataset_size) for r in outcome.table1) + " |",
-        "|---|" + "---|" * len(outcome.table1),
-        "| paper | "
-        + " | ".join(f"{TABLE1_MSE.get(r.dataset_size, float('nan')):.1f}" for r in outcome.table1)
-        + " |",
-        "| this run | " + " | ".join(f"{r.mse:.1f}" for r in outcome.table1) + " |",
-        "",
     ]
+    lines += study.report_table1(outcome.table1)
     warned = [r for r in outcome.table1 if r.fit_warnings]
     if warned:
         from uamcts.models.gp.estimator import explain_fit_warnings
@@ -223,31 +92,46 @@ def write_report(outcome: ReproductionOutcome, models: Mapping[int, GPModel]) ->
             for r in warned
         ]
         lines.append("")
+    paper = bool(study.paper_table2)
     lines += [
         "## Table II: closed-loop results",
         "",
-        "Success: the true final level lies within x_ref ± c. 95 % Wilson intervals. "
-        "The paper's numbers come from a real robot; what should carry over is the shape.",
+        f"Success: {study.success_rule()} 95 % Wilson intervals."
+        + (
+            " The paper's numbers come from a real robot; what should carry over is the shape."
+            if paper
+            else " The paper has no experiment on this task."
+        ),
         "",
-        "| size | planner | trials | success | 95 % CI | paper's success | actions mean (std) "
-        "| paper's actions mean (std) |",
-        "|---|---|---|---|---|---|---|---|",
     ]
+    if paper:
+        lines += [
+            "| size | planner | trials | success | 95 % CI | paper's success | actions mean (std) "
+            "| paper's actions mean (std) |",
+            "|---|---|---|---|---|---|---|---|",
+        ]
+    else:
+        lines += [
+            "| size | planner | trials | success | 95 % CI | actions mean (std) |",
+            "|---|---|---|---|---|---|",
+        ]
     for r in outcome.table2:
         lo, hi = r["success_ci95"]
         ps = r["paper_success_rate"]
         n = r["trials"]
-        lines.append(
+        row = (
             f"| {r['dataset_size']} | {r['planner']} | {n} | "
             + (f"{100 * r['success_rate']:.0f} %" if n else "-")
             + f" | [{100 * lo:.0f}, {100 * hi:.0f}] | "
-            + (f"{100 * ps:.0f} %" if ps is not None else "-")
-            + " | "
-            + (f"{r['actions_mean']:.2f} ({r['actions_std']:.2f})" if n else "-")
-            + " | "
-            + (f"{r['paper_actions_mean']:.2f} ({r['paper_actions_std']:.2f})" if ps else "-")
-            + " |"
         )
+        if paper:
+            row += (f"{100 * ps:.0f} %" if ps is not None else "-") + " | "
+        row += (f"{r['actions_mean']:.2f} ({r['actions_std']:.2f})" if n else "-") + " |"
+        if paper:
+            row += (
+                f" {r['paper_actions_mean']:.2f} ({r['paper_actions_std']:.2f})" if ps else " -"
+            ) + " |"
+        lines.append(row)
     lines.append("")
     paired = format_paired(records)
     if paired:
@@ -260,25 +144,15 @@ def write_report(outcome: ReproductionOutcome, models: Mapping[int, GPModel]) ->
             "```",
             "",
         ]
-    figures = []
-    captions: dict[str, str] = {}
     try:
         import matplotlib  # noqa: F401
     except ImportError:
         lines.append("Figures skipped: matplotlib is not installed (`pip install uamcts[plots]`).")
     else:
-        small = min(s.sizes)
-        f3 = _fig_levels(records, small, out / "fig3_levels.png")
-        if f3:
-            figures.append(("Level after each action: MCTS and UA-MCTS-1 (Fig. 3)", f3[0]))
-            captions[f3[0]] = f3[1]
-        if small in models:
-            f4 = _fig_actions(records, models[small], small, s.planners, out / "fig4_actions.png")
-            figures.append(("Executed actions over the GP's standard deviation (Fig. 4)", f4))
-    for title, name in figures:
-        lines += [f"## {title}", "", f"![{title}]({name})", ""]
-        if name in captions:
-            lines += [captions[name], ""]
-    path = out / "report.md"
+        for title, name, caption in study.figures(outcome, models):
+            lines += [f"## {title}", "", f"![{title}]({name})", ""]
+            if caption:
+                lines += [caption, ""]
+    path = outcome.out / "report.md"
     path.write_text("\n".join(lines) + "\n")
     return path

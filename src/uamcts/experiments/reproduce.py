@@ -56,12 +56,11 @@ from uamcts.experiments.store import (
     ResultsWriter,
     load_results,
 )
-from uamcts.experiments.table1 import fit_paper_models, save_datasets, table1
+from uamcts.experiments.tasks import get_task
 from uamcts.experiments.worker import run_one
 from uamcts.models import get_model_spec
 from uamcts.models.fileformat import write_document
 from uamcts.plugins import load_plugins
-from uamcts.pouring.plants import plant_config
 
 __all__ = [
     "MEASURES",
@@ -190,20 +189,16 @@ def run_reproduction(
         if msg:
             say(msg)
             messages.append(msg)
-        # Table I: data, models and their test MSE.
-        # A model fitted from data plans on the fit of each size; a model that needs no
-        # data (the oracle) plans alone, and the GPs give Table I.
-        fitted = settings.model if get_model_spec(settings.model).fit is not None else "gp"
-        data, models = fit_paper_models(
-            settings.data_seed, settings.sizes, fitted, plant_config(settings.plant)
-        )
-        save_datasets(data, store.out / "data")
+        # Table I: the task's data, models and their test MSE.
+        study = get_task(settings.task).study()
+        data, models = study.fit(settings)
+        study.save_datasets(data, store.out / "data")
         (store.out / "models").mkdir(exist_ok=True)
         docs = {}
         for size, model in models.items():
             docs[size] = model.to_dict()
-            write_document(store.out / "models" / f"{fitted}_{size}.json", docs[size])
-        t1 = table1(models, data.test)
+            write_document(store.out / "models" / f"{settings.fitted_model}_{size}.json", docs[size])
+        t1 = study.table1(models, data)
 
         have = {(r["planner"], int(r["dataset_size"]), int(r["trial"])) for r in store.records}
         todo = [
@@ -245,7 +240,7 @@ def run_reproduction(
             store.out,
             settings,
             t1,
-            summarize(records, settings.planners, settings.sizes),
+            summarize(records, settings.planners, settings.sizes, study.paper_table2),
             ran,
             skipped,
             bool(interrupted),

@@ -22,9 +22,11 @@ from uamcts._validation import check_int, check_real
 from uamcts.engine.config import MAX_K_ACTION, PlannerConfig, check_budget
 from uamcts.engine.registry import get_planner_spec, planner_names, planner_seed_key
 from uamcts.experiments.paper import DATASET_SIZES
+from uamcts.experiments.tasks import DEFAULT_TASK, get_task, task_names
+from uamcts.mixing.task import MixingTaskConfig
 from uamcts.models import get_model_spec, model_names
 from uamcts.pouring.plants import DEFAULT_PLANT, get_plant
-from uamcts.pouring.task import ACTION_KINDS, MDE_KINDS, REWARDS, PouringTaskConfig
+from uamcts.pouring.task import REWARDS, PouringTaskConfig
 
 __all__ = [
     "ADDED",
@@ -38,6 +40,7 @@ __all__ = [
     "upgrade_record",
 ]
 
+#: Every measurement some task supports (each task's own: ``TaskSpec.measures``).
 MEASURES = ("direct", "camera")
 #: Most trials per planner and data size (a larger number is a typo, not a study).
 MAX_TRIALS = 100_000
@@ -55,6 +58,9 @@ ADDED: dict[str, Any] = {
     "actions": "grid",
     "k_action": _PLANNER.k_action,
     "alpha_action": _PLANNER.alpha_action,
+    "task": DEFAULT_TASK,
+    "tolerance_y": MixingTaskConfig.tolerance_y,
+    "inflation_signs": None,
 }
 
 
@@ -98,17 +104,25 @@ class ReproduceSettings:
     x_ref_low: float = 20.0
     x_ref_high: float = 80.0
     max_actions: int = 10
-    mde: str = PouringTaskConfig.mde
+    mde: str = None  # type: ignore[assignment]  # the task's default, set on creation
     reward: str = PouringTaskConfig.reward
     measure: str = "direct"
-    model: str = "gp"
+    model: str = None  # type: ignore[assignment]  # the task's default, set on creation
     plant: str = DEFAULT_PLANT
     mde_rho: float | None = None
     actions: str = PouringTaskConfig.actions
     k_action: float = _PLANNER.k_action
     alpha_action: float = _PLANNER.alpha_action
+    task: str = DEFAULT_TASK
+    tolerance_y: float = MixingTaskConfig.tolerance_y
+    inflation_signs: tuple[int, int] | None = None
 
     def __post_init__(self) -> None:
+        task = get_task(self.task, "task")
+        if self.model is None:
+            object.__setattr__(self, "model", task.default_model)
+        if self.mde is None:
+            object.__setattr__(self, "mde", task.mde_kinds[0])
         check_int("trials", self.trials, low=1, high=MAX_TRIALS)
         check_budget(self.iterations, self.seconds)
         check_int("seed", self.seed, low=0)
@@ -122,7 +136,8 @@ class ReproduceSettings:
         if not self.sizes:
             raise ValueError(f"sizes must name at least one of {DATASET_SIZES}")
         check_sizes(self.sizes)
-        spec = get_model_spec(self.model) if self.model in model_names() else None
+        models = model_names(task=self.task)
+        spec = get_model_spec(self.model) if self.model in models else None
         if spec is not None and spec.fit is not None:
             small = [s for s in self.sizes if s < spec.min_rows]
             if small:
@@ -144,21 +159,27 @@ class ReproduceSettings:
         get_plant(self.plant, "plant")
         if self.mde_rho is not None:
             check_real("mde_rho", self.mde_rho, low=0.0, high=1.0)
+            if not task.knob:
+                raise ValueError(f"mde_rho (the MDE-quality knob) is not defined for task {task.name!r}")
             if spec is None or spec.fit is None:
                 raise ValueError(
                     f"mde_rho replaces the MDE of a model fitted from data; "
                     f"model {self.model!r} is not"
                 )
+        of = f" of task {task.name!r}"
         for name, allowed in (
-            ("mde", MDE_KINDS),
+            ("mde", task.mde_kinds),
             ("reward", REWARDS),
-            ("model", model_names()),
-            ("measure", MEASURES),
-            ("actions", ACTION_KINDS),
+            ("model", models),
+            ("measure", task.measures),
+            ("actions", task.action_kinds),
         ):
             value = getattr(self, name)
             if value not in allowed:
-                raise ValueError(f"{name} must be one of {', '.join(allowed)}; got {value!r}")
+                raise ValueError(
+                    f"{name} must be one of {', '.join(allowed)}{of}; got {value!r}"
+                )
+        self._check_task_fields(task.name, task.settings)
         check_real("k_action", self.k_action, low=0.0, high=MAX_K_ACTION, low_open=True)
         check_real(
             "alpha_action", self.alpha_action, low=0.0, high=1.0, low_open=True, high_open=True
@@ -175,6 +196,37 @@ class ReproduceSettings:
                     "only; it cannot run with continuous actions"
                 )
 
+    @property
+    def fitted_model(self) -> str:
+        """The model fitted on each data set: ``model``, or the task's default model for
+        a model that needs no data (the oracle plans alone; the fits give Table I)."""
+        if get_model_spec(self.model).fit is not None:
+            return self.model
+        return get_task(self.task).default_model
+
+    def _check_task_fields(self, task: str, own: Sequence[str]) -> None:
+        """Refuse a setting of another task away from its default; check the task's own."""
+        for name in ("tolerance_y", "inflation_signs"):
+            if name not in own and getattr(self, name) != ADDED[name]:
+                raise ValueError(f"{name} is a setting of the mixing task, not of task {task!r}")
+        if "tolerance_y" in own:
+            check_real("tolerance_y", self.tolerance_y, low=0.0, low_open=True)
+        if self.inflation_signs is not None:
+            signs = tuple(self.inflation_signs)
+            if len(signs) != 2 or any(isinstance(v, bool) or v not in (-1, 0, 1) for v in signs):
+                raise ValueError(
+                    "inflation_signs must be (s_level, s_concentration), each -1, 0 or 1; "
+                    f"got {self.inflation_signs!r}"
+                )
+            object.__setattr__(self, "inflation_signs", (int(signs[0]), int(signs[1])))
+        inflated = [p for p in self.planners if "w" in get_planner_spec(p).reads]
+        if "inflation_signs" in own and inflated and self.inflation_signs is None:
+            raise ValueError(
+                f"planner {inflated[0]} on task {task!r} needs inflation_signs "
+                "(s_level, s_concentration), each -1, 0 or 1: the direction it inflates each "
+                "component (docs/mixing.md), or leave it out of planners"
+            )
+
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> ReproduceSettings:
         """The settings of a ``settings.json`` document or of :meth:`to_dict` (old field
@@ -186,6 +238,8 @@ class ReproduceSettings:
         for name in ("planners", "sizes"):
             if name in kw:
                 kw[name] = tuple(kw[name])
+        if kw.get("inflation_signs") is not None:
+            kw["inflation_signs"] = tuple(kw["inflation_signs"])
         return cls(**kw)
 
     @classmethod
@@ -202,6 +256,8 @@ class ReproduceSettings:
         d.pop("trials")
         d["planners"] = list(self.planners)
         d["sizes"] = list(self.sizes)
+        if self.inflation_signs is not None:
+            d["inflation_signs"] = list(self.inflation_signs)
         return d
 
     def identity_hash(self) -> str:

@@ -10,7 +10,7 @@ from __future__ import annotations
 import csv
 import json
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -101,16 +101,21 @@ def success_and_actions(recs: Sequence[dict[str, Any]]) -> dict[str, Any]:
 
 
 def summarize(
-    records: Iterable[dict[str, Any]], planners: Sequence[str], sizes: Sequence[int]
+    records: Iterable[dict[str, Any]],
+    planners: Sequence[str],
+    sizes: Sequence[int],
+    paper_table: Mapping[str, Mapping[int, tuple[float, float, float]]] = TABLE2,
 ) -> list[dict[str, Any]]:
-    """Table II rows: success rate with its Wilson interval and the number of actions."""
+    """Table II rows: success rate with its Wilson interval and the number of actions,
+    beside the numbers of ``paper_table`` (default the paper's Table II; empty for a
+    task the paper did not run)."""
     by = group_episodes(records)
     rows = []
     for size in sizes:
         for planner in planners:
             recs = by.get((planner, size), [])
             n = len(recs)
-            paper = TABLE2.get(planner, {}).get(size)
+            paper = paper_table.get(planner, {}).get(size)
             rows.append(
                 {
                     "planner": planner,

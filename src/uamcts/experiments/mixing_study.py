@@ -1,0 +1,215 @@
+"""The mixing task's study code for the reproduction (:class:`MixingStudy`, registered as
+task ``mixing`` in :mod:`uamcts.experiments.tasks`; ``docs/mixing.md``).
+
+The plant is two bottles of the settings' named plant (:mod:`uamcts.pouring.plants`), one
+of water and one of the concentrate; the data sets are
+:func:`~uamcts.mixing.data.make_mixing_datasets` of the data seed; a trial's targets
+``(x_ref, y_ref)`` come from :func:`~uamcts.mixing.episode.draw_mixing_targets` on the
+stream that draws a pouring trial's ``x_ref`` (so ``x_ref`` is the pouring trial's too),
+the plant's noise from the pouring trial's plant stream. The paper has no numbers for
+this task.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from uamcts.engine.config import PlannerConfig
+from uamcts.engine.planner import make_planner
+from uamcts.experiments.settings import ReproduceSettings, planner_seed, trial_plant_seed
+from uamcts.mixing.data import FEATURE_NAMES, TARGET_NAMES, MixingDatasets, make_mixing_datasets
+from uamcts.mixing.episode import draw_mixing_targets, run_mixing_episode
+from uamcts.mixing.plant import MixingPlant, MixingPlantConfig
+from uamcts.mixing.task import MixingTask, MixingTaskConfig
+from uamcts.models import fit_model, model_from_dict
+from uamcts.pouring.plants import plant_config
+
+if TYPE_CHECKING:
+    from uamcts.experiments.outcome import ReproductionOutcome
+
+__all__ = ["MIXING", "MixingModelRow", "MixingStudy", "mixing_plant_config", "trial_targets"]
+
+_MODEL_CACHE: dict[str, Any] = {}
+
+
+def mixing_plant_config(settings: ReproduceSettings) -> MixingPlantConfig:
+    """Two bottles of the settings' named plant: water and the concentrate."""
+    pc = plant_config(settings.plant)
+    return MixingPlantConfig(water=pc, dye=pc)
+
+
+def trial_targets(settings: ReproduceSettings, trial: int) -> tuple[float, float]:
+    """The ``(x_ref, y_ref)`` of a trial, the same for every planner and model."""
+    rng = np.random.default_rng(np.random.SeedSequence([settings.seed, trial, 1]))
+    return draw_mixing_targets(
+        rng, mixing_plant_config(settings), (settings.x_ref_low, settings.x_ref_high)
+    )
+
+
+@dataclass(frozen=True)
+class MixingModelRow:
+    """One column of the mixing Table I: the test MSE of each output."""
+
+    dataset_size: int
+    mse_level: float
+    mse_concentration: float
+    n_test: int
+    fit_warnings: tuple[str, ...] = field(default=())
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "dataset_size": self.dataset_size,
+            "mse_level": self.mse_level,
+            "mse_concentration": self.mse_concentration,
+            "n_test": self.n_test,
+            "fit_warnings": list(self.fit_warnings),
+        }
+
+
+def _write_pours(pours: Any, path: Path) -> None:
+    data = np.column_stack([pours.features, pours.targets])
+    np.savetxt(path, data, fmt="%.10g", delimiter=",", header=",".join(FEATURE_NAMES + TARGET_NAMES), comments="")
+
+
+class MixingStudy:
+    """The mixing task of the reproduction (:class:`~uamcts.experiments.tasks.StudyTask`)."""
+
+    paper_table2: Mapping[str, Mapping[int, tuple[float, float, float]]] = {}
+
+    def fit(self, settings: ReproduceSettings) -> tuple[MixingDatasets, dict[int, Any]]:
+        """The mixing data sets of the data seed and the settings' model on each size."""
+        data = make_mixing_datasets(settings.data_seed, mixing_plant_config(settings))
+        models = {
+            s: fit_model(settings.fitted_model, data.train[s].features, data.train[s].targets)
+            for s in settings.sizes
+        }
+        return data, models
+
+    def save_datasets(self, data: Any, folder: Path) -> None:
+        """``train_<n>.csv`` for each size and ``test.csv``: the features, then the
+        targets, with a header."""
+        folder.mkdir(parents=True, exist_ok=True)
+        for n, pours in sorted(data.train.items()):
+            _write_pours(pours, folder / f"train_{n}.csv")
+        _write_pours(data.test, folder / "test.csv")
+
+    def table1(self, models: Mapping[int, Any], data: Any) -> list[MixingModelRow]:
+        """The test MSE per output of each model, largest data set first."""
+        rows = []
+        for size in sorted(models, reverse=True):
+            mean, _ = models[size].predict_mean_var(data.test.features)
+            mse = ((np.asarray(mean) - data.test.targets) ** 2).mean(axis=0)
+            warned = tuple(
+                w for g in getattr(models[size], "outputs", ()) for w in getattr(g, "fit_warnings_", ())
+            )
+            rows.append(
+                MixingModelRow(size, float(mse[0]), float(mse[1]), len(data.test), warned)
+            )
+        return rows
+
+    def format_table1(self, rows: Sequence[Any]) -> str:
+        head = f"{'dataset size':<28}" + "".join(f"{r.dataset_size:>10d}" for r in rows)
+        return "\n".join(
+            [
+                "Table I (mixing): test MSE of each output",
+                head,
+                "-" * len(head),
+                f"{'level, (% level)^2':<28}" + "".join(f"{r.mse_level:>10.1f}" for r in rows),
+                f"{'concentration, (g/l)^2':<28}"
+                + "".join(f"{r.mse_concentration:>10.2f}" for r in rows),
+            ]
+        )
+
+    def report_table1(self, rows: Sequence[Any]) -> list[str]:
+        return [
+            "## Table I (mixing): test MSE of each output",
+            "",
+            "| dataset size | " + " | ".join(str(r.dataset_size) for r in rows) + " |",
+            "|---|" + "---|" * len(rows),
+            "| level, (% level)^2 | " + " | ".join(f"{r.mse_level:.1f}" for r in rows) + " |",
+            "| concentration, (g/l)^2 | "
+            + " | ".join(f"{r.mse_concentration:.2f}" for r in rows)
+            + " |",
+            "",
+        ]
+
+    def success_rule(self) -> str:
+        return (
+            "the true final level lies within x_ref ± c and the true final concentration "
+            "within y_ref ± c_y."
+        )
+
+    def episode(
+        self,
+        settings: ReproduceSettings,
+        model_doc: dict[str, Any],
+        planner: str,
+        size: int,
+        trial: int,
+    ) -> dict[str, Any]:
+        """One closed-loop episode (:func:`~uamcts.mixing.episode.run_mixing_episode`)."""
+        key = str(model_doc.get("sha256"))
+        if key not in _MODEL_CACHE:
+            _MODEL_CACHE[key] = model_from_dict(model_doc, "<reproduction model>")
+        x_ref, y_ref = trial_targets(settings, trial)
+        plant_cfg = mixing_plant_config(settings)
+        task = MixingTask(
+            _MODEL_CACHE[key],
+            MixingTaskConfig(
+                x_ref=x_ref,
+                y_ref=y_ref,
+                tolerance=settings.tolerance,
+                tolerance_y=settings.tolerance_y,
+                plant=plant_cfg,
+                n_max=settings.n_max,
+                reward=settings.reward,
+                mde=settings.mde,
+                inflation_signs=settings.inflation_signs,
+            ),
+        )
+        p = make_planner(
+            planner,
+            task,
+            rng=np.random.default_rng(planner_seed(settings, trial, size, planner)),
+            **PlannerConfig.params_of(settings),
+        )
+        plant_seed, _ = trial_plant_seed(settings, trial).spawn(2)
+        t0 = time.perf_counter()
+        result = run_mixing_episode(
+            p,
+            task,
+            MixingPlant(plant_cfg),
+            max_actions=settings.max_actions,
+            plant_seed=np.random.default_rng(plant_seed),
+        )
+        return {"wall_s": time.perf_counter() - t0, **result.to_dict()}
+
+    def figures(
+        self, outcome: ReproductionOutcome, models: Mapping[int, Any]
+    ) -> list[tuple[str, str, str | None]]:
+        """Fig. 3's analogue and Fig. 4's, one per dimension, for the smallest data set."""
+        from uamcts.experiments.mixing_figures import DIMENSIONS, fig_actions_dimension, fig_states
+
+        s, out, records = outcome.settings, outcome.out, outcome.records
+        small = min(s.sizes)
+        figures: list[tuple[str, str, str | None]] = []
+        f3 = fig_states(records, small, out / "fig3_states.png")
+        if f3:
+            figures.append(("Level and concentration after each pour (cf. Fig. 3)", *f3))
+        if small in models:
+            for i, (key, label, _) in enumerate(DIMENSIONS):
+                name = fig_actions_dimension(
+                    records, models[small], small, s.planners, i, out / f"fig4_actions_{key}.png"
+                )
+                figures.append((f"Executed pours over the model's std of the {label}", name, None))
+        return figures
+
+
+#: The mixing task's study object (registered in :mod:`uamcts.experiments.tasks`).
+MIXING = MixingStudy()

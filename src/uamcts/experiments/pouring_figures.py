@@ -1,0 +1,146 @@
+"""The pouring reproduction's figures: the paper's Fig. 3 (the level after each action of
+MCTS and UA-MCTS-1) and Fig. 4 (the executed actions over the GP's standard deviation).
+How to read them: ``docs/results.md``."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from uamcts.pouring.plant import default_alpha_grid, default_d_grid
+
+if TYPE_CHECKING:
+    from uamcts.models.gp import GPModel
+
+__all__ = ["FIG3_BASELINE", "FIG3_PLANNER", "fig_actions", "fig_levels"]
+
+#: The pair of planners the paper's Fig. 3 compares.
+FIG3_BASELINE, FIG3_PLANNER = "mcts", "ua-mcts-1"
+
+
+def fig_levels(records: Sequence[dict[str, Any]], size: int, path: Path) -> tuple[str, str] | None:
+    """Fig. 3: the level after each action of MCTS and UA-MCTS-1 in a few trials. Returns
+    the file name and a caption that says how the trials were chosen."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    base, ours = FIG3_BASELINE, FIG3_PLANNER
+    by = {(r["planner"], r["trial"]): r for r in records if int(r["dataset_size"]) == size}
+    trials = sorted({t for (p, t) in by if p == base} & {t for (p, t) in by if p == ours})
+    if not trials:
+        return None
+    wins = [t for t in trials if not by[(base, t)]["success"] and by[(ours, t)]["success"]]
+    losses = [t for t in trials if by[(base, t)]["success"] and not by[(ours, t)]["success"]]
+    # Up to two trials where UA-MCTS-1 succeeds and MCTS fails (what the paper's Fig. 3
+    # shows), and one trial drawn at random, so that the picture is not only the best case.
+    chosen = wins[:2]
+    rest = [t for t in trials if t not in chosen]
+    rng = np.random.default_rng(0)
+    chosen += [int(rng.choice(rest))] if rest else []
+    chosen += [t for t in rest if t not in chosen][: max(0, 3 - len(chosen))]
+    chosen = chosen[:3]
+    fig, axes = plt.subplots(1, len(chosen), figsize=(4.2 * len(chosen), 3.4), squeeze=False)
+    for ax, t in zip(axes[0], chosen, strict=True):
+        rec = by[(base, t)]
+        x_ref, c = rec["x_ref"], rec["tolerance"]
+        ax.axhspan(x_ref - c, x_ref + c, color="tab:green", alpha=0.2, label="goal")
+        for planner, colour in ((base, "tab:red"), (ours, "tab:blue")):
+            r = by[(planner, t)]
+            levels = [0.0] + [s["true_level"] for s in r["steps"]]
+            ok = "success" if r["success"] else "failure"
+            ax.plot(range(len(levels)), levels, "o-", color=colour, label=f"{planner} ({ok})")
+        ax.set_xlabel("action")
+        ax.xaxis.get_major_locator().set_params(integer=True)
+        ax.set_ylabel("true level [%]")
+        how = "chosen: UA-MCTS-1 wins" if t in wins[:2] else "drawn at random"
+        ax.set_title(f"trial {t} ({how}), x_ref = {x_ref:.1f} %", fontsize=9)
+        ax.legend(fontsize=7, loc="lower right")
+    fig.suptitle(f"Level after each action, {size}-point GP (cf. the paper's Fig. 3)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    caption = (
+        f"The panels show up to two trials in which UA-MCTS-1 succeeds and MCTS fails, "
+        f"chosen for that, and one trial drawn at random. In this run UA-MCTS-1 succeeded "
+        f"where MCTS failed in {len(wins)} of {len(trials)} trials, and MCTS succeeded where "
+        f"UA-MCTS-1 failed in {len(losses)}."
+    )
+    return path.name, caption
+
+
+def fig_actions(
+    records: Sequence[dict[str, Any]],
+    model: GPModel,
+    size: int,
+    planners: Sequence[str],
+    path: Path,
+) -> str:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    alphas = default_alpha_grid()
+    ds = default_d_grid()
+    a_fine = np.linspace(alphas[0] - 0.1, alphas[-1] + 0.1, 80)
+    d_fine = np.linspace(ds[0] - 0.05, ds[-1] + 0.05, 80)
+    aa, dd = np.meshgrid(a_fine, d_fine, indexing="ij")
+    Z = np.column_stack([np.zeros(aa.size), aa.ravel(), dd.ravel()])
+    steps = {
+        p: [
+            (s, i)
+            for r in records
+            if r["planner"] == p and int(r["dataset_size"]) == size
+            for i, s in enumerate(r["steps"])
+        ]
+        for p in planners
+    }
+    later_levels = [s["level_before"] for v in steps.values() for s, i in v if i > 0]
+    # Row 1: first actions, all taken from the empty container, over the std at level 0.
+    # Row 2: later actions over the std at the mean level they were taken from.
+    bands = [(0.0, "first actions (o)\nfrom level 0", 0)]
+    if later_levels:
+        lv = float(np.mean(later_levels))
+        bands.append((lv, f"later actions (x)\nfrom {lv:.0f} % on average", 1))
+    fig, axes = plt.subplots(
+        len(bands),
+        len(planners),
+        figsize=(3.6 * len(planners), 3.2 * len(bands)),
+        squeeze=False,
+        sharex=True,
+        sharey=True,
+    )
+    rng = np.random.default_rng(0)  # jitter only spreads overlapping markers
+    for row, (level, label, which) in enumerate(bands):
+        Z = np.column_stack([np.full(aa.size, level), aa.ravel(), dd.ravel()])
+        _, var = model.predict_mean_var(Z)
+        std = np.sqrt(var).reshape(aa.shape)
+        mesh = None
+        for ax, planner in zip(axes[row], planners, strict=True):
+            mesh = ax.pcolormesh(aa, dd, std, shading="auto", cmap="viridis")
+            pick = [s for s, i in steps[planner] if (i > 0) == bool(which)]
+            pts = np.array([[s["alpha"], s["d"]] for s in pick]).reshape(-1, 2)
+            if len(pts):
+                jit = rng.normal(0.0, [0.02, 0.012], size=pts.shape)
+                style = "x" if which else "o"
+                ax.plot(*(pts + jit).T, style, color="white", ms=4, mew=1.0, alpha=0.85)
+            if row == 0:
+                ax.set_title(planner, fontsize=9)
+            if row == len(bands) - 1:
+                ax.set_xlabel("alpha [rad]")
+        axes[row][0].set_ylabel(f"{label}\nd [s]", fontsize=8)
+        if mesh is not None:
+            fig.colorbar(mesh, ax=axes[row].tolist(), label=f"GP std at level {level:.0f} %")
+    fig.suptitle(
+        f"Executed actions on the {size}-point GP's standard deviation at the level they "
+        "were taken from (cf. the paper's Fig. 4)",
+        fontsize=9,
+    )
+    fig.savefig(path, dpi=110, bbox_inches="tight")
+    plt.close(fig)
+    return path.name

@@ -1,0 +1,192 @@
+"""The pouring task's study code for the reproduction (:class:`PouringStudy`, registered
+as task ``pouring`` in :mod:`uamcts.experiments.tasks`): the paper's data sets and GPs,
+Table I, one closed-loop episode, and Figs. 3 and 4. The fitted models and the oracle are
+built once per worker process. The seeds: ``docs/defaults.md``.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import replace
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from uamcts.engine.config import PlannerConfig
+from uamcts.engine.planner import make_planner
+from uamcts.experiments.episode import run_episode
+from uamcts.experiments.paper import TABLE1_MSE, TABLE2
+from uamcts.experiments.settings import (
+    ReproduceSettings,
+    planner_seed,
+    trial_plant_seed,
+    trial_x_ref,
+)
+from uamcts.experiments.table1 import (
+    ModelRow,
+    fit_paper_models,
+    format_table1,
+    save_datasets,
+    table1,
+)
+from uamcts.models import get_model_spec, load_model, model_from_dict
+from uamcts.pouring.knob import KnobMDE
+from uamcts.pouring.oracle import NominalPlantModel
+from uamcts.pouring.plant import PouringPlant
+from uamcts.pouring.plants import plant_config
+from uamcts.pouring.task import PouringTask, PouringTaskConfig
+
+if TYPE_CHECKING:
+    from uamcts.experiments.outcome import ReproductionOutcome
+
+__all__ = ["POURING", "PouringStudy", "knob_seed"]
+
+_MODEL_CACHE: dict[tuple[Any, ...], Any] = {}
+
+
+def _truth(plant: str) -> NominalPlantModel:
+    key = ("truth", plant)
+    if key not in _MODEL_CACHE:
+        _MODEL_CACHE[key] = NominalPlantModel(plant_config(plant))
+    truth: NominalPlantModel = _MODEL_CACHE[key]
+    return truth
+
+
+def knob_seed(data_seed: int, size: int) -> int:
+    """The noise-field seed of the MDE-quality knob for the ``size``-point model: fixed
+    per model, so the knob's MDE is a function of the transition, the same in every
+    trial and for every ``rho``."""
+    return int(np.random.SeedSequence([data_seed, size, 4]).generate_state(1)[0])
+
+
+def _model(settings: ReproduceSettings, doc: dict[str, Any], size: int) -> Any:
+    """The episode's model, built once per process: the registered model itself if it
+    needs no data (the oracle, of the settings' plant), else the fitted model of the
+    document ``doc``, its MDE replaced by the knob's if ``settings.mde_rho`` is set."""
+    name, plant = settings.model, settings.plant
+    if get_model_spec(name).make is not None:
+        key: tuple[Any, ...] = (name, plant)
+        if key not in _MODEL_CACHE:
+            _MODEL_CACHE[key] = load_model(name, plant_config=plant_config(plant))
+        return _MODEL_CACHE[key]
+    key = (str(doc.get("sha256")),)
+    if key not in _MODEL_CACHE:
+        _MODEL_CACHE[key] = model_from_dict(doc, "<reproduction model>")
+    if settings.mde_rho is None:
+        return _MODEL_CACHE[key]
+    knob_key = (*key, plant, settings.mde_rho, settings.data_seed, size)
+    if knob_key not in _MODEL_CACHE:
+        _MODEL_CACHE[knob_key] = KnobMDE(
+            _MODEL_CACHE[key],
+            settings.mde_rho,
+            seed=knob_seed(settings.data_seed, size),
+            truth=_truth(plant),
+        )
+    return _MODEL_CACHE[knob_key]
+
+
+def _task_config(settings: ReproduceSettings, x_ref: float) -> PouringTaskConfig:
+    """The episode's task; continuous actions span the limits of the settings' plant."""
+    cfg = PouringTaskConfig.from_settings(settings, x_ref)
+    if cfg.actions != "continuous":
+        return cfg
+    pc = plant_config(settings.plant)
+    return replace(cfg, alpha_box=(pc.alpha_min, pc.alpha_max), d_box=(pc.d_min, pc.d_max))
+
+
+def _make_measure(settings: ReproduceSettings, seed: np.random.SeedSequence) -> Any:
+    if settings.measure == "direct":
+        return None
+    from uamcts.pouring.camera import camera_sensor  # optional: needs OpenCV
+
+    return camera_sensor(np.random.default_rng(seed))
+
+
+class PouringStudy:
+    """The pouring task of the reproduction (:class:`~uamcts.experiments.tasks.StudyTask`)."""
+
+    paper_table2 = TABLE2
+
+    def fit(self, settings: ReproduceSettings) -> tuple[Any, dict[int, Any]]:
+        """The paper's data sets and one model per size (``settings.fitted_model``)."""
+        return fit_paper_models(
+            settings.data_seed, settings.sizes, settings.fitted_model, plant_config(settings.plant)
+        )
+
+    def save_datasets(self, data: Any, folder: Path) -> None:
+        save_datasets(data, folder)
+
+    def table1(self, models: Mapping[int, Any], data: Any) -> list[ModelRow]:
+        return table1(models, data.test)
+
+    def format_table1(self, rows: Sequence[Any]) -> str:
+        return f"Table I: test MSE of the models, (% level)^2\n{format_table1(rows)}"
+
+    def report_table1(self, rows: Sequence[Any]) -> list[str]:
+        return [
+            "## Table I: GP test MSE, (% level)^2",
+            "",
+            "| dataset size | " + " | ".join(str(r.dataset_size) for r in rows) + " |",
+            "|---|" + "---|" * len(rows),
+            "| paper | "
+            + " | ".join(f"{TABLE1_MSE.get(r.dataset_size, float('nan')):.1f}" for r in rows)
+            + " |",
+            "| this run | " + " | ".join(f"{r.mse:.1f}" for r in rows) + " |",
+            "",
+        ]
+
+    def success_rule(self) -> str:
+        return "the true final level lies within x_ref ± c."
+
+    def episode(
+        self,
+        settings: ReproduceSettings,
+        model_doc: dict[str, Any],
+        planner: str,
+        size: int,
+        trial: int,
+    ) -> dict[str, Any]:
+        """One closed-loop episode (:func:`~uamcts.experiments.episode.run_episode`)."""
+        model = _model(settings, model_doc, size)
+        x_ref = trial_x_ref(settings, trial)
+        task = PouringTask(model, _task_config(settings, x_ref))
+        p = make_planner(
+            planner,
+            task,
+            rng=np.random.default_rng(planner_seed(settings, trial, size, planner)),
+            **PlannerConfig.params_of(settings),
+        )
+        plant_seed, camera_seed = trial_plant_seed(settings, trial).spawn(2)
+        t0 = time.perf_counter()
+        result = run_episode(
+            p,
+            task,
+            PouringPlant(plant_config(settings.plant)),
+            max_actions=settings.max_actions,
+            plant_seed=np.random.default_rng(plant_seed),
+            measure=_make_measure(settings, camera_seed),
+        )
+        return {"wall_s": time.perf_counter() - t0, **result.to_dict()}
+
+    def figures(
+        self, outcome: ReproductionOutcome, models: Mapping[int, Any]
+    ) -> list[tuple[str, str, str | None]]:
+        """Fig. 3 and Fig. 4 of the smallest data set's runs."""
+        from uamcts.experiments.pouring_figures import fig_actions, fig_levels
+
+        s, out, records = outcome.settings, outcome.out, outcome.records
+        small = min(s.sizes)
+        figures: list[tuple[str, str, str | None]] = []
+        f3 = fig_levels(records, small, out / "fig3_levels.png")
+        if f3:
+            figures.append(("Level after each action: MCTS and UA-MCTS-1 (Fig. 3)", *f3))
+        if small in models:
+            f4 = fig_actions(records, models[small], small, s.planners, out / "fig4_actions.png")
+            figures.append(("Executed actions over the GP's standard deviation (Fig. 4)", f4, None))
+        return figures
+
+
+#: The pouring task's study object (registered in :mod:`uamcts.experiments.tasks`).
+POURING = PouringStudy()
