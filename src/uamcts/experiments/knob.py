@@ -164,8 +164,8 @@ def measured_rho(settings: KnobSettings, plant: str, size: int, rho: float) -> d
     """The Spearman correlation the knob reaches with the true error on the reference set
     and on the held-out pours of ``uamcts calibrate`` (the states the planners visit)."""
     from uamcts.experiments.calibrate import evaluation_pours
-    from uamcts.experiments.table1 import fit_paper_models
     from uamcts.experiments.pouring_study import knob_seed
+    from uamcts.experiments.table1 import fit_paper_models
     from uamcts.pouring.knob import KnobMDE, knob_spearman
     from uamcts.pouring.oracle import NominalPlantModel
 

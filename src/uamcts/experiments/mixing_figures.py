@@ -105,7 +105,7 @@ def fig_actions_dimension(
     that dimension over ``(alpha, d)`` at the mean state the planners poured that bottle
     from, the markers are the executed pours of that bottle (o the first pour of an
     episode, x later ones)."""
-    key, label, unit = DIMENSIONS[dimension]
+    _, label, unit = DIMENSIONS[dimension]
     alphas, ds = default_alpha_grid(), default_d_grid()
     a_fine = np.linspace(alphas[0] - 0.1, alphas[-1] + 0.1, 80)
     d_fine = np.linspace(ds[0] - 0.05, ds[-1] + 0.05, 80)
@@ -134,8 +134,13 @@ def fig_actions_dimension(
         else:
             x0 = y0 = 0.0
         Z = np.column_stack(
-            [np.full(aa.size, x0), np.full(aa.size, y0), np.full(aa.size, float(b))]
-            + [aa.ravel(), dd.ravel()]
+            [
+                np.full(aa.size, x0),
+                np.full(aa.size, y0),
+                np.full(aa.size, float(b)),
+                aa.ravel(),
+                dd.ravel(),
+            ]
         )
         _, var = model.predict_mean_var(Z)
         std = np.sqrt(np.maximum(np.asarray(var)[:, dimension], 0.0)).reshape(aa.shape)
@@ -144,7 +149,11 @@ def fig_actions_dimension(
             mesh = ax.pcolormesh(aa, dd, std, shading="auto", cmap="viridis")
             for first, style in ((True, "o"), (False, "x")):
                 pts = np.array(
-                    [[s["alpha"], s["d"]] for p, s in mine if p == planner and (s["step"] == 0) == first]
+                    [
+                        [s["alpha"], s["d"]]
+                        for p, s in mine
+                        if p == planner and (s["step"] == 0) == first
+                    ]
                 ).reshape(-1, 2)
                 if len(pts):
                     jit = rng.normal(0.0, [0.02, 0.012], size=pts.shape)

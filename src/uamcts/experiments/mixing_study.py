@@ -74,7 +74,14 @@ class MixingModelRow:
 
 def _write_pours(pours: Any, path: Path) -> None:
     data = np.column_stack([pours.features, pours.targets])
-    np.savetxt(path, data, fmt="%.10g", delimiter=",", header=",".join(FEATURE_NAMES + TARGET_NAMES), comments="")
+    np.savetxt(
+        path,
+        data,
+        fmt="%.10g",
+        delimiter=",",
+        header=",".join(FEATURE_NAMES + TARGET_NAMES),
+        comments="",
+    )
 
 
 class MixingStudy:
@@ -106,11 +113,11 @@ class MixingStudy:
             mean, _ = models[size].predict_mean_var(data.test.features)
             mse = ((np.asarray(mean) - data.test.targets) ** 2).mean(axis=0)
             warned = tuple(
-                w for g in getattr(models[size], "outputs", ()) for w in getattr(g, "fit_warnings_", ())
+                w
+                for g in getattr(models[size], "outputs", ())
+                for w in getattr(g, "fit_warnings_", ())
             )
-            rows.append(
-                MixingModelRow(size, float(mse[0]), float(mse[1]), len(data.test), warned)
-            )
+            rows.append(MixingModelRow(size, float(mse[0]), float(mse[1]), len(data.test), warned))
         return rows
 
     def format_table1(self, rows: Sequence[Any]) -> str:

@@ -58,7 +58,6 @@ from uamcts.experiments.store import (
 )
 from uamcts.experiments.tasks import get_task
 from uamcts.experiments.worker import run_one
-from uamcts.models import get_model_spec
 from uamcts.models.fileformat import write_document
 from uamcts.plugins import load_plugins
 
@@ -197,7 +196,9 @@ def run_reproduction(
         docs = {}
         for size, model in models.items():
             docs[size] = model.to_dict()
-            write_document(store.out / "models" / f"{settings.fitted_model}_{size}.json", docs[size])
+            write_document(
+                store.out / "models" / f"{settings.fitted_model}_{size}.json", docs[size]
+            )
         t1 = study.table1(models, data)
 
         have = {(r["planner"], int(r["dataset_size"]), int(r["trial"])) for r in store.records}

@@ -22,7 +22,7 @@ from uamcts._validation import check_int, check_real
 from uamcts.engine.config import MAX_K_ACTION, PlannerConfig, check_budget
 from uamcts.engine.registry import get_planner_spec, planner_names, planner_seed_key
 from uamcts.experiments.paper import DATASET_SIZES
-from uamcts.experiments.tasks import DEFAULT_TASK, get_task, task_names
+from uamcts.experiments.tasks import DEFAULT_TASK, get_task
 from uamcts.mixing.task import MixingTaskConfig
 from uamcts.models import get_model_spec, model_names
 from uamcts.pouring.plants import DEFAULT_PLANT, get_plant
@@ -160,7 +160,9 @@ class ReproduceSettings:
         if self.mde_rho is not None:
             check_real("mde_rho", self.mde_rho, low=0.0, high=1.0)
             if not task.knob:
-                raise ValueError(f"mde_rho (the MDE-quality knob) is not defined for task {task.name!r}")
+                raise ValueError(
+                    f"mde_rho (the MDE-quality knob) is not defined for task {task.name!r}"
+                )
             if spec is None or spec.fit is None:
                 raise ValueError(
                     f"mde_rho replaces the MDE of a model fitted from data; "
@@ -176,9 +178,7 @@ class ReproduceSettings:
         ):
             value = getattr(self, name)
             if value not in allowed:
-                raise ValueError(
-                    f"{name} must be one of {', '.join(allowed)}{of}; got {value!r}"
-                )
+                raise ValueError(f"{name} must be one of {', '.join(allowed)}{of}; got {value!r}")
         self._check_task_fields(task.name, task.settings)
         check_real("k_action", self.k_action, low=0.0, high=MAX_K_ACTION, low_open=True)
         check_real(
@@ -222,9 +222,9 @@ class ReproduceSettings:
         inflated = [p for p in self.planners if "w" in get_planner_spec(p).reads]
         if "inflation_signs" in own and inflated and self.inflation_signs is None:
             raise ValueError(
-                f"planner {inflated[0]} on task {task!r} needs inflation_signs "
-                "(s_level, s_concentration), each -1, 0 or 1: the direction it inflates each "
-                "component (docs/mixing.md), or leave it out of planners"
+                f"inflation_signs must be given for planner {inflated[0]} on task {task!r}: "
+                "(s_level, s_concentration), each -1, 0 or 1, the direction it inflates each "
+                f"component (docs/mixing.md); or leave {inflated[0]} out of planners"
             )
 
     @classmethod

@@ -27,7 +27,12 @@ from pathlib import Path
 from types import TracebackType
 from typing import IO, Any
 
-from uamcts.experiments.settings import ReproduceSettings, SettingsMismatchError, upgrade_record
+from uamcts.experiments.settings import (
+    ADDED,
+    ReproduceSettings,
+    SettingsMismatchError,
+    upgrade_record,
+)
 
 try:
     import fcntl
@@ -153,6 +158,8 @@ def check_folder(out: Path, settings: ReproduceSettings) -> _Scan:
     if old is not None:
         new = settings.identity()
         old_id = {k: v for k, v in old.items() if k != "trials"}
+        for key, legacy in ADDED.items():  # a folder from before the field existed
+            old_id.setdefault(key, legacy)
         if old_id != new:
             diffs = [
                 f"{k}: was {old_id.get(k)!r}, now {new.get(k)!r}"

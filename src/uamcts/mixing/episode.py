@@ -5,8 +5,8 @@ concentration)``, pour, measure, until the measured level reaches ``x_ref - tole
 ``max_actions`` pours were made. Success: the *true* final state lies in the goal box. A
 planned pour from a bottle the plant finds empty ends the episode as a failure with
 ``empty_bottle=True``; a measured state in which the task's ``legal_mask`` leaves no
-bottle ends it with ``no_legal_action=True``. :func:`draw_mixing_targets` draws a trial's targets (the same for
-every planner of the trial).
+bottle ends it with ``no_legal_action=True``. :func:`draw_mixing_targets` draws a trial's
+targets (the same for every planner of the trial).
 """
 
 from __future__ import annotations
