@@ -184,6 +184,10 @@ class MixingTask(Problem):
         self.y_lower = config.y_ref - config.tolerance_y
         self.y_upper = config.y_ref + config.tolerance_y
         self._tol = config.tolerances
+        self._low = np.zeros(2)
+        self._high = np.array(
+            [config.plant.water.receiver.brim_level_pct, config.plant.concentrate]
+        )
 
     @property
     def inflation_direction(self) -> np.ndarray:
@@ -196,12 +200,16 @@ class MixingTask(Problem):
         return np.asarray(self.config.inflation_signs, dtype=np.float64) * self._tol
 
     def predict(self, states: np.ndarray, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Model means ``(B, 2)`` and per-dimension variances ``(B, 2)``."""
+        """Model means ``(B, 2)`` and per-dimension variances ``(B, 2)``. The model is
+        evaluated on physical states only: a state outside ``[0, brim] x [0,
+        concentrate]`` (an MCTS-inflated state can be) is taken to the nearest physical
+        one, and the means are clipped to that range too."""
         Z = np.empty((states.shape[0], 5))
-        Z[:, :2] = states
+        np.clip(states, self._low, self._high, out=Z[:, :2])
         Z[:, 2:] = actions
         mean, var = self.model.predict_mean_var(Z, check_input=False)
-        return np.asarray(mean, dtype=np.float64), np.asarray(var, dtype=np.float64)
+        mean = np.clip(np.asarray(mean, dtype=np.float64), self._low, self._high)
+        return mean, np.asarray(var, dtype=np.float64)
 
     def step(self, states: np.ndarray, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         mean, var = self.predict(states, actions)
