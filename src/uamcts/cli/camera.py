@@ -21,6 +21,14 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     p.add_argument(
         "--by-level", action="store_true", help="print the measurement error by true level"
     )
+    p.add_argument(
+        "--concentration",
+        action="store_true",
+        help="print the Beer-Lambert concentration measurement's error by true concentration",
+    )
+    p.add_argument(
+        "--concentrate", type=float, default=10.0, help="the concentrate's g/l (--concentration)"
+    )
     p.add_argument("--n-per-level", type=int, default=5, help="images per level and condition")
     p.add_argument("--seed", type=int, default=0, help="seed of the rendered scenes' noise")
     p.set_defaults(func=run)
@@ -30,9 +38,10 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
 def run(args: argparse.Namespace) -> int:
     from uamcts.pouring import camera
 
-    if not (args.examples or args.robustness or args.by_level):
+    if not (args.examples or args.robustness or args.by_level or args.concentration):
         print(
-            "uamcts: error: nothing to do: give --examples DIR, --robustness and/or --by-level",
+            "uamcts: error: nothing to do: give --examples DIR, --robustness, --by-level "
+            "and/or --concentration",
             file=sys.stderr,
         )
         return 2
@@ -46,6 +55,15 @@ def run(args: argparse.Namespace) -> int:
             n_per_level=args.n_per_level, seed=args.seed
         ):
             print(f"| {lv:g} | {mean:+.2f} | {mx:.2f} | {none} |")
+    if args.concentration:
+        if not (0.0 < args.concentrate <= 1000.0):
+            raise UsageError(f"--concentrate must be in (0, 1000] g/l, got {args.concentrate}")
+        acc = camera.concentration_accuracy(args.n_per_level, args.seed, args.concentrate)
+        print("| true c (g/l) | n | mean error | std | max abs error |")
+        print("|---|---|---|---|---|")
+        for r in acc:
+            c = "all" if r.concentration is None else f"{r.concentration:g}"
+            print(f"| {c} | {r.n} | {r.mean:+.3f} | {r.std:.3f} | {r.max_abs:.3f} |")
     if args.examples:
         for path in camera.render_example_images(args.examples, seed=args.seed).values():
             print(f"wrote {path}")

@@ -5,13 +5,15 @@ weir and glug flow, ramps and per-pour noise); the receiver is the water bottle'
 ``PlantConfig.receiver``. The plant keeps the volume of water and of concentrate the
 receiver holds and reports the measured level (the pouring plant's level noise) and the
 measured dye concentration (a direct measurement with Gaussian noise of
-``concentration_noise_std``; the camera / Beer-Lambert measurement is not modelled yet,
-``docs/mixing.md``). All randomness comes from one explicit generator, shared by both
-bottles.
+``concentration_noise_std``, or an optional concentration sensor such as the camera's,
+:func:`uamcts.mixing.camera.camera_concentration_sensor`; ``docs/mixing.md``). All the
+plant's randomness comes from one explicit generator, shared by both bottles; a sensor
+has its own.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -94,13 +96,27 @@ class MixingPlant:
     :meth:`pour` from a bottle that holds no more than its retained volume at the highest
     allowed tilt (it can pour nothing at any tilt) raises :class:`EmptyBottleError` before
     anything changes; :meth:`is_empty` tells beforehand.
+
+    ``concentration_sensor(true_level_pct, true_concentration) -> g/l``, when given, replaces
+    the direct concentration measurement (the level keeps its own); it owns its randomness.
     """
 
-    def __init__(self, config: MixingPlantConfig | None = None, seed: SeedLike = None) -> None:
+    def __init__(
+        self,
+        config: MixingPlantConfig | None = None,
+        seed: SeedLike = None,
+        *,
+        concentration_sensor: Callable[[float, float], float] | None = None,
+    ) -> None:
         if config is None:
             config = MixingPlantConfig()
         if not isinstance(config, MixingPlantConfig):
             raise TypeError(f"config must be a MixingPlantConfig, got {config!r}")
+        if concentration_sensor is not None and not callable(concentration_sensor):
+            raise TypeError(
+                f"concentration_sensor must be None or a callable, got {concentration_sensor!r}"
+            )
+        self._sensor = concentration_sensor
         self._config = config
         self._rng = make_rng(seed)
         self._bottles = [PouringPlant(config.bottle(i), seed=self._rng) for i in range(2)]
@@ -131,7 +147,8 @@ class MixingPlant:
         return not plant.can_pour(plant.config.alpha_max)
 
     def reset(self, seed: SeedLike = None) -> tuple[float, float]:
-        """Full bottles, empty receiver; returns the measured ``(level, concentration)``."""
+        """Full bottles, empty receiver; returns the measured ``(level, concentration)``.
+        ``seed`` re-seeds the plant's generator, not a concentration sensor's."""
         if seed is not None:
             self._rng = make_rng(seed)
             self._bottles = [PouringPlant(self._config.bottle(i), seed=self._rng) for i in range(2)]
@@ -149,10 +166,18 @@ class MixingPlant:
 
     def measure(self) -> tuple[float, float]:
         """Fresh measurements of the level (clipped to ``[0, brim]``) and of the
-        concentration (clipped to ``[0, concentrate]``); exact when ``water.noise`` is off."""
-        level, conc = self.true_state()
+        concentration (clipped to ``[0, concentrate]``); exact when ``water.noise`` is off
+        and no sensor is given. With a ``concentration_sensor`` the concentration is its
+        reading of the true state (the plant's generator then draws the level noise only)."""
+        true_level, conc = self.true_state()
+        level = true_level
         cfg = self._config
-        if cfg.water.noise:
+        if self._sensor is not None:
+            if cfg.water.noise:
+                level += cfg.water.level_noise_std_pct * float(self._rng.standard_normal())
+            brim = cfg.water.receiver.brim_level_pct
+            conc = float(self._sensor(min(true_level, brim), min(conc, cfg.concentrate)))
+        elif cfg.water.noise:
             z = self._rng.standard_normal(2)
             level += cfg.water.level_noise_std_pct * float(z[0])
             conc += cfg.concentration_noise_std * float(z[1])

@@ -15,6 +15,12 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from uamcts._validation import check_real
+from uamcts.pouring.camera.absorption import (
+    MAX_CONCENTRATION,
+    BeerLambertDye,
+    PanelLayout,
+    panel_layout,
+)
 from uamcts.pouring.camera.config import CameraConfig, CameraGeometry, liquid_top_mm
 from uamcts.pouring.camera.scene import SHIFT, build_scene, fixed_point
 from uamcts.pouring.perception import require_cv2
@@ -36,6 +42,7 @@ class FrameInfo:
     color_temp: float
     n_clutter: int
     occluded: bool
+    concentration: float | None = None  # g/l, when rendered by Beer-Lambert
 
 
 class CameraSimulator:
@@ -50,9 +57,18 @@ class CameraSimulator:
         Seed of the simulator's own generator (an int, a SeedSequence, a Generator used as
         is, or ``None`` for OS entropy). Two simulators with the same config and int seed
         render identical image sequences.
+    absorption:
+        The dye's Beer-Lambert absorption and backlight, :class:`BeerLambertDye` (default:
+        its defaults), used only by renders with a ``concentration``.
     """
 
-    def __init__(self, config: CameraConfig | None = None, seed: SeedLike = None) -> None:
+    def __init__(
+        self,
+        config: CameraConfig | None = None,
+        seed: SeedLike = None,
+        *,
+        absorption: BeerLambertDye | None = None,
+    ) -> None:
         self._cv2 = require_cv2()
         cfg = CameraConfig() if config is None else config
         if not isinstance(cfg, CameraConfig):
@@ -60,6 +76,11 @@ class CameraSimulator:
         self._cfg = cfg
         self._rng = make_rng(seed)
         self._geo = CameraGeometry.from_config(cfg)
+        dye = BeerLambertDye() if absorption is None else absorption
+        if not isinstance(dye, BeerLambertDye):
+            raise TypeError(f"absorption must be a BeerLambertDye, got {type(dye).__name__}")
+        self._dye = dye
+        self._panel: PanelLayout | None = None  # built on first use (a render with a dye)
         self._scene = build_scene(self._cv2, cfg, self._geo)
         # sensor noise: a bank of normal samples drawn once, used at a random offset per
         # image (a full-size normal draw per image would cost ~10 ms)
@@ -94,6 +115,19 @@ class CameraSimulator:
         """``(x, y, w, h)``: the container's outer silhouette plus a 6 px margin, inside the
         image; the ROI of :func:`~uamcts.pouring.camera.sensor.nominal_meter`."""
         return self._scene.roi
+
+    @property
+    def absorption(self) -> BeerLambertDye:
+        """The dye's Beer-Lambert absorption (renders with a ``concentration``)."""
+        return self._dye
+
+    @property
+    def panel(self) -> PanelLayout:
+        """The backlight panel's pixel geometry (raises ``ValueError`` if it does not fit
+        beside the container in the image)."""
+        if self._panel is None:
+            self._panel = panel_layout(self._cfg, self._geo)
+        return self._panel
 
     @property
     def dye_hue(self) -> int:
@@ -141,8 +175,17 @@ class CameraSimulator:
                 cv2.fillConvexPoly(img, p.reshape(-1, 1, 2), col, cv2.LINE_AA)
         return n
 
-    def _draw_liquid(self, sub: np.ndarray, level_pct: float) -> None:
-        """Composite the liquid into the uint8 sub-image ``sub`` (in place)."""
+    def _draw_panel(self, img: np.ndarray) -> None:
+        """The backlight panel with its dark frame, in front of the wall and the clutter."""
+        (px0, py0, px1, py1), (ix0, iy0, ix1, iy1) = self.panel.panel, self.panel.inner
+        img[py0:py1, px0:px1] = self._dye.frame_bgr
+        img[iy0:iy1, ix0:ix1] = self._dye.backlight_bgr
+
+    def _draw_liquid(
+        self, sub: np.ndarray, level_pct: float, transmit: np.ndarray | None = None
+    ) -> None:
+        """Composite the liquid into the uint8 sub-image ``sub`` (in place); ``transmit``
+        (B, G, R transmittances) replaces the dye's opaque colour by Beer-Lambert."""
         cv2, cfg, geo = self._cv2, self._cfg, self._geo
         z = level_pct / 100.0 * cfg.max_fill_height_mm
         if z <= 0.0:
@@ -173,9 +216,12 @@ class CameraSimulator:
         cv2.polylines(
             white, [fixed_point(geo.circle(r, z_men), x0, oy)], True, 89, 1, cv2.LINE_AA, SHIFT
         )
-        # dye colour (shaded towards the sides) + the background filtered by the dye
-        col = cv2.multiply(rows, self._scene.liq_filter)
-        cv2.add(col, self._scene.liq_base[r0:r1], dst=col)
+        if transmit is None:
+            # dye colour (shaded towards the sides) + the background filtered by the dye
+            col = cv2.multiply(rows, self._scene.liq_filter)
+            cv2.add(col, self._scene.liq_base[r0:r1], dst=col)
+        else:  # Beer-Lambert: the backlight behind, times the transmittance
+            col = cv2.multiply(rows, (*(float(t) for t in transmit), 0.0))
         w3 = cv2.cvtColor(white, cv2.COLOR_GRAY2BGR)
         cv2.add(col, cv2.multiply(cv2.bitwise_not(col), w3, scale=1.0 / 255.0), dst=col)
         b3 = cv2.cvtColor(body, cv2.COLOR_GRAY2BGR)
@@ -223,24 +269,38 @@ class CameraSimulator:
         )
 
     def render_with_info(
-        self, level_pct: float, *, occlusion: bool | None = None
+        self,
+        level_pct: float,
+        *,
+        occlusion: bool | None = None,
+        concentration: float | None = None,
     ) -> tuple[np.ndarray, FrameInfo]:
         """Render one image at the true level ``level_pct`` in [0, brim level] %.
 
         ``occlusion``: ``None`` draws it with ``occlusion_prob`` (one random number, only if
         ``occlusion_prob > 0``); ``True``/``False`` force it. Level 0 draws no liquid at all
-        (an empty container). Invalid arguments raise before any random draw.
+        (an empty container). ``concentration`` (g/l, in [0, 1000]): the backlight panel
+        stands behind the container and the liquid's colour follows Beer-Lambert
+        (:class:`BeerLambertDye`); ``None`` (default) renders the pouring scene unchanged.
+        Invalid arguments raise before any random draw.
         """
         cv2, cfg, rng = self._cv2, self._cfg, self._rng
         lv = check_real("level_pct", level_pct, low=0.0, high=cfg.brim_level_pct)
+        transmit = None
+        if concentration is not None:
+            conc = check_real("concentration", concentration, low=0.0, high=MAX_CONCENTRATION)
+            transmit = 10.0 ** (-self._dye.absorbance(conc, cfg))
+            self.panel  # noqa: B018  (raises before any random draw if it does not fit)
         if occlusion is not None and not isinstance(occlusion, bool):
             raise TypeError(f"occlusion must be None or a bool, got {occlusion!r}")
         scene = self._scene
         img = scene.background.copy()
         n_clutter = self._draw_clutter(img, rng)
+        if transmit is not None:
+            self._draw_panel(img)
         x0, y0, x1, y1 = scene.sub
         sub = np.ascontiguousarray(img[y0:y1, x0:x1])
-        self._draw_liquid(sub, lv)
+        self._draw_liquid(sub, lv, transmit)
         # the front glass wall: tint, dark wall bands, rim, specular stripes (uint8 arithmetic
         # of OpenCV: rounded and saturated)
         sub = cv2.multiply(sub, scene.glass_mult, scale=1.0 / 255.0)
@@ -270,13 +330,20 @@ class CameraSimulator:
             neg = self._noise_neg[start : start + self._noise_len].reshape(img.shape)
             cv2.add(img, pos, dst=img)
             cv2.subtract(img, neg, dst=img)
-        info = FrameInfo(lv, gain, offset, temp, n_clutter, occluded)
+        conc_info = None if transmit is None else conc
+        info = FrameInfo(lv, gain, offset, temp, n_clutter, occluded, conc_info)
         return img, info
 
-    def render(self, level_pct: float, *, occlusion: bool | None = None) -> np.ndarray:
+    def render(
+        self,
+        level_pct: float,
+        *,
+        occlusion: bool | None = None,
+        concentration: float | None = None,
+    ) -> np.ndarray:
         """Render one BGR ``uint8`` image at the true level ``level_pct`` (see
         :meth:`render_with_info`)."""
-        return self.render_with_info(level_pct, occlusion=occlusion)[0]
+        return self.render_with_info(level_pct, occlusion=occlusion, concentration=concentration)[0]
 
     def level_meter(self, **kwargs: Any) -> LevelMeter:
         """:func:`~uamcts.pouring.camera.sensor.nominal_meter` for this simulator's camera."""
