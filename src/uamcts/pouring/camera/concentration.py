@@ -65,7 +65,7 @@ class ConcentrationMeter:
     """Concentration (g/l) from the liquid's colour, calibrated with a blank and two
     reference solutions.
 
-    Region (known geometry at the given level): the central half of the liquid's width
+    Region (known geometry at the given level): the central quarter of the liquid's width
     (clear of the specular stripes); the rows from the front of the surface ellipse to the
     front arc of the inner bottom, minus the back arcs of the inner bottom and of the outer
     base (rim lines seen through the liquid); 4 px margins. It needs at least 6 rows, i.e.
@@ -100,11 +100,11 @@ class ConcentrationMeter:
             0.5 * (liq[:, 0].min() + liq[:, 0].max()),
             0.5 * (liq[:, 0].max() - liq[:, 0].min()),
         )
-        self._cols = (math.ceil(uc - 0.5 * half), math.floor(uc + 0.5 * half))
-        # the glass base's rim lines across the strip (x up to 0.55 r, a margin on its half
+        self._cols = (math.ceil(uc - 0.25 * half), math.floor(uc + 0.25 * half))
+        # the glass base's rim lines across the strip (x up to 0.3 r, a margin on its half
         # width): the inner bottom's front arc ends the region, its back arc and the outer
         # base's back arc are seen through the liquid and left out
-        x = np.array([0.0, 0.55 * r])
+        x = np.array([0.0, 0.3 * r])
         y = np.sqrt(r * r - x * x)
         front = geo.project(x, -y, np.zeros(2))[:, 1]
         self._v_front = float(front.min())
