@@ -7,6 +7,8 @@ physics only.
   on demand as the pouring environment is).
 - :mod:`uamcts.mixing.model`: ``PerOutputGP``, registered as ``"mixing-gp"`` on import of
   this package.
+- :mod:`uamcts.mixing.camera`: ``camera_concentration_sensor`` (Beer-Lambert; imported on
+  demand, it needs OpenCV).
 """
 
 from uamcts.mixing import model as _model  # registers the "mixing-gp" model
