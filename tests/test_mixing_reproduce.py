@@ -185,3 +185,25 @@ def test_the_command_line_runs_a_mixing_reproduction(tmp_path: Path, capsys) -> 
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--inflation-signs must be given" in err[0]
     assert not (tmp_path / "x").exists()
+
+
+def test_the_camera_reads_the_concentration_in_a_reproduction(tmp_path: Path) -> None:
+    pytest.importorskip("cv2")
+    kw = dict(
+        task="mixing", trials=1, iterations=20, seconds=None, sizes=(40,), planners=("mcts",)
+    )
+    direct = run_reproduction(ReproduceSettings(**kw), tmp_path / "d", jobs=1, progress=False)
+    camera = run_reproduction(
+        ReproduceSettings(**kw, measure="camera"), tmp_path / "c", jobs=1, progress=False
+    )
+    (d,), (c,) = direct.records, camera.records
+    first_d, first_c = d["steps"][0], c["steps"][0]
+    # the same first pour from the same state; then the plant noise is the same, the
+    # concentration reading is the camera's
+    assert (first_d["bottle"], first_d["alpha"], first_d["d"]) == (
+        first_c["bottle"], first_c["alpha"], first_c["d"]
+    )  # fmt: skip
+    assert first_c["true_concentration"] == first_d["true_concentration"]
+    assert first_c["true_level"] == first_d["true_level"]
+    for s in c["steps"]:
+        assert abs(s["measured_concentration"] - s["true_concentration"]) <= 0.3

@@ -70,7 +70,11 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     )
     p.add_argument("--reward", choices=REWARDS, default=d.reward, help="reward of eq. 8")
     p.add_argument(
-        "--measure", choices=MEASURES, default=d.measure, help="how the level is measured"
+        "--measure",
+        choices=MEASURES,
+        default=d.measure,
+        help="camera: the pouring task's level, the mixing task's concentration from a "
+        "simulated camera image (needs OpenCV); direct: a noisy direct reading",
     )
     p.add_argument(
         "--model",

@@ -6,8 +6,10 @@ of water and one of the concentrate; the data sets are
 :func:`~uamcts.mixing.data.make_mixing_datasets` of the data seed; a trial's targets
 ``(x_ref, y_ref)`` come from :func:`~uamcts.mixing.episode.draw_mixing_targets` on the
 stream that draws a pouring trial's ``x_ref`` (so ``x_ref`` is the pouring trial's too),
-the plant's noise from the pouring trial's plant stream. The paper has no numbers for
-this task.
+the plant's noise from the pouring trial's plant stream. With ``measure="camera"`` the
+concentration is read from a simulated camera image (Beer-Lambert,
+:mod:`uamcts.mixing.camera`; the level stays a direct measurement). The paper has no
+numbers for this task.
 """
 
 from __future__ import annotations
@@ -186,12 +188,17 @@ class MixingStudy:
             rng=np.random.default_rng(planner_seed(settings, trial, size, planner)),
             **PlannerConfig.params_of(settings),
         )
-        plant_seed, _ = trial_plant_seed(settings, trial).spawn(2)
+        plant_seed, camera_seed = trial_plant_seed(settings, trial).spawn(2)
+        sensor = None
+        if settings.measure == "camera":  # the concentration by Beer-Lambert; needs OpenCV
+            from uamcts.mixing.camera import camera_concentration_sensor
+
+            sensor = camera_concentration_sensor(np.random.default_rng(camera_seed), plant_cfg)
         t0 = time.perf_counter()
         result = run_mixing_episode(
             p,
             task,
-            MixingPlant(plant_cfg),
+            MixingPlant(plant_cfg, concentration_sensor=sensor),
             max_actions=settings.max_actions,
             plant_seed=np.random.default_rng(plant_seed),
         )

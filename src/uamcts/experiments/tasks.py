@@ -175,7 +175,7 @@ register_task(
         default_model="mixing-gp",
         mde_kinds=MIXING_MDE_KINDS,
         action_kinds=("grid",),
-        measures=("direct",),
+        measures=("direct", "camera"),
         knob=False,
         runner="uamcts.experiments.mixing_study:MIXING",
         settings=("tolerance_y", "inflation_signs"),

@@ -168,20 +168,19 @@ class MixingPlant:
         """Fresh measurements of the level (clipped to ``[0, brim]``) and of the
         concentration (clipped to ``[0, concentrate]``); exact when ``water.noise`` is off
         and no sensor is given. With a ``concentration_sensor`` the concentration is its
-        reading of the true state (the plant's generator then draws the level noise only)."""
+        reading of the true state; the plant's generator draws the same numbers either
+        way, so that the pours of a seed do not depend on how the concentration is read."""
         true_level, conc = self.true_state()
         level = true_level
         cfg = self._config
-        if self._sensor is not None:
-            if cfg.water.noise:
-                level += cfg.water.level_noise_std_pct * float(self._rng.standard_normal())
-            brim = cfg.water.receiver.brim_level_pct
-            conc = float(self._sensor(min(true_level, brim), min(conc, cfg.concentrate)))
-        elif cfg.water.noise:
+        if cfg.water.noise:
             z = self._rng.standard_normal(2)
             level += cfg.water.level_noise_std_pct * float(z[0])
-            conc += cfg.concentration_noise_std * float(z[1])
+            if self._sensor is None:
+                conc += cfg.concentration_noise_std * float(z[1])
         brim = cfg.water.receiver.brim_level_pct
+        if self._sensor is not None:
+            conc = float(self._sensor(min(true_level, brim), min(conc, cfg.concentrate)))
         return float(min(max(level, 0.0), brim)), float(min(max(conc, 0.0), cfg.concentrate))
 
     def pour(self, bottle: int, alpha: float, d: float) -> MixingPourResult:
