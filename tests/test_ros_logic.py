@@ -494,6 +494,17 @@ def test_plan_function_of_a_model_file(tmp_path) -> None:
         load_model(PlannerSettings(model_file=str(tmp_path / "missing.json")))
 
 
+def test_the_planner_node_refuses_a_mixing_model(tmp_path) -> None:
+    from uamcts.mixing.data import make_mixing_datasets
+    from uamcts.mixing.model import PerOutputGP
+    from uamcts.ros.planning import load_model
+
+    train = make_mixing_datasets(0, sizes=(5,), n_test=1).train[5]
+    path = PerOutputGP.fit(train.features, train.targets).save(tmp_path / "mix.json")
+    with pytest.raises(ValueError, match=r"holds a model of 2 outputs .* pouring task's one level"):
+        load_model(PlannerSettings(model_file=str(path)))
+
+
 # -- the robot's bookkeeping -------------------------------------------------------------------
 def test_robot_core_accepts_once_and_reports() -> None:
     clock = Clock()

@@ -51,7 +51,14 @@ def load_model(settings: PlannerSettings) -> Any:
     if key not in _MODELS:
         _MODELS.clear()
         if key[0] in ("name", "file"):
-            _MODELS[key] = load_model_file(source)
+            model = load_model_file(source)
+            if getattr(model, "n_outputs", 1) != 1:
+                raise ValueError(
+                    f"model_file {source!r} holds a model of {model.n_outputs} outputs (a "
+                    "mixing model?): the ROS nodes plan the pouring task's one level only "
+                    "(docs/ros.md, 'The mixing task')"
+                )
+            _MODELS[key] = model
         else:
             from uamcts.pouring.data import make_paper_datasets
 
