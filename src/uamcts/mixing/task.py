@@ -7,7 +7,8 @@ alpha, d)`` (:mod:`uamcts.mixing.model`). Reward (eq. 7-9 on the goal box): a tr
 at depth ``k`` is terminal when the predicted level reaches ``x_ref - tolerance`` or
 ``k > N_max``; a terminal transition earns ``1 + 1/(k+1)`` if the predicted level is at
 most ``x_ref + tolerance`` and the predicted concentration lies in ``y_ref +-
-tolerance_y``, else 0.
+tolerance_y``, else 0. Legal actions: a bottle the state says is empty (its fill follows
+from the state, :meth:`MixingTask.empty_bottles`) cannot be chosen.
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ from scipy.special import erf
 from uamcts._validation import check_int, check_real
 from uamcts.engine.problem import Problem
 from uamcts.mixing.plant import MixingPlantConfig
+from uamcts.pouring.containers import retention_table
 from uamcts.pouring.plant import DEFAULT_ALPHA_GRID, DEFAULT_D_GRID
 from uamcts.pouring.task import REWARDS, action_grid
 
@@ -40,6 +42,11 @@ __all__ = [
 #: the default): the sum of the variances in units of each tolerance squared, or the
 #: probability that the model's error exceeds the tolerance in some dimension.
 MIXING_MDE_KINDS = ("normalized-variance", "exceed-tolerance")
+
+#: Slack (ml) of the implied-fill rule: a bottle whose implied fill is within this of its
+#: retained volume at ``alpha_max`` counts as empty (the level-volume round trip is exact
+#: to about 1e-13 ml; the plant itself allows 1e-9 ml).
+EMPTY_SLACK_ML = 1e-6
 
 
 def mixing_action_table(alphas: Sequence[float], durations: Sequence[float]) -> np.ndarray:
@@ -184,6 +191,28 @@ class MixingTask(Problem):
         self.y_lower = config.y_ref - config.tolerance_y
         self.y_upper = config.y_ref + config.tolerance_y
         self._tol = config.tolerances
+        plant = config.plant
+        self._receiver = plant.water.receiver
+        self._brim = float(self._receiver.brim_level_pct)
+        self._concentrate = float(plant.concentrate)
+        self._action_bottle = self.actions[:, 0].astype(np.intp)
+        # What each bottle can give before it is empty, with the plant's own (tabulated)
+        # retained volume at alpha_max, so that the rule agrees with MixingPlant.is_empty.
+        avail = []
+        for b in (0, 1):
+            cfg = plant.bottle(b)
+            retained = retention_table(cfg.bottle).retained(cfg.alpha_max)
+            avail.append(cfg.initial_volume_ml - retained - EMPTY_SLACK_ML)
+        self._empty_at_ml = np.array(avail)
+        # Below this level neither bottle can be empty (1 ml of margin on the round trip
+        # level -> volume): legal_mask returns None there without computing the volumes.
+        first = float(self._empty_at_ml.min())
+        if first > self._receiver.capacity_ml:
+            self._x_never = math.inf  # the receiver overflows before a bottle empties
+        elif first > 1.0:
+            self._x_never = float(self._receiver.level_pct(first - 1.0))
+        else:
+            self._x_never = -math.inf
 
     @property
     def inflation_direction(self) -> np.ndarray:
@@ -194,6 +223,38 @@ class MixingTask(Problem):
                 "s_concentration), each -1, 0 or 1 (docs/mixing.md)"
             )
         return np.asarray(self.config.inflation_signs, dtype=np.float64) * self._tol
+
+    def empty_bottles(self, states: np.ndarray) -> np.ndarray:
+        """``(B, 2)`` flags: bottle ``b`` is empty in state ``i``, by the fill the state
+        implies (``docs/mixing.md``, "The state is Markov"): the receiver holds
+        ``V = volume_for_level(x)``, of which ``V y / concentrate`` came from the dye
+        bottle and the rest from the water bottle; a bottle is empty when what it gave is
+        at least ``initial_volume_ml - V_ret(alpha_max)`` (less :data:`EMPTY_SLACK_ML`).
+        A predicted state slightly outside the physical range is clipped first: the level
+        to ``[0, brim]``, the concentration to ``[0, concentrate]``."""
+        s = np.asarray(states, dtype=np.float64)
+        x = np.clip(s[:, 0], 0.0, self._brim)
+        y = np.clip(s[:, 1], 0.0, self._concentrate)
+        volume = np.asarray(self._receiver.volume_for_level(x), dtype=np.float64)
+        dye = volume * (y / self._concentrate)
+        given = np.column_stack([volume - dye, dye])
+        return np.asarray(given >= self._empty_at_ml)
+
+    def legal_mask(self, states: np.ndarray) -> np.ndarray | None:
+        """``(B, 120)``: every action of a bottle that :meth:`empty_bottles` says is empty
+        is forbidden; ``None`` (all legal, the engine's fast path) when no state of the
+        batch has an empty bottle. A state with both bottles empty has no legal action."""
+        x = states[:, 0]
+        n = x.shape[0]
+        if n == 1:
+            if x[0] < self._x_never:
+                return None
+        elif n == 0 or x.max() < self._x_never:
+            return None
+        empty = self.empty_bottles(states)
+        if not empty.any():
+            return None
+        return ~empty[:, self._action_bottle]
 
     def predict(self, states: np.ndarray, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Model means ``(B, 2)`` and per-dimension variances ``(B, 2)``."""
