@@ -19,7 +19,7 @@ ALLOWED = {
     "models": set(),
     "pouring": {"engine", "models"},
     "mixing": {"engine", "models", "pouring"},
-    "experiments": {"engine", "models", "pouring"},
+    "experiments": {"engine", "models", "pouring", "mixing"},
     "ros": {"engine", "models", "pouring", "experiments"},
     "cli": {"engine", "models", "pouring", "experiments", "ros"},
 }

@@ -245,3 +245,60 @@ def test_sweep_checks_every_budget_folder_before_running(tmp_path):
     with pytest.raises(SettingsMismatchError, match=r"tau: was 1\.0, now 0\.1"):
         run_sweep(base, tmp_path / "sweep", [0.001, 0.002], progress=False)
     assert sorted(p.name for p in (tmp_path / "sweep").iterdir()) == ["seconds_0.002"]
+
+
+def test_bench_mixing_task_beside_pouring(model, monkeypatch, capsys):
+    from uamcts import planner_names
+    from uamcts.cli import main
+    from uamcts.experiments.bench.tasks import BENCH_TASKS
+
+    monkeypatch.setattr(bench_runner, "fit_bench_models", lambda s: {5: model})
+    names = planner_names()
+    argv = ["bench", "--task", "mixing", "--iterations", "20", "--targets", "1", "--sizes",
+            "5", "--quiet", "--planners", *names]  # fmt: skip
+    assert main(argv) == 0
+    text = capsys.readouterr().out
+    assert "pour it/s" in text and "mix it/s" in text and "inflation_signs (1, 0)" in text
+    lines = text.splitlines()
+    for name in names:
+        row = next(x for x in lines if f" {name} " in x).split()
+        assert row[0] == "5" and float(row[2]) > 0 and float(row[3]) > 0
+    assert main([*argv, "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["settings"]["task"] == "mixing" and doc["settings"]["naive"] is False
+    assert len(doc["settings"]["mixing_decisions"]) == len(doc["settings"]["decisions"]) == 2
+    assert [r["planner"] for r in doc["rows"]] == list(names)
+    for r in doc["rows"]:
+        for task in BENCH_TASKS:
+            # both tasks ran the same iteration budget on each of the 2 decisions
+            assert r[f"{task}_iterations"] == 40 and r[f"{task}_tree_size"] > 1
+        assert r["ratio"] == pytest.approx(
+            r["mixing_iterations_per_s"] / r["pouring_iterations_per_s"]
+        )
+
+
+def test_bench_task_settings():
+    assert BenchSettings().task == "pouring" and BenchSettings().naive is True
+    mixing = BenchSettings(task="mixing", iterations=10)
+    assert mixing.naive is False and mixing.mcts_package is False
+    assert BenchSettings(naive=None) == BenchSettings()
+    with pytest.raises(ValueError, match="naive must be off with task 'mixing'"):
+        BenchSettings(task="mixing", naive=True)
+    with pytest.raises(ValueError, match="actions must be 'grid' with task 'mixing'"):
+        BenchSettings(task="mixing", actions="continuous")
+    with pytest.raises(ValueError, match="models must be 'gp' alone with task 'mixing'"):
+        BenchSettings(task="mixing", models=("gp", "oracle"))
+    with pytest.raises(ValueError, match="task must be one of pouring, mixing"):
+        BenchSettings(task="stirring")
+
+
+def test_mixing_decisions_are_reachable_and_seeded():
+    from uamcts.experiments.bench.tasks import mixing_decisions
+    from uamcts.mixing import MixingTaskConfig
+
+    rows = mixing_decisions(0, 3)
+    assert rows == mixing_decisions(0, 3) and rows != mixing_decisions(1, 3)
+    assert len(rows) == 6
+    for x_ref, y_ref, level, conc in rows:
+        MixingTaskConfig(x_ref=x_ref, y_ref=y_ref)
+        assert level in (0.0, round(0.5 * (x_ref - 2.5), 2)) and 0.0 <= conc <= 10.0

@@ -120,6 +120,13 @@ CASES = [
     ),
     (["bench", "--iterations", "100"], "an iteration budget is for actions 'continuous'"),
     (["bench", "--actions", "continuous", "--iterations", "0"], "--iterations must be"),
+    (["bench", "--task", "mixing", "--naive"], "--naive is for the pouring task only"),
+    (["bench", "--task", "mixing", "--mcts-package"], "--mcts-package is for the pouring task"),
+    (
+        ["bench", "--task", "mixing", "--actions", "continuous"],
+        "--actions must be 'grid' with task 'mixing'",
+    ),
+    (["bench", "--task", "mixing", "--models", "all"], "--models must be 'gp' alone"),
 ]
 
 

@@ -12,6 +12,7 @@ from uamcts.cli._common import add_command, check_output_file
 from uamcts.engine.registry import planner_names
 from uamcts.experiments.bench.model_cost import ALL_MODELS, RATE_PLANNER, bench_model_names
 from uamcts.experiments.bench.runner import BenchSettings, format_bench, run_bench
+from uamcts.experiments.bench.tasks import BENCH_TASKS
 
 __all__ = ["add_parser", "run"]
 
@@ -30,7 +31,8 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         "--iterations",
         type=int,
         default=None,
-        help="with --actions continuous: an iteration budget per decision instead of --seconds",
+        help="with --actions continuous or --task mixing: an iteration budget per decision "
+        "instead of --seconds",
     )
     add(
         "--actions",
@@ -38,6 +40,13 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         default=d.actions,
         help="continuous: every planner with progressive widening beside the grid, at the "
         "same budget (iterations per second, their ratio)",
+    )
+    add(
+        "--task",
+        choices=BENCH_TASKS,
+        default=d.task,
+        help="mixing: every planner on the mixing task beside the pouring task, in one run "
+        "(iterations per second, their ratio)",
     )
     add("--targets", type=int, default=d.targets, help="targets; two decisions each")
     add("--sizes", nargs="+", type=int, default=list(d.sizes), metavar="N", help="GP sizes")
@@ -53,8 +62,9 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         help=f"models to time beside the GP of each size (prediction cost, {RATE_PLANNER} "
         f"iterations/s): any of {', '.join(bench_model_names())}, or {ALL_MODELS}",
     )
-    add("--naive", action=on_off, default=d.naive, help="time the naive reference too")
-    add("--mcts-package", action=on_off, default=d.mcts_package, help="time the mcts package")
+    pouring_only = "(default: on for the pouring table; pouring only)"
+    add("--naive", action=on_off, default=None, help=f"time the naive reference {pouring_only}")
+    add("--mcts-package", action=on_off, default=None, help=f"time the mcts package {pouring_only}")
     add("--compiled", action=on_off, default=d.compiled, help="the compiled kernels (numba)")
     add(
         "--numpy",
@@ -71,6 +81,12 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
 
 def run(args: argparse.Namespace) -> int:
     check_output_file(args.out, "--out")
+    if args.task != BENCH_TASKS[0]:
+        for flag, on in (("--naive", args.naive), ("--mcts-package", args.mcts_package)):
+            if on:
+                raise ValueError(
+                    f"{flag} is for the pouring task only; drop it with --task {args.task}"
+                )
     settings = BenchSettings(
         seconds=args.seconds,
         targets=args.targets,
@@ -84,6 +100,7 @@ def run(args: argparse.Namespace) -> int:
         models=_models(args.models),
         iterations=args.iterations,
         actions=args.actions,
+        task=args.task,
     )
 
     def say(msg: str) -> None:

@@ -8,7 +8,9 @@ and to the ``mcts`` package (:mod:`uamcts.experiments.bench.package`), each meas
 side by side on the same decisions. With other models named (``models``), it adds their
 prediction cost and UA-MCTS-1 rate beside the GP's
 (:mod:`uamcts.experiments.bench.model_cost`). With continuous actions it compares each
-planner with widening to the grid instead (:mod:`uamcts.experiments.bench.widening`).
+planner with widening to the grid instead (:mod:`uamcts.experiments.bench.widening`);
+with the task ``"mixing"``, each planner on the mixing task beside the pouring task
+(:mod:`uamcts.experiments.bench.tasks`).
 What the fields mean and the numbers measured: ``docs/performance.md``. Nothing here
 asserts a speed.
 """
@@ -30,6 +32,7 @@ from uamcts.engine.registry import get_planner_spec, planner_names
 from uamcts.experiments.bench import model_cost
 from uamcts.experiments.bench.naive import has_naive_reference
 from uamcts.experiments.bench.package import mcts_package_version, package_search
+from uamcts.experiments.bench.tasks import BENCH_TASKS, MIXING_INFLATION_SIGNS
 from uamcts.experiments.bench.timed import Tally, timed_search
 from uamcts.experiments.settings import ReproduceSettings, check_sizes, trial_x_ref
 from uamcts.plugins import load_plugins
@@ -55,7 +58,11 @@ class BenchSettings:
     the GP alone adds nothing). ``iterations``: an iteration budget per decision instead
     of ``seconds``. ``actions``: ``"continuous"`` compares every planner with progressive
     widening to the grid, side by side (no naive reference, package or other models: they
-    plan on the grid only).
+    plan on the grid only). ``task``: one of :data:`BENCH_TASKS`; ``"mixing"`` times
+    every planner on the mixing task beside the pouring task, side by side (grid actions
+    and the GP only; an iteration budget is allowed). ``naive`` and ``mcts_package``
+    (both pouring-only): ``None`` (the default) means on for the pouring table and off
+    for the others; ``True`` with the mixing task is refused.
     """
 
     seconds: float = 0.5
@@ -64,26 +71,42 @@ class BenchSettings:
     planners: tuple[str, ...] = field(default_factory=lambda: planner_names(paper=True))
     seed: int = 0
     data_seed: int = 0
-    naive: bool = True
-    mcts_package: bool = True
+    naive: bool | None = None
+    mcts_package: bool | None = None
     compiled: bool = True
     models: tuple[str, ...] = (model_cost.REFERENCE_MODEL,)
     iterations: int | None = None
     actions: str = "grid"
+    task: str = BENCH_TASKS[0]
 
     def __post_init__(self) -> None:
         if not self.seconds > 0:
             raise ValueError(f"seconds must be > 0, got {self.seconds!r}")
+        if self.task not in BENCH_TASKS:
+            raise ValueError(f"task must be one of {', '.join(BENCH_TASKS)}; got {self.task!r}")
+        pouring = self.task == BENCH_TASKS[0]
         check_budget(self.iterations, None if self.iterations else self.seconds)
-        if self.iterations is not None and self.actions == "grid":
+        if self.iterations is not None and self.actions == "grid" and pouring:
             raise ValueError(
-                "iterations: an iteration budget is for actions 'continuous' (the grid "
-                "benchmark's naive reference and mcts package run on time budgets)"
+                "iterations: an iteration budget is for actions 'continuous' or task "
+                "'mixing' (the grid benchmark's naive reference and mcts package run on "
+                "time budgets)"
             )
         if self.actions not in ACTION_KINDS:
             raise ValueError(
                 f"actions must be one of {', '.join(ACTION_KINDS)}; got {self.actions!r}"
             )
+        if not pouring and self.actions != "grid":
+            raise ValueError(f"actions must be 'grid' with task {self.task!r} (its action table)")
+        for flag in ("naive", "mcts_package"):
+            value = getattr(self, flag)
+            if value is None:
+                object.__setattr__(self, flag, pouring and self.actions == "grid")
+            elif value and not pouring:
+                raise ValueError(
+                    f"{flag} must be off with task {self.task!r}: the "
+                    f"{flag.replace('_', ' ')} comparison plans the pouring task only"
+                )
         if self.targets < 1:
             raise ValueError(f"targets must be >= 1, got {self.targets!r}")
         for p in self.planners:
@@ -92,6 +115,11 @@ class BenchSettings:
             raise ValueError("name at least one planner and one dataset size")
         check_sizes(self.sizes)
         model_cost.check_bench_models(self.models)
+        if not pouring and model_cost.compared_names(self.models):
+            raise ValueError(
+                f"models must be {model_cost.REFERENCE_MODEL!r} alone with task "
+                f"{self.task!r} (it times the GP only); got {', '.join(self.models)}"
+            )
 
 
 def bench_decisions(settings: BenchSettings) -> list[tuple[float, float]]:
@@ -168,6 +196,8 @@ def run_bench(
         models = models if models is not None else fit_bench_models(settings)
         if settings.actions == "continuous":
             return _run_actions(settings, models, say)
+        if settings.task != BENCH_TASKS[0]:
+            return _run_tasks(settings, models, say)
         if compared is None and model_cost.compared_names(settings.models):
             say("fitting the compared models")
             compared = model_cost.fit_compared_models(
@@ -258,6 +288,35 @@ def _run_actions(settings: BenchSettings, models: dict[int, GPModel], say: Any) 
     return {"settings": meta, "rows": rows}
 
 
+def _run_tasks(settings: BenchSettings, models: dict[int, GPModel], say: Any) -> dict[str, Any]:
+    """``--task mixing``: every planner on the mixing task beside the pouring task."""
+    from uamcts.experiments.bench.tasks import compare_tasks, fit_mixing_models, mixing_decisions
+
+    decisions = bench_decisions(settings)
+    mixing = mixing_decisions(settings.seed, settings.targets)
+    say("fitting the mixing models")
+    mixing_models = fit_mixing_models(settings.data_seed, settings.sizes)
+    meta = _meta(settings, decisions)
+    meta.update(
+        mixing_decisions=[list(m) for m in mixing],
+        mixing_inflation_signs=list(MIXING_INFLATION_SIGNS),
+    )
+    t_start = time.perf_counter()
+    rows = compare_tasks(
+        settings.sizes,
+        settings.planners,
+        models,
+        mixing_models,
+        decisions,
+        mixing,
+        budget(settings),
+        lambda *key: _seed(settings, *key),
+        say,
+    )
+    meta.update(load_average_end=_loadavg(), wall_s=time.perf_counter() - t_start)
+    return {"settings": meta, "rows": rows}
+
+
 def _row(
     settings: BenchSettings,
     name: str,
@@ -318,6 +377,10 @@ def format_bench(result: dict[str, Any]) -> str:
         from uamcts.experiments.bench.widening import format_action_rows
 
         return format_action_rows(result)
+    if s.get("task", BENCH_TASKS[0]) != BENCH_TASKS[0]:
+        from uamcts.experiments.bench.tasks import format_task_rows
+
+        return format_task_rows(result)
     head = (
         f"{'size':>4}  {'planner':<14} {'model':>6} {'all':>6} {'iter/s':>10} {'calls/it':>8} "
         f"{'naive it/s':>10} {'x naive':>8} {'mcts pkg it/s':>13} {'x mcts pkg':>10}"

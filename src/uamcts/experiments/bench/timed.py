@@ -1,5 +1,12 @@
-"""The pouring task with a stopwatch on its model call, for the benchmark's model
-shares, and the tally of timed searches (``docs/performance.md``)."""
+"""Any problem with a stopwatch on its model call, for the benchmark's model shares, and
+the tally of timed searches (``docs/performance.md``).
+
+:func:`timed_class` gives, for a :class:`~uamcts.engine.problem.Problem` class, a
+subclass whose ``step`` adds its time and its calls to ``model_s`` and ``model_calls``
+(nothing else changes: the same model calls, the same results); :func:`timed_task` is
+the pouring task with it, :func:`timed_plan` one timed decision of a planner on any
+such problem and :func:`timed_search` one on the timed pouring task.
+"""
 
 from __future__ import annotations
 
@@ -12,39 +19,67 @@ import numpy as np
 if TYPE_CHECKING:
     from uamcts.pouring.task import PouringTask
 
-__all__ = ["Tally", "timed_search", "timed_task"]
+__all__ = ["Tally", "timed_class", "timed_plan", "timed_search", "timed_task"]
 
-_TIMED: type | None = None
+_TIMED: dict[type, type] = {}
+
+
+def timed_class(cls: Any) -> Any:
+    """The subclass of the problem class ``cls`` with a stopwatch on ``step``: an instance
+    counts ``model_s`` (seconds inside ``step``) and ``model_calls``, both from 0. One
+    class per ``cls``, made on first use."""
+    timed = _TIMED.get(cls)
+    if timed is None:
+
+        def __init__(self: Any, *args: Any, **kwargs: Any) -> None:
+            cls.__init__(self, *args, **kwargs)
+            self.model_s = 0.0
+            self.model_calls = 0
+
+        def step(self: Any, states: np.ndarray, actions: np.ndarray) -> Any:
+            t0 = time.perf_counter()
+            out = cls.step(self, states, actions)
+            self.model_s += time.perf_counter() - t0
+            self.model_calls += 1
+            return out
+
+        timed = type(f"Timed{cls.__name__}", (cls,), {"__init__": __init__, "step": step})
+        _TIMED[cls] = timed
+    return timed
 
 
 def timed_task(model: Any, x_ref: float, actions: str = "grid") -> PouringTask:
     """The pouring task (default settings, target ``x_ref``, the ``actions`` space) with a
-    stopwatch on its model call: ``task.model_s`` seconds inside :meth:`PouringTask.step` over
-    ``task.model_calls`` calls. (The pouring package is imported on first use, so
-    that building the command line stays quick.)"""
-    global _TIMED
+    stopwatch on its model call (:func:`timed_class`). (The pouring package is imported
+    on first use, so that building the command line stays quick.)"""
     from uamcts.pouring.task import PouringTask, PouringTaskConfig
 
-    if _TIMED is None:
-
-        class TimedPouringTask(PouringTask):
-            def __init__(self, model: Any, config: PouringTaskConfig) -> None:
-                super().__init__(model, config)
-                self.model_s = 0.0
-                self.model_calls = 0
-
-            def step(
-                self, states: np.ndarray, actions: np.ndarray
-            ) -> tuple[np.ndarray, np.ndarray]:
-                t0 = time.perf_counter()
-                out = super().step(states, actions)
-                self.model_s += time.perf_counter() - t0
-                self.model_calls += 1
-                return out
-
-        _TIMED = TimedPouringTask
-    task: PouringTask = _TIMED(model, PouringTaskConfig(x_ref=x_ref, actions=actions))
+    task: PouringTask = timed_class(PouringTask)(
+        model, PouringTaskConfig(x_ref=x_ref, actions=actions)
+    )
     return task
+
+
+def timed_plan(
+    task: Any, planner: str, state: Any, rng: Any, **budget: Any
+) -> tuple[tuple[int, float, float, int, int, float], Any]:
+    """One decision of ``planner`` from ``state`` on ``task``, an instance of a
+    :func:`timed_class` (fresh: its stopwatch at 0): ``(counts, info)``, ``counts`` the
+    arguments of :meth:`Tally.add` (iterations, seconds, seconds in the model, model
+    calls, growing iterations and their seconds), ``info`` the planner's search info.
+    ``budget``: ``seconds`` and/or ``iterations`` and other planner settings."""
+    from uamcts.engine.planner import make_planner
+
+    _, info = make_planner(planner, task, rng=rng, **budget).plan(np.asarray(state, dtype=float))
+    counts = (
+        info.iterations,
+        info.elapsed_s,
+        task.model_s,
+        task.model_calls,
+        info.growth_iterations,
+        info.growth_s,
+    )
+    return counts, info
 
 
 def timed_search(
@@ -57,23 +92,10 @@ def timed_search(
     actions: str = "grid",
     **budget: Any,
 ) -> tuple[tuple[int, float, float, int, int, float], Any]:
-    """One decision of ``planner`` from ``level`` on the timed task: ``(counts, info)``,
-    ``counts`` the arguments of :meth:`Tally.add` (iterations, seconds, seconds in the
-    model, model calls, growing iterations and their seconds), ``info`` the planner's
-    search info. ``budget``: ``seconds`` and/or ``iterations``."""
-    from uamcts.engine.planner import make_planner
-
-    task: Any = timed_task(model, x_ref, actions=actions)
-    _, info = make_planner(planner, task, rng=rng, **budget).plan(np.array([level]))
-    counts = (
-        info.iterations,
-        info.elapsed_s,
-        task.model_s,
-        task.model_calls,
-        info.growth_iterations,
-        info.growth_s,
-    )
-    return counts, info
+    """:func:`timed_plan` on the timed pouring task (target ``x_ref``, the ``actions``
+    space) from ``level``."""
+    task = timed_task(model, x_ref, actions=actions)
+    return timed_plan(task, planner, np.array([level]), rng, **budget)
 
 
 @dataclass
