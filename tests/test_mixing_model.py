@@ -10,7 +10,7 @@ import pytest
 from uamcts.mixing import MixingPlant, MixingPlantConfig, MixingTask, MixingTaskConfig
 from uamcts.mixing.data import collect_mixing_pours, make_mixing_datasets
 from uamcts.mixing.model import MIXING_GP_NAME, PerOutputGP
-from uamcts.models import fit_model, load_model, model_names
+from uamcts.models import GPModel, fit_model, load_model, model_names
 from uamcts.models.fileformat import ModelFileError
 from uamcts.pouring.plant import PlantConfig
 
@@ -168,3 +168,25 @@ def test_mixing_table1(data):
     assert rows[0].mse_level < rows[-1].mse_level
     with pytest.raises(ValueError, match="model 'gp' is a model of the pouring task"):
         mixing_table1(data, "gp")
+
+
+def test_the_joint_prediction_is_each_gps_bit_for_bit(model, data):
+    from uamcts.models.gp import shared_input_predictor
+
+    assert model._joint is not None  # both GPs are fitted on the same features
+    rng = np.random.default_rng(0)
+    for b in (1, 3, 120):
+        Z = data.test.features[rng.integers(0, 20, b)] + rng.normal(0.0, 5.0, (b, 5))
+        joint = model.predict_mean_var_prior(Z, check_input=False)
+        for j, g in enumerate(model.outputs):
+            for got, ref in zip(joint, g.predict_mean_var_prior(Z), strict=True):
+                assert got[:, j].tobytes() == ref.tobytes()
+    with pytest.raises(ValueError, match=r"Z must have shape \(any, 5\)"):
+        model.predict_mean_var(np.zeros((2, 4)))
+    other = GPModel(n_restarts_optimizer=0).fit(
+        data.train[20].features, data.train[20].targets[:, 0]
+    )
+    assert shared_input_predictor([model.outputs[0], other]) is None
+    split = PerOutputGP([model.outputs[0], other])  # falls back to one call per GP
+    mean, _ = split.predict_mean_var(data.test.features)
+    np.testing.assert_array_equal(mean[:, 1], other.predict_mean_var(data.test.features)[0])

@@ -25,6 +25,7 @@ from uamcts.models.fileformat import (
     read_header,
     write_document,
 )
+from uamcts.models.gp import shared_input_predictor
 from uamcts.models.registry import ModelSpec, register_model
 
 __all__ = ["FORMAT_NAME", "FORMAT_VERSION", "MIXING_GP_NAME", "PerOutputGP"]
@@ -51,6 +52,9 @@ class PerOutputGP:
             if g.n_features != self.n_features:
                 raise ValueError(f"each output's GP must take 5 features, got {g.n_features}")
         self.outputs = list(outputs)
+        # The GPs share their features: one call computes the terms that depend on Z
+        # only once (the same values as one call per GP, docs/performance.md).
+        self._joint = shared_input_predictor(self.outputs)
 
     @classmethod
     def fit(cls, X: Any, y: Any, seed: int = 0) -> PerOutputGP:
@@ -67,6 +71,10 @@ class PerOutputGP:
         self, Z: Any, *, check_input: bool = True
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Means, variances and prior variances, each ``(B, 2)``."""
+        if self._joint is not None:
+            if check_input:
+                Z = check_array("Z", Z, shape=(None, self.n_features))
+            return self._joint(Z)
         parts = [g.predict_mean_var_prior(Z, check_input=check_input) for g in self.outputs]
         return tuple(np.column_stack([p[j] for p in parts]) for j in range(3))  # type: ignore[return-value]
 

@@ -191,6 +191,8 @@ class MixingTask(Problem):
         self.y_lower = config.y_ref - config.tolerance_y
         self.y_upper = config.y_ref + config.tolerance_y
         self._tol = config.tolerances
+        # the normalised MDE's units, squared once (mixing_mde's arithmetic, in step)
+        self._tol2 = self._tol**2 if config.mde == MIXING_MDE_KINDS[0] else None
         plant = config.plant
         self._receiver = plant.water.receiver
         self._brim = float(self._receiver.brim_level_pct)
@@ -266,6 +268,8 @@ class MixingTask(Problem):
 
     def step(self, states: np.ndarray, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         mean, var = self.predict(states, actions)
+        if self._tol2 is not None:  # mixing_mde's "normalized-variance", the same operations
+            return mean, (np.maximum(var, 0.0) / self._tol2).sum(axis=1)
         return mean, mixing_mde(var, self._tol, self.config.mde)
 
     def reward_and_terminal(

@@ -14,7 +14,7 @@ from __future__ import annotations
 from typing import Any
 
 from uamcts.models.fileformat import ModelFileError
-from uamcts.models.gp.estimator import GPModel
+from uamcts.models.gp.estimator import GPModel, shared_input_predictor
 from uamcts.models.gp.io import FORMAT_NAME, FORMAT_VERSION
 from uamcts.models.gp.settings import JITTER, KERNELS, NOISE_MODES, GPHyperparameters
 from uamcts.models.registry import ModelSpec, register_model
@@ -30,6 +30,7 @@ __all__ = [
     "GPHyperparameters",
     "GPModel",
     "ModelFileError",
+    "shared_input_predictor",
 ]
 
 GP_NAME = "gp"

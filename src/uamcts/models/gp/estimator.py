@@ -13,6 +13,7 @@ import logging
 import os
 import re
 import warnings
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, Final
 
@@ -25,7 +26,7 @@ from sklearn.gaussian_process.kernels import Kernel, WhiteKernel
 from uamcts._validation import check_array
 from uamcts.models.fileformat import read_document, write_document
 from uamcts.models.gp.io import gp_from_document, gp_to_document
-from uamcts.models.gp.predictor import _Predictor
+from uamcts.models.gp.predictor import SharedInputPredictor, _Predictor
 from uamcts.models.gp.settings import (
     _SETTING_NAMES,
     JITTER,
@@ -38,7 +39,7 @@ from uamcts.models.gp.settings import (
 )
 from uamcts.models.protocol import VarianceMDEMixin
 
-__all__ = ["GPModel"]
+__all__ = ["GPModel", "shared_input_predictor"]
 
 # Named, not ``__name__``: the fit's warnings go to the logger ``uamcts.models.gp``.
 logger = logging.getLogger("uamcts.models.gp")
@@ -401,3 +402,17 @@ class GPModel(VarianceMDEMixin, RegressorMixin, BaseEstimator):
         missing file) propagates unchanged.
         """
         return gp_from_document(cls, read_document(path), path)
+
+
+def shared_input_predictor(models: Sequence[GPModel]) -> SharedInputPredictor | None:
+    """One callable predicting with every fitted GP of ``models`` at once, or ``None``
+    when their training inputs (or scaling) differ. Fitted on the same features (one GP
+    per output of a multi-output model), the query rows' distances and products are
+    computed once: ``f(Z)`` gives means, variances and prior variances ``(B, k)``, column
+    ``j`` bit-identical to ``models[j].predict_mean_var_prior(Z, check_input=False)``.
+    ``Z`` must be a float64 ``(B, n_features)`` array (no checks). It captures the
+    models' fits: refitting one afterwards does not update it."""
+    predictors = [m._fitted_predictor() for m in models]
+    if not predictors or not all(predictors[0].same_inputs(p) for p in predictors):
+        return None
+    return SharedInputPredictor(predictors)

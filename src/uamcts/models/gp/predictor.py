@@ -132,27 +132,89 @@ class _Predictor:
     def __call__(self, Z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         zs = Z - self._x_mean
         zs /= self._x_scale
+        return self.posterior(
+            _sqdist(zs, self._xs), zs @ self._xs_t, _einsum("ij,ij->i", zs, zs), own=True
+        )
+
+    def same_inputs(self, other: _Predictor) -> bool:
+        """Whether ``other`` has the same scaled training inputs (and scaling), so that
+        the ``Z``-dependent terms of :meth:`posterior` are the same for both."""
+        return (
+            self._xs.shape == other._xs.shape
+            and np.array_equal(self._x_mean, other._x_mean)
+            and np.array_equal(self._x_scale, other._x_scale)
+            and np.array_equal(self._xs, other._xs)
+        )
+
+    def posterior(
+        self, sqdist: np.ndarray, dot: np.ndarray, zz: np.ndarray, *, own: bool = False
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Mean, variance and prior variance from the terms that depend on the scaled
+        query rows ``zs`` only: ``sqdist`` the squared distances to the training rows,
+        ``dot = zs Xs^T``, ``zz`` the rows' squared norms. ``own``: the arrays may be
+        overwritten (one predictor); otherwise they are left as they are (several
+        predictors on the same inputs share them, :class:`SharedInputPredictor`). The
+        same operations in the same order either way."""
         # RationalQuadratic part: (1 + |z - x|^2 / (2 alpha l^2))^(-alpha). The squared
         # distances are taken directly (not as |z|^2 + |x|^2 - 2 z.x): the power -alpha
         # multiplies any relative error of the base by alpha, which may reach 1e5.
-        rq = _sqdist(zs, self._xs)
-        rq /= self._rq_denom
+        if own:
+            rq = sqdist
+            rq /= self._rq_denom
+        else:
+            rq = sqdist / self._rq_denom
         rq += 1.0
         np.power(rq, self._neg_alpha, out=rq)
         if self._rq_amp != 1.0:
             rq *= self._rq_amp
         # DotProduct part: a_dp (sigma_0^2 + z . x); k_* = DotProduct + RationalQuadratic
-        k_star = zs @ self._xs_t
-        k_star += self._s0sq
+        if own:
+            k_star = dot
+            k_star += self._s0sq
+        else:
+            k_star = dot + self._s0sq
         if self._dot_amp != 1.0:
             k_star *= self._dot_amp
         k_star += rq
         mean = k_star @ self._alpha_y
         mean += self._y_mean
         v = k_star @ self._gain  # rows: y_scale L^{-1} k_*
-        prior = _einsum("ij,ij->i", zs, zs)
-        prior *= self._dp_var
+        if own:
+            prior = zz
+            prior *= self._dp_var
+        else:
+            prior = zz * self._dp_var
         prior += self._prior_const
         var = prior - _einsum("ij,ij->i", v, v)
         np.maximum(var, 0.0, out=var)
+        return mean, var, prior
+
+
+class SharedInputPredictor:
+    """Several GP posteriors fitted on the same training inputs (the outputs of a
+    multi-output model fitted one GP per output): the query rows' scaling, squared
+    distances, dot products and norms are computed once per call and shared. Each
+    output's mean, variance and prior variance are those of its own predictor, bit for
+    bit (the same operations in the same order). Call it with a float64 ``(B, d)``
+    array; it returns three ``(B, k)`` arrays, column ``j`` the ``j``-th predictor's."""
+
+    __slots__ = ("_first", "_predictors")
+
+    def __init__(self, predictors: list[_Predictor]) -> None:
+        if not predictors or not all(predictors[0].same_inputs(p) for p in predictors):
+            raise ValueError("the predictors must share their training inputs")
+        self._predictors = list(predictors)
+        self._first = predictors[0]
+
+    def __call__(self, Z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        first = self._first
+        zs = Z - first._x_mean
+        zs /= first._x_scale
+        sq = _sqdist(zs, first._xs)
+        dot = zs @ first._xs_t
+        zz = _einsum("ij,ij->i", zs, zs)
+        shape = (Z.shape[0], len(self._predictors))
+        mean, var, prior = np.empty(shape), np.empty(shape), np.empty(shape)
+        for j, p in enumerate(self._predictors):
+            mean[:, j], var[:, j], prior[:, j] = p.posterior(sq, dot, zz)
         return mean, var, prior
