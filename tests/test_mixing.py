@@ -228,3 +228,18 @@ def test_the_other_mde_rule_through_the_task_and_a_planner():
     np.testing.assert_allclose(mde, 0.31731, atol=1e-4)
     action, _ = make_planner("ua-mcts-1", task, rng=0, iterations=30).plan(np.zeros(2))
     assert action.shape == (3,)
+
+
+@pytest.mark.parametrize("reward", ["paper", "goal-only"])
+def test_reward_of_one_row_is_the_batch_rule(reward):
+    task = MixingTask(_Linear2(), MixingTaskConfig(x_ref=50.0, y_ref=2.0, reward=reward))
+    rng = np.random.default_rng(0)
+    nxt = np.column_stack([rng.uniform(40.0, 60.0, 400), rng.uniform(1.0, 3.0, 400)])
+    nxt[:4] = [[47.5, 1.75], [52.5, 2.25], [47.4999, 2.0], [50.0, 2.2501]]  # the edges
+    s, a = np.zeros((400, 2)), task.actions[np.zeros(400, dtype=int)]
+    for k in (1, 8, 9):
+        r, t = task.reward_and_terminal(s, a, nxt, k)
+        assert r.any() and not r.all()
+        for i in range(400):
+            r1, t1 = task.reward_and_terminal(s[i : i + 1], a[i : i + 1], nxt[i : i + 1], k)
+            assert r1.tolist() == [r[i]] and t1.tolist() == [t[i]] and t1.dtype == bool

@@ -275,8 +275,15 @@ class MixingTask(Problem):
     def reward_and_terminal(
         self, states: np.ndarray, actions: np.ndarray, next_states: np.ndarray, k: int
     ) -> tuple[np.ndarray, np.ndarray]:
-        x, y = next_states[:, 0], next_states[:, 1]
         done = k > self.config.n_max
+        if next_states.shape[0] == 1:  # a rollout step: the same rule on Python floats
+            xs, ys = float(next_states[0, 0]), float(next_states[0, 1])
+            end = done or xs >= self.lower
+            hit = end and xs <= self.upper and self.y_lower <= ys <= self.y_upper
+            if self.config.reward == "goal-only":
+                hit = hit and xs >= self.lower
+            return np.array([1.0 + 1.0 / (k + 1.0) if hit else 0.0]), np.array([end])
+        x, y = next_states[:, 0], next_states[:, 1]
         terminal = np.ones(x.shape[0], dtype=bool) if done else x >= self.lower
         ok = terminal & (x <= self.upper) & (y >= self.y_lower) & (y <= self.y_upper)
         if self.config.reward == "goal-only":
