@@ -189,9 +189,7 @@ def test_the_command_line_runs_a_mixing_reproduction(tmp_path: Path, capsys) -> 
 
 def test_the_camera_reads_the_concentration_in_a_reproduction(tmp_path: Path) -> None:
     pytest.importorskip("cv2")
-    kw = dict(
-        task="mixing", trials=1, iterations=20, seconds=None, sizes=(40,), planners=("mcts",)
-    )
+    kw = dict(task="mixing", trials=1, iterations=20, seconds=None, sizes=(40,), planners=("mcts",))
     direct = run_reproduction(ReproduceSettings(**kw), tmp_path / "d", jobs=1, progress=False)
     camera = run_reproduction(
         ReproduceSettings(**kw, measure="camera"), tmp_path / "c", jobs=1, progress=False
