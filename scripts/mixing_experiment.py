@@ -22,6 +22,28 @@ The design was fixed before any outcome was looked at:
 - the main design on the plant without pour-to-pour variability (``table1-steady``),
   where the pouring study saw UA-MCTS-1 gain with few data points.
 
+Added after the main run had been seen (so it is a second experiment, not part of the
+first design): with ``w = 2`` and the normalised MDE (tens to hundreds at the executed pours)
+MCTS-inflated inflates the level by hundreds of percent and succeeded in 1 % of the
+episodes, which says more about the MDE's scale than about its dimension. So ``w`` is
+chosen per sign on other trials, then tested on the main trials:
+
+- tuning: seed 1, 50 trials, the four model sizes, MCTS-inflated only, ``w`` in
+  :data:`W_GRID`; the ``w`` with the most successes over all sizes wins (ties: the
+  smaller ``w``);
+- held out: that ``w`` on the main run's 200 trials (seed 0), compared with MCTS of the
+  main run trial by trial.
+
+A third part, added after the first two had been seen: in the main run every planner
+failed in at least 90 % of the episodes, mostly on the concentration, so the comparison
+sat on the floor. The goal box's concentration half width (0.25 g/l) is 2.6 times
+narrower, in units of the 40-point model's test error, than the level's (the level's 2.5
+% is 0.7 of that model's RMSE, the concentration's 0.25 g/l 0.27 of its RMSE). The
+third part gives both dimensions the same difficulty by that rule, fixed before it ran:
+``tolerance_y = tolerance * RMSE_concentration / RMSE_level`` of the main run's 40-point
+model (Table I, data seed 0), rounded to 0.05 g/l; then the main design, the other MDE
+rule and the tuned ``w`` per sign, as above.
+
 Every run is a resumable reproduction folder under ``--out``; a second call reuses what
 is there. It prints the markdown tables of the section.
 """
@@ -44,6 +66,8 @@ MAIN_SIGNS = (1, 0)
 OTHER_SIGNS = ((1, 1), (1, -1), (-1, 0), (0, 0))
 OTHER_MDE = "exceed-tolerance"
 STEADY = "table1-steady"
+W_GRID = (0.01, 0.03, 0.1, 0.3, 1.0)
+TUNE_SEED, TUNE_TRIALS = 1, 50
 
 
 def _run(settings: Any, out: Path, jobs: int) -> list[dict[str, Any]]:
@@ -201,11 +225,86 @@ def main() -> int:
     ]
     print(f"\n## MDE rule {OTHER_MDE} minus normalized-variance, per planner\n")
     print(variant_table(rows, sizes, "normalized-variance"))
+    print("\n## MCTS-inflated with w chosen per sign on other trials (added after the main run)\n")
+    print(tuned_inflated(base, args.out, args.jobs, sizes, base_mcts))
     print(f"\n## Main design on {STEADY}\n")
     print(main_table(steady, planners, sizes))
     print(f"\n## Why episodes fail ({STEADY}, all sizes)\n")
     print(failures(steady, planners))
+
+    tol_y = matched_tolerance_y(args.out / "main", base.tolerance)
+    wide = replace(base, tolerance_y=tol_y)
+    wide_out = args.out / f"matched_{tol_y:g}"
+    wide_records = _run(wide, wide_out / "main", args.jobs)
+    wide_mde = _run(
+        replace(wide, planners=readers, mde=OTHER_MDE), wide_out / "exceed_tolerance", args.jobs
+    )
+    wide_mcts = _success(wide_records, mcts)
+    print(f"\n## Matched difficulty: tolerance_y = {tol_y:g} g/l (added after the main run)\n")
+    print(main_table(wide_records, planners, sizes))
+    print(f"\n## Why episodes fail (tolerance_y {tol_y:g}, all sizes)\n")
+    print(failures(wide_records, planners))
+    rows = [
+        (f"{_label(p)}, {OTHER_MDE}", _success(wide_mde, p), _success(wide_records, p))
+        for p in readers
+    ]
+    print(f"\n## MDE rule {OTHER_MDE} minus normalized-variance (tolerance_y {tol_y:g})\n")
+    print(variant_table(rows, sizes, "normalized-variance"))
+    print(f"\n## Tuned w per sign (tolerance_y {tol_y:g})\n")
+    print(tuned_inflated(wide, wide_out, args.jobs, sizes, wide_mcts))
     return 0
+
+
+def matched_tolerance_y(main: Path, tolerance: float) -> float:
+    """``tolerance * RMSE_concentration / RMSE_level`` of the 40-point model of the run in
+    ``main`` (its ``summary.json``), rounded to 0.05 g/l."""
+    import json
+
+    rows = {r["dataset_size"]: r for r in json.loads((main / "summary.json").read_text())["table1"]}
+    ratio = (rows[40]["mse_concentration"] / rows[40]["mse_level"]) ** 0.5
+    return round(round(tolerance * ratio / 0.05) * 0.05, 2)
+
+
+def tuned_inflated(
+    base: Any, out: Path, jobs: int, sizes: tuple[int, ...], base_mcts: dict[tuple[int, int], bool]
+) -> str:
+    """MCTS-inflated with ``w`` chosen per sign on the tuning trials, tested on the base
+    run's trials against its MCTS (see the module docstring)."""
+    inflated = "mcts-inflated"
+    tuned = {}
+    for s in (MAIN_SIGNS, *OTHER_SIGNS[:-1]):
+        wins = {}
+        for w in W_GRID:
+            rec = _run(
+                replace(
+                    base,
+                    planners=(inflated,),
+                    inflation_signs=s,
+                    w=w,
+                    seed=TUNE_SEED,
+                    trials=min(TUNE_TRIALS, base.trials),
+                ),
+                out / f"tune_signs_{s[0]}_{s[1]}_w{w:g}",
+                jobs,
+            )
+            wins[w] = sum(bool(r["success"]) for r in rec)
+        best = max(W_GRID, key=lambda w: (wins[w], -w))
+        held = _run(
+            replace(base, planners=(inflated,), inflation_signs=s, w=best),
+            out / f"held_signs_{s[0]}_{s[1]}_w{best:g}",
+            jobs,
+        )
+        tuned[s] = (best, wins, _success(held, inflated))
+    lines = [
+        "| signs | successes on the tuning trials by w ("
+        + ", ".join(f"{w:g}" for w in W_GRID)
+        + ") | chosen w |",
+        "|---|---|---:|",
+    ]
+    for s, (best, wins, _) in tuned.items():
+        lines.append(f"| {s} | " + ", ".join(str(wins[w]) for w in W_GRID) + f" | {best:g} |")
+    rows = [(f"signs {s}, w {best:g}", held, base_mcts) for s, (best, _, held) in tuned.items()]
+    return "\n".join(lines) + "\n\n" + variant_table(rows, sizes, "MCTS")
 
 
 if __name__ == "__main__":
