@@ -61,6 +61,7 @@ def test_the_registry_lists_both_tasks_and_their_defaults() -> None:
         ({"task": "mixing", "planners": ("mcts",), "mde": "variance"}, "mde must be one of"),
         ({"task": "mixing", "inflation_signs": (2, 0)}, "each -1, 0 or 1"),
         ({"task": "mixing", "planners": ("mcts",), "tolerance_y": 0.0}, "tolerance_y"),
+        ({"task": "mixing", "planners": ("mcts",), "tolerance_y": 11.0}, r"tolerance_y.*10"),
     ],
 )
 def test_settings_refuse_what_the_task_does_not_have(kw, message) -> None:  # type: ignore[no-untyped-def]

@@ -23,6 +23,7 @@ from uamcts.engine.config import MAX_K_ACTION, PlannerConfig, check_budget
 from uamcts.engine.registry import get_planner_spec, planner_names, planner_seed_key
 from uamcts.experiments.paper import DATASET_SIZES
 from uamcts.experiments.tasks import DEFAULT_TASK, get_task
+from uamcts.mixing.plant import MixingPlantConfig
 from uamcts.mixing.task import MixingTaskConfig
 from uamcts.models import get_model_spec, model_names
 from uamcts.pouring.plants import DEFAULT_PLANT, get_plant
@@ -210,7 +211,8 @@ class ReproduceSettings:
             if name not in own and getattr(self, name) != ADDED[name]:
                 raise ValueError(f"{name} is a setting of the mixing task, not of task {task!r}")
         if "tolerance_y" in own:
-            check_real("tolerance_y", self.tolerance_y, low=0.0, low_open=True)
+            top = MixingPlantConfig.concentrate  # the concentrate of the study's plant
+            check_real("tolerance_y", self.tolerance_y, low=0.0, high=top, low_open=True)
         if self.inflation_signs is not None:
             signs = tuple(self.inflation_signs)
             if len(signs) != 2 or any(isinstance(v, bool) or v not in (-1, 0, 1) for v in signs):
