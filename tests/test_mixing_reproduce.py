@@ -206,3 +206,18 @@ def test_the_camera_reads_the_concentration_in_a_reproduction(tmp_path: Path) ->
     assert first_c["true_level"] == first_d["true_level"]
     for s in c["steps"]:
         assert abs(s["measured_concentration"] - s["true_concentration"]) <= 0.3
+
+
+def test_targets_beyond_what_the_bottles_reach_are_refused_before_anything_is_written(
+    tmp_path: Path,
+) -> None:
+    from uamcts.pouring.plant import PlantConfig
+    from uamcts.pouring.plants import PlantSpec, register_plant
+
+    register_plant(
+        PlantSpec("test-small-bottles", "two 200 ml bottles", PlantConfig(initial_volume_ml=200.0))
+    )
+    s = ReproduceSettings(**{**SMALL, "plant": "test-small-bottles", "planners": ("mcts",)})
+    with pytest.raises(ValueError, match=r"x_ref_high must be at most [\d.]+ % on task 'mixing'"):
+        run_reproduction(s, tmp_path / "r", jobs=1, progress=False)
+    assert not (tmp_path / "r").exists()

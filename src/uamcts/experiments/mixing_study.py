@@ -28,7 +28,7 @@ from uamcts.experiments.settings import ReproduceSettings, planner_seed, trial_p
 from uamcts.mixing.data import FEATURE_NAMES, TARGET_NAMES, MixingDatasets, make_mixing_datasets
 from uamcts.mixing.episode import draw_mixing_targets, run_mixing_episode
 from uamcts.mixing.plant import MixingPlant, MixingPlantConfig
-from uamcts.mixing.task import MixingTask, MixingTaskConfig
+from uamcts.mixing.task import MixingTask, MixingTaskConfig, reachable_levels
 from uamcts.models import fit_model, model_from_dict
 from uamcts.pouring.plants import plant_config
 
@@ -90,6 +90,15 @@ class MixingStudy:
     """The mixing task of the reproduction (:class:`~uamcts.experiments.tasks.StudyTask`)."""
 
     paper_table2: Mapping[str, Mapping[int, tuple[float, float, float]]] = {}
+
+    def check(self, settings: ReproduceSettings) -> None:
+        """The targets' level range must lie within what the two bottles can reach."""
+        _, top = reachable_levels(mixing_plant_config(settings))
+        if settings.x_ref_high > top:
+            raise ValueError(
+                f"x_ref_high must be at most {top:.4g} % on task 'mixing' with plant "
+                f"{settings.plant!r} (what its two bottles can reach); got {settings.x_ref_high:g}"
+            )
 
     def fit(self, settings: ReproduceSettings) -> tuple[MixingDatasets, dict[int, Any]]:
         """The mixing data sets of the data seed and the settings' model on each size."""

@@ -109,6 +109,9 @@ class PouringStudy:
 
     paper_table2 = TABLE2
 
+    def check(self, settings: ReproduceSettings) -> None:
+        """Nothing beyond :class:`ReproduceSettings`'s own checks."""
+
     def fit(self, settings: ReproduceSettings) -> tuple[Any, dict[int, Any]]:
         """The paper's data sets and one model per size (``settings.fitted_model``)."""
         return fit_paper_models(

@@ -184,12 +184,13 @@ def run_reproduction(
     )
     messages = []
     sid = settings.identity_hash()
+    study = get_task(settings.task).study()
+    study.check(settings)
     with ResultsWriter(Path(out), settings, say) as store:
         if msg:
             say(msg)
             messages.append(msg)
         # Table I: the task's data, models and their test MSE.
-        study = get_task(settings.task).study()
         data, models = study.fit(settings)
         study.save_datasets(data, store.out / "data")
         (store.out / "models").mkdir(exist_ok=True)

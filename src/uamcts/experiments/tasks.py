@@ -45,9 +45,11 @@ DEFAULT_TASK = "pouring"
 class StudyTask(Protocol):
     """What a task's study code provides to the reproduction (one object per task).
 
-    ``fit`` makes the data sets of the settings' data seed and fits one model per size;
-    ``save_datasets`` writes the data sets into a folder; ``table1`` scores the models on
-    the test set (rows with ``to_dict()``), ``format_table1`` prints them and
+    ``check`` refuses settings that the task cannot run, with a message naming the
+    setting (called before anything is written); ``fit`` makes the data sets of the
+    settings' data seed and fits one model per size; ``save_datasets`` writes the data
+    sets into a folder; ``table1`` scores the models on the test set (rows with
+    ``to_dict()``), ``format_table1`` prints them and
     ``report_table1`` gives them as Markdown lines; ``episode`` runs one episode and
     returns its record (every record has ``success``, ``success_measured``,
     ``n_actions``, ``hit_action_limit``, ``x_ref``, ``tolerance``, ``final_true_level``
@@ -59,6 +61,9 @@ class StudyTask(Protocol):
     """
 
     paper_table2: Mapping[str, Mapping[int, tuple[float, float, float]]]
+
+    def check(self, settings: ReproduceSettings) -> None:
+        """Refuse settings the task cannot run (before anything is written)."""
 
     def fit(self, settings: ReproduceSettings) -> tuple[Any, dict[int, Any]]: ...
 
