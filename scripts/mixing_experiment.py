@@ -44,6 +44,10 @@ third part gives both dimensions the same difficulty by that rule, fixed before 
 model (Table I, data seed 0), rounded to 0.05 g/l; then the main design, the other MDE
 rule and the tuned ``w`` per sign, as above.
 
+A fourth part, added last: the ceiling, MCTS planning on the noise-free plant
+(``--model mixing-oracle``) on the same 200 trials, at both goal widths; the model's
+size plays no part there, so it runs once (as the 40-point column).
+
 Every run is a resumable reproduction folder under ``--out``; a second call reuses what
 is there. It prints the markdown tables of the section.
 """
@@ -252,6 +256,20 @@ def main() -> int:
     print(variant_table(rows, sizes, "normalized-variance"))
     print(f"\n## Tuned w per sign (tolerance_y {tol_y:g})\n")
     print(tuned_inflated(wide, wide_out, args.jobs, sizes, wide_mcts))
+    print("\n## The ceiling: MCTS on the noise-free plant (added last)\n")
+    print("| goal | MCTS, mixing-oracle | MCTS, 40-point GP | difference (paired) |")
+    print("|---|---:|---:|---|")
+    for label, settings, records, folder in (
+        (f"c_y {base.tolerance_y:g} g/l", base, main_records, args.out / "oracle"),
+        (f"c_y {tol_y:g} g/l", wide, wide_records, wide_out / "oracle"),
+    ):
+        oracle = _run(
+            replace(settings, planners=(mcts,), model="mixing-oracle", sizes=(40,)),
+            folder,
+            args.jobs,
+        )
+        d = _pair(_success(oracle, mcts), _success(records, mcts), 40)
+        print(f"| {label} | {100 * d.rate_a:.0f} % | {100 * d.rate_b:.0f} % | {_minus(d.text())} |")
     return 0
 
 

@@ -29,7 +29,7 @@ from uamcts.mixing.data import FEATURE_NAMES, TARGET_NAMES, MixingDatasets, make
 from uamcts.mixing.episode import draw_mixing_targets, run_mixing_episode
 from uamcts.mixing.plant import MixingPlant, MixingPlantConfig
 from uamcts.mixing.task import MixingTask, MixingTaskConfig, reachable_levels
-from uamcts.models import fit_model, model_from_dict
+from uamcts.models import fit_model, get_model_spec, load_model, model_from_dict
 from uamcts.pouring.plants import plant_config
 
 if TYPE_CHECKING:
@@ -172,11 +172,16 @@ class MixingStudy:
         trial: int,
     ) -> dict[str, Any]:
         """One closed-loop episode (:func:`~uamcts.mixing.episode.run_mixing_episode`)."""
-        key = str(model_doc.get("sha256"))
-        if key not in _MODEL_CACHE:
-            _MODEL_CACHE[key] = model_from_dict(model_doc, "<reproduction model>")
-        x_ref, y_ref = trial_targets(settings, trial)
         plant_cfg = mixing_plant_config(settings)
+        if get_model_spec(settings.model).make is not None:  # needs no data: the oracle
+            key = f"{settings.model}:{settings.plant}"
+            if key not in _MODEL_CACHE:
+                _MODEL_CACHE[key] = load_model(settings.model, plant_config=plant_cfg)
+        else:
+            key = str(model_doc.get("sha256"))
+            if key not in _MODEL_CACHE:
+                _MODEL_CACHE[key] = model_from_dict(model_doc, "<reproduction model>")
+        x_ref, y_ref = trial_targets(settings, trial)
         task = MixingTask(
             _MODEL_CACHE[key],
             MixingTaskConfig(

@@ -5,13 +5,15 @@ physics only.
 - :mod:`uamcts.mixing.plant`, :mod:`uamcts.mixing.task`, :mod:`uamcts.mixing.data`,
   :mod:`uamcts.mixing.episode`; :mod:`uamcts.mixing.env` (``uamcts/Mixing-v0``, imported
   on demand as the pouring environment is).
-- :mod:`uamcts.mixing.model`: ``PerOutputGP``, registered as ``"mixing-gp"`` on import of
-  this package.
+- :mod:`uamcts.mixing.model`: ``PerOutputGP``, registered as ``"mixing-gp"``, and
+  :mod:`uamcts.mixing.oracle`: ``MixingPlantModel``, the noise-free plant, registered as
+  ``"mixing-oracle"``, both on import of this package.
 - :mod:`uamcts.mixing.camera`: ``camera_concentration_sensor`` (Beer-Lambert; imported on
   demand, it needs OpenCV).
 """
 
 from uamcts.mixing import model as _model  # registers the "mixing-gp" model
+from uamcts.mixing import oracle as _oracle  # registers the "mixing-oracle" model
 from uamcts.mixing.plant import (
     BOTTLES,
     EmptyBottleError,
@@ -21,7 +23,7 @@ from uamcts.mixing.plant import (
 )
 from uamcts.mixing.task import MIXING_MDE_KINDS, MixingTask, MixingTaskConfig
 
-del _model
+del _model, _oracle
 
 __all__ = [
     "BOTTLES",
