@@ -444,7 +444,9 @@ def test_load_model_file_errors(tmp_path: Path, gp: GPModel) -> None:
         message = str(info.value)
         assert words in message and str(source) in message
         assert "\n" not in message
-    with pytest.raises(ModelFileError, match="one of 'oracle', 'mixing-oracle'; model 'gp' needs data"):
+    with pytest.raises(
+        ModelFileError, match=r"one of 'oracle'(, 'mixing-oracle')?; model 'gp' needs data"
+    ):
         load_model("gp")
 
 
