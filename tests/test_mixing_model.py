@@ -193,3 +193,20 @@ def test_the_joint_prediction_is_each_gps_bit_for_bit(model, data):
     split = PerOutputGP([model.outputs[0], other])  # falls back to one call per GP
     mean, _ = split.predict_mean_var(data.test.features)
     np.testing.assert_array_equal(mean[:, 1], other.predict_mean_var(data.test.features)[0])
+
+
+def test_an_episode_stops_when_the_measured_state_leaves_no_bottle():
+    from uamcts.mixing.episode import run_mixing_episode
+
+    class _NoBottle(MixingTask):
+        def legal_mask(self, states):
+            return np.zeros((states.shape[0], self.actions.shape[0]), dtype=bool)
+
+    class _NeverAsked:
+        def plan(self, state):
+            raise AssertionError("the episode must not plan without a legal action")
+
+    cfg = MixingTaskConfig(x_ref=40.0, y_ref=5.0)
+    res = run_mixing_episode(_NeverAsked(), _NoBottle(_Stub(), cfg), MixingPlant(cfg.plant))
+    assert res.no_legal_action and not res.empty_bottle and not res.success
+    assert res.n_actions == 0 and res.to_dict()["steps"] == []
