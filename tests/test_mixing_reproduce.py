@@ -221,3 +221,21 @@ def test_targets_beyond_what_the_bottles_reach_are_refused_before_anything_is_wr
     with pytest.raises(ValueError, match=r"x_ref_high must be at most [\d.]+ % on task 'mixing'"):
         run_reproduction(s, tmp_path / "r", jobs=1, progress=False)
     assert not (tmp_path / "r").exists()
+
+
+def test_analyze_reads_a_mixing_folder(run, capsys) -> None:  # type: ignore[no-untyped-def]
+    from uamcts.experiments.analysis import diagnose
+
+    out, outcome = run
+    rows = diagnose(outcome.records)
+    for r in rows:
+        mine = [
+            s
+            for rec in outcome.records
+            if rec["planner"] == r["planner"] and rec["dataset_size"] == r["dataset_size"]
+            for s in rec["steps"]
+        ]
+        expected = sum(abs(s["true_concentration"] - s["predicted_concentration"]) for s in mine)
+        assert r["abs_error_concentration_mean"] == pytest.approx(expected / len(mine))
+    assert main(["analyze", str(out)]) == 0
+    assert "|err| conc" in capsys.readouterr().out

@@ -101,9 +101,19 @@ def diagnose(records: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
                 ),
                 "mde_mean": float(var.mean()),
                 "corr_mde_error": corr,
+                **_concentration(steps),
             }
         )
     return rows
+
+
+def _concentration(steps: Sequence[dict[str, Any]]) -> dict[str, float]:
+    """For the mixing task's records: the mean |true - predicted concentration| of the
+    executed pours, g/l (nothing for a task without a concentration)."""
+    if not steps or "true_concentration" not in steps[0]:
+        return {}
+    err = [abs(s["true_concentration"] - s["predicted_concentration"]) for s in steps]
+    return {"abs_error_concentration_mean": float(np.mean(err))}
 
 
 def format_diagnosis(rows: Sequence[dict[str, Any]], mde_name: str = "variance") -> str:
@@ -113,6 +123,9 @@ def format_diagnosis(rows: Sequence[dict[str, Any]], mde_name: str = "variance")
         f"{'iter/dec':>9} {'|err|':>6} {'|err| last':>10} {'mean MDE':>9} "
         f"{'corr(sqrt MDE, |err|)':>21}"
     )
+    conc = bool(rows) and all("abs_error_concentration_mean" in r for r in rows)
+    if conc:
+        head += f" {'|err| conc':>10}"
     lines = [head, "-" * len(head)]
     for r in rows:
         lines.append(
@@ -120,9 +133,11 @@ def format_diagnosis(rows: Sequence[dict[str, Any]], mde_name: str = "variance")
             f"{r['overshoot']:>5} {r['undershoot']:>5} {r['action_limit']:>5} "
             f"{r['iterations_per_decision']:>9.0f} {r['abs_error_mean']:>6.2f} "
             f"{r['abs_error_final']:>10.2f} {r['mde_mean']:>9.3g} {r['corr_mde_error']:>21.2f}"
+            + (f" {r['abs_error_concentration_mean']:>10.2f}" if conc else "")
         )
     lines.append(
         f"|err|: |true level - predicted level| of the executed actions, % level; MDE: {mde_name}"
+        + ("; |err| conc: |true - predicted concentration|, g/l" if conc else "")
     )
     return "\n".join(lines)
 
