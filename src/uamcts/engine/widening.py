@@ -116,7 +116,8 @@ def _running_mean(tree: WideTree, node: int, mde: np.ndarray) -> float:
 
 class Widening:
     """Takes ``m`` new candidate actions of a node (see the module; ``ahead``: how many to
-    sample if the node has fewer waiting) and turns them into children or drops them."""
+    sample if the node has fewer waiting) and turns the ones :meth:`keep` keeps into
+    children. A strategy overrides :meth:`keep` (and :meth:`widen` to do more)."""
 
     def widen(
         self,
@@ -127,7 +128,14 @@ class Widening:
         ctx: BoxContext,
         rng: np.random.Generator,
     ) -> None:
-        raise NotImplementedError
+        cand = _candidates(tree, node, m, ahead, ctx, rng)
+        self._add(tree, node, cand, self.keep(tree, node, cand, rng), rng)
+
+    def keep(
+        self, tree: WideTree, node: int, cand: _Candidates, rng: np.random.Generator
+    ) -> np.ndarray | None:
+        """Which of the new candidates ``cand`` become children; ``None``: all of them."""
+        return None
 
     @staticmethod
     def _add(
@@ -153,17 +161,6 @@ class Widening:
 class PlainWidening(Widening):
     """Every candidate becomes a child (MCTS, MCTS-inflated)."""
 
-    def widen(
-        self,
-        tree: WideTree,
-        node: int,
-        m: int,
-        ahead: int,
-        ctx: BoxContext,
-        rng: np.random.Generator,
-    ) -> None:
-        self._add(tree, node, _candidates(tree, node, m, ahead, ctx, rng), None, rng)
-
 
 @dataclass(frozen=True)
 class SigmoidWidening(Widening):
@@ -174,22 +171,15 @@ class SigmoidWidening(Widening):
 
     h: float
 
-    def widen(
-        self,
-        tree: WideTree,
-        node: int,
-        m: int,
-        ahead: int,
-        ctx: BoxContext,
-        rng: np.random.Generator,
-    ) -> None:
-        cand = _candidates(tree, node, m, ahead, ctx, rng)
+    def keep(
+        self, tree: WideTree, node: int, cand: _Candidates, rng: np.random.Generator
+    ) -> np.ndarray | None:
         mde = cand[2]
         theta = _running_mean(tree, node, mde)
-        keep = rng.random(m) < scores._sigmoid_keep(mde, theta, self.h)
+        keep = rng.random(mde.size) < scores._sigmoid_keep(mde, theta, self.h)
         if not keep.any() and tree.n_children[node] == 0:
             keep[int(mde.argmin())] = True
-        self._add(tree, node, cand, keep, rng)
+        return keep
 
 
 @dataclass(frozen=True)
@@ -202,6 +192,20 @@ class UA0Widening(Widening):
 
     tau: float
 
+    def keep(
+        self, tree: WideTree, node: int, cand: _Candidates, rng: np.random.Generator
+    ) -> np.ndarray | None:
+        kids = tree.children(node)
+        pool = np.concatenate([tree.mde[kids], cand[2]])
+        total = float(pool.sum())
+        if pool.size >= 2 and total > 0.0 and rng.random() < 1.0 - self.tau:
+            drop = int(rng.choice(pool.size, p=pool / total)) - kids.size
+            if drop >= 0:
+                keep = np.ones(cand[2].size, dtype=bool)
+                keep[drop] = False
+                return keep
+        return None
+
     def widen(
         self,
         tree: WideTree,
@@ -211,17 +215,7 @@ class UA0Widening(Widening):
         ctx: BoxContext,
         rng: np.random.Generator,
     ) -> None:
-        cand = _candidates(tree, node, m, ahead, ctx, rng)
-        kids = tree.children(node)
-        pool = np.concatenate([tree.mde[kids], cand[2]])
-        total = float(pool.sum())
-        keep = None
-        if pool.size >= 2 and total > 0.0 and rng.random() < 1.0 - self.tau:
-            drop = int(rng.choice(pool.size, p=pool / total)) - kids.size
-            if drop >= 0:
-                keep = np.ones(m, dtype=bool)
-                keep[drop] = False
-        self._add(tree, node, cand, keep, rng)
+        super().widen(tree, node, m, ahead, ctx, rng)
         tree.fill_weight(node, self.tau)
         kids = tree.children(node)
         tree.weighted_child_visits[node] = float(tree.sib_weight[kids] @ tree.N[kids])

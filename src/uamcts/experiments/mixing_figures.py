@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from uamcts.experiments.pouring_figures import FIG3_BASELINE, FIG3_PLANNER
+from uamcts.experiments.pouring_figures import FIG3_BASELINE, FIG3_PLANNER, fig3_trials
 from uamcts.mixing.plant import BOTTLES
 from uamcts.pouring.plant import default_alpha_grid, default_d_grid
 
@@ -38,25 +38,16 @@ def fig_states(records: Sequence[dict[str, Any]], size: int, path: Path) -> tupl
     and one drawn at random, the true level (top) and concentration (bottom) after each
     pour, with the goal box. Returns the file name and a caption, or ``None`` when the
     run has no trial of both planners."""
-    base, ours = _PAIR
-    by = {(r["planner"], r["trial"]): r for r in records if int(r["dataset_size"]) == size}
-    trials = sorted({t for (p, t) in by if p == base} & {t for (p, t) in by if p == ours})
-    if not trials:
+    pick = fig3_trials(records, size)
+    if pick is None:
         return None
-    wins = [t for t in trials if not by[(base, t)]["success"] and by[(ours, t)]["success"]]
-    losses = [t for t in trials if by[(base, t)]["success"] and not by[(ours, t)]["success"]]
-    chosen = wins[:2]
-    rest = [t for t in trials if t not in chosen]
-    rng = np.random.default_rng(0)
-    chosen += [int(rng.choice(rest))] if rest else []
-    chosen += [t for t in rest if t not in chosen][: max(0, 3 - len(chosen))]
-    chosen = chosen[:3]
+    by, chosen = pick.by, pick.chosen
     plt = _plt()
     fig, axes = plt.subplots(
         2, len(chosen), figsize=(4.2 * len(chosen), 5.6), squeeze=False, sharex="col"
     )
     for col, t in enumerate(chosen):
-        ref = by[(base, t)]
+        ref = by[(FIG3_BASELINE, t)]
         boxes = ((ref["x_ref"], ref["tolerance"]), (ref["y_ref"], ref["tolerance_y"]))
         for row, ((key, label, unit), (centre, half)) in enumerate(
             zip(DIMENSIONS, boxes, strict=True)
@@ -71,11 +62,8 @@ def fig_states(records: Sequence[dict[str, Any]], size: int, path: Path) -> tupl
             ax.set_ylabel(f"true {label} [{unit}]")
             ax.xaxis.get_major_locator().set_params(integer=True)
             if row == 0:
-                how = "chosen: UA-MCTS-1 wins" if t in wins[:2] else "drawn at random"
-                ax.set_title(
-                    f"trial {t} ({how})\nx_ref {centre:.1f} %, y_ref {ref['y_ref']:.2f} g/l",
-                    fontsize=9,
-                )
+                targets = f"x_ref {centre:.1f} %, y_ref {ref['y_ref']:.2f} g/l"
+                ax.set_title(f"trial {t} ({pick.how(t)})\n{targets}", fontsize=9)
                 ax.legend(fontsize=7, loc="lower right")
             else:
                 ax.set_xlabel("pour")
@@ -83,13 +71,7 @@ def fig_states(records: Sequence[dict[str, Any]], size: int, path: Path) -> tupl
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
-    caption = (
-        "The panels show up to two trials in which UA-MCTS-1 succeeds and MCTS fails, chosen "
-        f"for that, and one trial drawn at random. In this run UA-MCTS-1 succeeded where MCTS "
-        f"failed in {len(wins)} of {len(trials)} trials, and MCTS succeeded where UA-MCTS-1 "
-        f"failed in {len(losses)}."
-    )
-    return path.name, caption
+    return path.name, pick.caption()
 
 
 def fig_actions_dimension(

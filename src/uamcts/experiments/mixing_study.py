@@ -22,9 +22,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from uamcts.engine.config import PlannerConfig
-from uamcts.engine.planner import make_planner
-from uamcts.experiments.settings import ReproduceSettings, planner_seed, trial_plant_seed
+from uamcts.experiments.settings import ReproduceSettings, episode_planner, trial_plant_seed
 from uamcts.mixing.data import FEATURE_NAMES, TARGET_NAMES, MixingDatasets, make_mixing_datasets
 from uamcts.mixing.episode import draw_mixing_targets, run_mixing_episode
 from uamcts.mixing.plant import MixingPlant, MixingPlantConfig
@@ -196,12 +194,7 @@ class MixingStudy:
                 inflation_signs=settings.inflation_signs,
             ),
         )
-        p = make_planner(
-            planner,
-            task,
-            rng=np.random.default_rng(planner_seed(settings, trial, size, planner)),
-            **PlannerConfig.params_of(settings),
-        )
+        p = episode_planner(settings, task, planner, trial, size)
         plant_seed, camera_seed = trial_plant_seed(settings, trial).spawn(2)
         sensor = None
         if settings.measure == "camera":  # the concentration by Beer-Lambert; needs OpenCV

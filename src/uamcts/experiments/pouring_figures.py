@@ -5,6 +5,7 @@ How to read them: ``docs/results.md``."""
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -15,10 +16,61 @@ from uamcts.pouring.plant import default_alpha_grid, default_d_grid
 if TYPE_CHECKING:
     from uamcts.models.gp import GPModel
 
-__all__ = ["FIG3_BASELINE", "FIG3_PLANNER", "fig_actions", "fig_levels"]
+__all__ = [
+    "FIG3_BASELINE",
+    "FIG3_PLANNER",
+    "Fig3Trials",
+    "fig3_trials",
+    "fig_actions",
+    "fig_levels",
+]
 
 #: The pair of planners the paper's Fig. 3 compares.
 FIG3_BASELINE, FIG3_PLANNER = "mcts", "ua-mcts-1"
+
+
+@dataclass(frozen=True)
+class Fig3Trials:
+    """The trials a Fig. 3 shows: ``by[(planner, trial)]`` the records of the size, the
+    ``trials`` both planners ran, the ``chosen`` ones, the trials UA-MCTS-1 won
+    (``wins``) and lost (``losses``) against MCTS."""
+
+    by: dict[tuple[str, int], dict[str, Any]]
+    trials: list[int]
+    chosen: list[int]
+    wins: list[int]
+    losses: list[int]
+
+    def how(self, trial: int) -> str:
+        """Why ``trial`` is shown, for its panel's title."""
+        return "chosen: UA-MCTS-1 wins" if trial in self.wins[:2] else "drawn at random"
+
+    def caption(self) -> str:
+        return (
+            "The panels show up to two trials in which UA-MCTS-1 succeeds and MCTS fails, "
+            "chosen for that, and one trial drawn at random. In this run UA-MCTS-1 "
+            f"succeeded where MCTS failed in {len(self.wins)} of {len(self.trials)} trials, "
+            f"and MCTS succeeded where UA-MCTS-1 failed in {len(self.losses)}."
+        )
+
+
+def fig3_trials(records: Sequence[dict[str, Any]], size: int) -> Fig3Trials | None:
+    """Up to two trials of the ``size``-point model where UA-MCTS-1 succeeds and MCTS
+    fails (what the paper's Fig. 3 shows) and one drawn at random, so that the picture is
+    not only the best case; ``None`` when no trial has both planners."""
+    base, ours = FIG3_BASELINE, FIG3_PLANNER
+    by = {(r["planner"], r["trial"]): r for r in records if int(r["dataset_size"]) == size}
+    trials = sorted({t for (p, t) in by if p == base} & {t for (p, t) in by if p == ours})
+    if not trials:
+        return None
+    wins = [t for t in trials if not by[(base, t)]["success"] and by[(ours, t)]["success"]]
+    losses = [t for t in trials if by[(base, t)]["success"] and not by[(ours, t)]["success"]]
+    chosen = wins[:2]
+    rest = [t for t in trials if t not in chosen]
+    rng = np.random.default_rng(0)
+    chosen += [int(rng.choice(rest))] if rest else []
+    chosen += [t for t in rest if t not in chosen][: max(0, 3 - len(chosen))]
+    return Fig3Trials(by, trials, chosen[:3], wins, losses)
 
 
 def fig_levels(records: Sequence[dict[str, Any]], size: int, path: Path) -> tuple[str, str] | None:
@@ -29,21 +81,11 @@ def fig_levels(records: Sequence[dict[str, Any]], size: int, path: Path) -> tupl
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    base, ours = FIG3_BASELINE, FIG3_PLANNER
-    by = {(r["planner"], r["trial"]): r for r in records if int(r["dataset_size"]) == size}
-    trials = sorted({t for (p, t) in by if p == base} & {t for (p, t) in by if p == ours})
-    if not trials:
+    pick = fig3_trials(records, size)
+    if pick is None:
         return None
-    wins = [t for t in trials if not by[(base, t)]["success"] and by[(ours, t)]["success"]]
-    losses = [t for t in trials if by[(base, t)]["success"] and not by[(ours, t)]["success"]]
-    # Up to two trials where UA-MCTS-1 succeeds and MCTS fails (what the paper's Fig. 3
-    # shows), and one trial drawn at random, so that the picture is not only the best case.
-    chosen = wins[:2]
-    rest = [t for t in trials if t not in chosen]
-    rng = np.random.default_rng(0)
-    chosen += [int(rng.choice(rest))] if rest else []
-    chosen += [t for t in rest if t not in chosen][: max(0, 3 - len(chosen))]
-    chosen = chosen[:3]
+    base, ours = FIG3_BASELINE, FIG3_PLANNER
+    by, chosen = pick.by, pick.chosen
     fig, axes = plt.subplots(1, len(chosen), figsize=(4.2 * len(chosen), 3.4), squeeze=False)
     for ax, t in zip(axes[0], chosen, strict=True):
         rec = by[(base, t)]
@@ -57,20 +99,13 @@ def fig_levels(records: Sequence[dict[str, Any]], size: int, path: Path) -> tupl
         ax.set_xlabel("action")
         ax.xaxis.get_major_locator().set_params(integer=True)
         ax.set_ylabel("true level [%]")
-        how = "chosen: UA-MCTS-1 wins" if t in wins[:2] else "drawn at random"
-        ax.set_title(f"trial {t} ({how}), x_ref = {x_ref:.1f} %", fontsize=9)
+        ax.set_title(f"trial {t} ({pick.how(t)}), x_ref = {x_ref:.1f} %", fontsize=9)
         ax.legend(fontsize=7, loc="lower right")
     fig.suptitle(f"Level after each action, {size}-point GP (cf. the paper's Fig. 3)")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
-    caption = (
-        f"The panels show up to two trials in which UA-MCTS-1 succeeds and MCTS fails, "
-        f"chosen for that, and one trial drawn at random. In this run UA-MCTS-1 succeeded "
-        f"where MCTS failed in {len(wins)} of {len(trials)} trials, and MCTS succeeded where "
-        f"UA-MCTS-1 failed in {len(losses)}."
-    )
-    return path.name, caption
+    return path.name, pick.caption()
 
 
 def fig_actions(

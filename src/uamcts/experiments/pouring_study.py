@@ -14,13 +14,11 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from uamcts.engine.config import PlannerConfig
-from uamcts.engine.planner import make_planner
 from uamcts.experiments.episode import run_episode
 from uamcts.experiments.paper import TABLE1_MSE, TABLE2
 from uamcts.experiments.settings import (
     ReproduceSettings,
-    planner_seed,
+    episode_planner,
     trial_plant_seed,
     trial_x_ref,
 )
@@ -155,12 +153,7 @@ class PouringStudy:
         model = _model(settings, model_doc, size)
         x_ref = trial_x_ref(settings, trial)
         task = PouringTask(model, _task_config(settings, x_ref))
-        p = make_planner(
-            planner,
-            task,
-            rng=np.random.default_rng(planner_seed(settings, trial, size, planner)),
-            **PlannerConfig.params_of(settings),
-        )
+        p = episode_planner(settings, task, planner, trial, size)
         plant_seed, camera_seed = trial_plant_seed(settings, trial).spawn(2)
         t0 = time.perf_counter()
         result = run_episode(

@@ -20,11 +20,12 @@ import numpy as np
 
 from uamcts._validation import check_int, check_real
 from uamcts.engine.config import MAX_K_ACTION, PlannerConfig, check_budget
+from uamcts.engine.planner import Planner, make_planner
 from uamcts.engine.registry import get_planner_spec, planner_names, planner_seed_key
 from uamcts.experiments.paper import DATASET_SIZES
-from uamcts.experiments.tasks import DEFAULT_TASK, get_task
+from uamcts.experiments.tasks import DEFAULT_TASK, get_task, task_names
 from uamcts.mixing.plant import MixingPlantConfig
-from uamcts.mixing.task import MixingTaskConfig
+from uamcts.mixing.task import MixingTaskConfig, check_inflation_signs
 from uamcts.models import get_model_spec, model_names
 from uamcts.pouring.plants import DEFAULT_PLANT, get_plant
 from uamcts.pouring.task import REWARDS, PouringTaskConfig
@@ -35,14 +36,15 @@ __all__ = [
     "RENAMED",
     "ReproduceSettings",
     "SettingsMismatchError",
+    "episode_planner",
     "planner_seed",
     "trial_plant_seed",
     "trial_x_ref",
     "upgrade_record",
 ]
 
-#: Every measurement some task supports (each task's own: ``TaskSpec.measures``).
-MEASURES = ("direct", "camera")
+#: Every measurement some built-in task supports (each task's own: ``TaskSpec.measures``).
+MEASURES = tuple(dict.fromkeys(m for name in task_names() for m in get_task(name).measures))
 #: Most trials per planner and data size (a larger number is a typo, not a study).
 MAX_TRIALS = 100_000
 
@@ -213,14 +215,7 @@ class ReproduceSettings:
         if "tolerance_y" in own:
             top = MixingPlantConfig.concentrate  # the concentrate of the study's plant
             check_real("tolerance_y", self.tolerance_y, low=0.0, high=top, low_open=True)
-        if self.inflation_signs is not None:
-            signs = tuple(self.inflation_signs)
-            if len(signs) != 2 or any(isinstance(v, bool) or v not in (-1, 0, 1) for v in signs):
-                raise ValueError(
-                    "inflation_signs must be (s_level, s_concentration), each -1, 0 or 1; "
-                    f"got {self.inflation_signs!r}"
-                )
-            object.__setattr__(self, "inflation_signs", (int(signs[0]), int(signs[1])))
+        object.__setattr__(self, "inflation_signs", check_inflation_signs(self.inflation_signs))
         inflated = [p for p in self.planners if "w" in get_planner_spec(p).reads]
         if "inflation_signs" in own and inflated and self.inflation_signs is None:
             raise ValueError(
@@ -240,8 +235,6 @@ class ReproduceSettings:
         for name in ("planners", "sizes"):
             if name in kw:
                 kw[name] = tuple(kw[name])
-        if kw.get("inflation_signs") is not None:
-            kw["inflation_signs"] = tuple(kw["inflation_signs"])
         return cls(**kw)
 
     @classmethod
@@ -310,3 +303,12 @@ def planner_seed(
 ) -> np.random.SeedSequence:
     """The planner's generator of one episode."""
     return np.random.SeedSequence([settings.seed, trial, 3, size, planner_seed_key(planner)])
+
+
+def episode_planner(
+    settings: ReproduceSettings, problem: Any, planner: str, trial: int, size: int
+) -> Planner:
+    """The planner ``planner`` of one episode on ``problem``: the settings' planner
+    parameters, its generator seeded by :func:`planner_seed`."""
+    rng = np.random.default_rng(planner_seed(settings, trial, size, planner))
+    return make_planner(planner, problem, rng=rng, **PlannerConfig.params_of(settings))

@@ -32,6 +32,7 @@ __all__ = [
     "MIXING_MDE_KINDS",
     "MixingTask",
     "MixingTaskConfig",
+    "check_inflation_signs",
     "mixing_action_table",
     "mixing_mde",
     "reachable_concentrations",
@@ -73,6 +74,22 @@ def mixing_mde(var: np.ndarray, tolerances: np.ndarray, kind: str) -> np.ndarray
         inside = np.prod(erf(z), axis=1)
         return np.asarray(np.clip(1.0 - inside, 0.0, 1.0))
     raise ValueError(f"mde must be one of {', '.join(MIXING_MDE_KINDS)}; got {kind!r}")
+
+
+def check_inflation_signs(signs: Any) -> tuple[int, int] | None:
+    """``signs`` as ``(s_level, s_concentration)``, each -1, 0 or 1 (``None`` stays
+    ``None``); anything else raises :class:`ValueError` naming ``inflation_signs``."""
+    if signs is None:
+        return None
+    try:
+        pair = tuple(signs)
+    except TypeError:
+        pair = ()
+    if len(pair) != 2 or any(isinstance(v, bool) or v not in (-1, 0, 1) for v in pair):
+        raise ValueError(
+            f"inflation_signs must be (s_level, s_concentration), each -1, 0 or 1; got {signs!r}"
+        )
+    return (int(pair[0]), int(pair[1]))
 
 
 def _available_ml(plant: MixingPlantConfig, index: int) -> float:
@@ -152,14 +169,7 @@ class MixingTaskConfig:
             raise ValueError(f"reward must be one of {', '.join(REWARDS)}; got {self.reward!r}")
         if self.mde not in MIXING_MDE_KINDS:
             raise ValueError(f"mde must be one of {', '.join(MIXING_MDE_KINDS)}; got {self.mde!r}")
-        if self.inflation_signs is not None:
-            signs = tuple(self.inflation_signs)
-            if len(signs) != 2 or any(isinstance(s, bool) or s not in (-1, 0, 1) for s in signs):
-                raise ValueError(
-                    "inflation_signs must be (s_level, s_concentration), each -1, 0 or 1; "
-                    f"got {self.inflation_signs!r}"
-                )
-            object.__setattr__(self, "inflation_signs", (int(signs[0]), int(signs[1])))
+        object.__setattr__(self, "inflation_signs", check_inflation_signs(self.inflation_signs))
 
     @property
     def tolerances(self) -> np.ndarray:

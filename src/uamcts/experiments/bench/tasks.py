@@ -22,7 +22,13 @@ from typing import Any
 
 import numpy as np
 
-from uamcts.experiments.bench.timed import Tally, timed_class, timed_plan, timed_task
+from uamcts.experiments.bench.timed import (
+    Tally,
+    timed_class,
+    timed_plan,
+    timed_task,
+    variant_columns,
+)
 
 __all__ = [
     "BENCH_TASKS",
@@ -134,17 +140,10 @@ def _row(
     row: dict[str, Any] = {
         "planner": name,
         "dataset_size": size,
-        "pouring_iterations_per_s": pour.rate,
-        "mixing_iterations_per_s": mix.rate,
         "ratio": mix.rate / pour.rate if pour.rate > 0 else float("nan"),
     }
     for task in BENCH_TASKS:
-        t = tally[task]
-        row[f"{task}_model_calls_per_iteration"] = t.model_calls / max(t.iterations, 1)
-        row[f"{task}_model_share_growth"] = t.growth_share
-        row[f"{task}_tree_size"] = nodes[task] / n
-        row[f"{task}_iterations"] = t.iterations
-        row[f"{task}_seconds"] = t.seconds
+        row.update(variant_columns(task, tally[task], nodes[task], n))
     return row
 
 

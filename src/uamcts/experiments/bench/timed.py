@@ -19,7 +19,14 @@ import numpy as np
 if TYPE_CHECKING:
     from uamcts.pouring.task import PouringTask
 
-__all__ = ["Tally", "timed_class", "timed_plan", "timed_search", "timed_task"]
+__all__ = [
+    "Tally",
+    "timed_class",
+    "timed_plan",
+    "timed_search",
+    "timed_task",
+    "variant_columns",
+]
 
 _TIMED: dict[type, type] = {}
 
@@ -140,3 +147,17 @@ class Tally:
     def growth_share(self) -> float:
         """The model's share of the growing iterations' time."""
         return self.model_s / self.growth_s if self.growth_s > 0 else float("nan")
+
+
+def variant_columns(label: str, tally: Tally, nodes: int, decisions: int) -> dict[str, Any]:
+    """The columns of one side of a side-by-side benchmark row (``label`` first in each
+    name): iterations per second, model calls per iteration, the model's share of the
+    growing iterations, tree size per decision, iterations and seconds."""
+    return {
+        f"{label}_iterations_per_s": tally.rate,
+        f"{label}_model_calls_per_iteration": tally.model_calls / max(tally.iterations, 1),
+        f"{label}_model_share_growth": tally.growth_share,
+        f"{label}_tree_size": nodes / decisions,
+        f"{label}_iterations": tally.iterations,
+        f"{label}_seconds": tally.seconds,
+    }

@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from uamcts.experiments.bench.timed import Tally, timed_search
+from uamcts.experiments.bench.timed import Tally, timed_search, variant_columns
 from uamcts.pouring.task import ACTION_KINDS
 
 __all__ = ["compare_actions", "format_action_rows"]
@@ -66,26 +66,14 @@ def compare_actions(
                     )  # fmt: skip
                     nodes[actions] += n
             grid, cont = tally["grid"], tally["continuous"]
-            rows.append(
-                {
-                    "planner": name,
-                    "dataset_size": size,
-                    "grid_iterations_per_s": grid.rate,
-                    "continuous_iterations_per_s": cont.rate,
-                    "slowdown": grid.rate / cont.rate if cont.rate > 0 else float("nan"),
-                    "grid_model_calls_per_iteration": grid.model_calls / max(grid.iterations, 1),
-                    "continuous_model_calls_per_iteration": cont.model_calls
-                    / max(cont.iterations, 1),
-                    "grid_model_share_growth": grid.growth_share,
-                    "continuous_model_share_growth": cont.growth_share,
-                    "grid_tree_size": nodes["grid"] / len(decisions),
-                    "continuous_tree_size": nodes["continuous"] / len(decisions),
-                    "grid_iterations": grid.iterations,
-                    "continuous_iterations": cont.iterations,
-                    "grid_seconds": grid.seconds,
-                    "continuous_seconds": cont.seconds,
-                }
-            )
+            row: dict[str, Any] = {
+                "planner": name,
+                "dataset_size": size,
+                "slowdown": grid.rate / cont.rate if cont.rate > 0 else float("nan"),
+            }
+            for actions in ACTION_KINDS:
+                row.update(variant_columns(actions, tally[actions], nodes[actions], len(decisions)))
+            rows.append(row)
     return rows
 
 
