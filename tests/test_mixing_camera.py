@@ -141,8 +141,13 @@ def test_default_pouring_render_is_unchanged() -> None:
 
     a, b = CameraSimulator(seed=8), CameraSimulator(seed=8)
     assert np.array_equal(a.render(40.0), b.render(40.0, concentration=None))
-    if (cv2.__version__, np.__version__.split(".")[0]) != ("5.1.0", "2"):
-        pytest.skip("the digests were taken with OpenCV 5.1.0 and NumPy 2")
+    from uamcts.environment import arithmetic_fingerprint
+
+    # Bit-exact digests hold within one build only: the same OpenCV and NumPy and the
+    # same arithmetic (BLAS kernels and SIMD level, uamcts.environment).
+    build = (cv2.__version__, np.__version__, arithmetic_fingerprint())
+    if build != ("5.1.0", "2.4.6", "d513fc24e0b5"):
+        pytest.skip(f"the digests were taken with another build than {build}")
     # sha256 of the same renders by the commit before the concentration rendering
     expected = [
         "b84128eb7d463acf4ff18e16966d8108a5ba7fc47559139dad777c284984f4db",

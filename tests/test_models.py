@@ -135,6 +135,7 @@ GP_FILE_V1 = """\
 # the "sha256" field of the file (a hash of its content, not of the file)
 GP_FILE_V1_SHA256 = "018df7703536ca754d1cedf0f83adc5c66c17fca752d9e2a78041d8ec5941fad"
 # predict_mean_var_prior of the rows below by the code that wrote the file, as float.hex
+# (exact values of one build; another BLAS or SIMD level changes the last bits)
 GP_FILE_V1_ROWS = [[5.0, 1.75, 0.5], [40.0, 2.0, 1.0], [80.0, 2.25, 1.5]]
 GP_FILE_V1_PREDICTION = (
     ["0x1.a36036f433ddep+3", "0x1.a2cf94066b04cp+5", "0x1.85adebc3910c2p+6"],
@@ -144,13 +145,15 @@ GP_FILE_V1_PREDICTION = (
 
 
 def test_old_gp_file_loads_predicts_and_resaves_byte_identically(tmp_path: Path) -> None:
+    """The file's content (its hash and its bytes when saved again) is exact; its
+    predictions are values, equal to the writer's within round-off of any build."""
     old = tmp_path / "old.json"
     old.write_bytes(GP_FILE_V1.encode("ascii"))
     model = GPModel.load(old)
     assert model.to_dict()["sha256"] == GP_FILE_V1_SHA256
     predicted = model.predict_mean_var_prior(np.array(GP_FILE_V1_ROWS))
     for values, expected in zip(predicted, GP_FILE_V1_PREDICTION, strict=True):
-        assert [float(v).hex() for v in values] == expected
+        np.testing.assert_allclose(values, [float.fromhex(h) for h in expected], rtol=1e-9)
     again = model.save(tmp_path / "again.json")
     assert again.read_bytes() == old.read_bytes()
 

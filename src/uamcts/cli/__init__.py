@@ -42,6 +42,21 @@ def _version() -> str:
     return __version__
 
 
+def _print_version(verbose: bool) -> int:
+    """``uamcts --version [--verbose]``: the version, or one line per component of
+    :func:`uamcts.environment.environment`."""
+    if not verbose:
+        print(f"uamcts {_version()}")
+        return 0
+    from uamcts.environment import environment
+
+    env = environment()
+    width = max(map(len, env))
+    for key, value in env.items():
+        print(f"{key:<{width}}  {value}")
+    return 0
+
+
 class _OneLineParser(argparse.ArgumentParser):
     """An argument parser whose usage errors are one line (the flag, what is allowed and
     where the help is), exit status 2, instead of the usage text and then the error."""
@@ -55,7 +70,13 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _OneLineParser(
         prog="uamcts", description="Uncertainty-aware MCTS for planning with inaccurate models."
     )
-    parser.add_argument("--version", action="version", version=f"uamcts {_version()}")
+    parser.add_argument(
+        "--version",
+        action="store_true",
+        help="print the version and exit; with --verbose also the versions of the libraries "
+        "underneath, the BLAS and the arithmetic fingerprint (what records state)",
+    )
+    parser.add_argument("--verbose", action="store_true", help="with --version: in full")
     parser.add_argument(
         "--plugin",
         action="append",
@@ -107,6 +128,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     from uamcts.plugins import load_plugins
 
     args_in = list(sys.argv[1:] if argv is None else argv)
+    if "--version" in args_in and set(args_in) <= {"--version", "--verbose"}:
+        return _print_version(verbose="--verbose" in args_in)
     try:
         plugins = load_plugins(_plugins_in(args_in))
     except ValueError as exc:

@@ -410,7 +410,9 @@ class UA0Rollout(Simulation):
         self, ctx: SearchContext, state: np.ndarray, depth: int, rng: np.random.Generator
     ) -> float:
         G, U = _rollouts(ctx, state, depth, self.n_rollouts, self.gamma, rng)
-        return float(scores._softmax(-U, self.tau) @ G)
+        # An elementwise product and NumPy's sum, not ``@``: a BLAS dot product rounds
+        # differently with the CPU's kernels, and the search calls no BLAS.
+        return float(np.sum(scores._softmax(-U, self.tau) * G))
 
 
 # ---------------------------------------------------------------- backup

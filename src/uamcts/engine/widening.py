@@ -218,7 +218,7 @@ class UA0Widening(Widening):
         super().widen(tree, node, m, ahead, ctx, rng)
         tree.fill_weight(node, self.tau)
         kids = tree.children(node)
-        tree.weighted_child_visits[node] = float(tree.sib_weight[kids] @ tree.N[kids])
+        tree.weighted_child_visits[node] = float(np.sum(tree.sib_weight[kids] * tree.N[kids]))
 
 
 def table_size(iterations: int) -> int:

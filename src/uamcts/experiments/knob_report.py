@@ -172,5 +172,7 @@ def write_knob_report(summary: Mapping[str, Any], out: Path) -> Path:
             "one line per plant; the ticks along the bottom are the practical models' own "
             "rho on that plant (the table above).\n"
         )
-    path.write_text(text)
+    from uamcts.environment import report_lines
+
+    path.write_text(text + "\n" + "\n".join(report_lines()))
     return path

@@ -9,6 +9,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from uamcts.environment import report_lines
 from uamcts.experiments.analysis import format_paired
 from uamcts.experiments.settings import ReproduceSettings
 from uamcts.experiments.tasks import DEFAULT_TASK, get_task
@@ -153,6 +154,7 @@ def write_report(outcome: ReproductionOutcome, models: Mapping[int, Any]) -> Pat
             lines += [f"## {title}", "", f"![{title}]({name})", ""]
             if caption:
                 lines += [caption, ""]
+    lines += report_lines(records)
     path = outcome.out / "report.md"
     path.write_text("\n".join(lines) + "\n")
     return path

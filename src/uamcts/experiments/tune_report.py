@@ -81,6 +81,9 @@ def write_tune_report(
     figures = _figures(studies, out)
     for title, name in figures:
         lines += ["", f"## {title}", "", f"![{title}]({name})"]
+    from uamcts.environment import report_lines
+
+    lines += ["", *report_lines()]
     path = out / "tune.md"
     path.write_text("\n".join(lines) + "\n")
     return path

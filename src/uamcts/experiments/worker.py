@@ -12,6 +12,7 @@ import logging
 from collections.abc import Sequence
 from typing import Any
 
+from uamcts.environment import environment
 from uamcts.experiments.settings import ReproduceSettings
 from uamcts.experiments.tasks import get_task
 from uamcts.plugins import load_plugins
@@ -27,8 +28,9 @@ def run_one(
     trial: int,
     plugins: Sequence[str] = (),
 ) -> dict[str, Any]:
-    """Run one episode and return its record (a JSON-serializable dict). ``plugins``:
-    the plugin modules to import first (those of the driver process)."""
+    """Run one episode and return its record (a JSON-serializable dict), which ends with
+    the worker's :func:`~uamcts.environment.environment`. ``plugins``: the plugin modules
+    to import first (those of the driver process)."""
     load_plugins(plugins)
     logging.getLogger("uamcts").setLevel(logging.ERROR)
     settings = ReproduceSettings.from_dict(settings_dict)
@@ -39,4 +41,5 @@ def run_one(
         "dataset_size": size,
         "trial": trial,
         **episode,
+        "environment": environment(),
     }
