@@ -21,7 +21,14 @@ from uamcts.engine.registry import planner_names
 from uamcts.experiments.stats import group_episodes, summarize, unique_episodes
 from uamcts.experiments.store import RESULTS, SETTINGS, load_results
 
-__all__ = ["compare_runs", "diagnose", "format_diagnosis", "format_paired", "read_run"]
+__all__ = [
+    "COLUMNS_LEGEND",
+    "compare_runs",
+    "diagnose",
+    "format_diagnosis",
+    "format_paired",
+    "read_run",
+]
 
 
 def read_run(folder: str | Path) -> tuple[dict[str, Any], list[dict[str, Any]]]:
@@ -116,6 +123,14 @@ def _concentration(steps: Sequence[dict[str, Any]]) -> dict[str, float]:
     return {"abs_error_concentration_mean": float(np.mean(err))}
 
 
+#: What the failure columns of :func:`format_diagnosis` count (the rules of :func:`diagnose`).
+COLUMNS_LEGEND = (
+    "over / under: episodes whose true final level ended above x_ref + c / below x_ref - c\n"
+    "limit: episodes that used all max_actions actions with the measured level still below "
+    "x_ref - c (most also count as under); iter/dec: search iterations per decision"
+)
+
+
 def format_diagnosis(rows: Sequence[dict[str, Any]], mde_name: str = "variance") -> str:
     """Plain-text table of :func:`diagnose` rows."""
     head = (
@@ -135,6 +150,7 @@ def format_diagnosis(rows: Sequence[dict[str, Any]], mde_name: str = "variance")
             f"{r['abs_error_final']:>10.2f} {r['mde_mean']:>9.3g} {r['corr_mde_error']:>21.2f}"
             + (f" {r['abs_error_concentration_mean']:>10.2f}" if conc else "")
         )
+    lines.append(COLUMNS_LEGEND)
     lines.append(
         f"|err|: |true level - predicted level| of the executed actions, % level; MDE: {mde_name}"
         + ("; |err| conc: |true - predicted concentration|, g/l" if conc else "")

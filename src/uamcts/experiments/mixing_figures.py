@@ -11,14 +11,30 @@ from typing import Any
 
 import numpy as np
 
-from uamcts.experiments.pouring_figures import FIG3_BASELINE, FIG3_PLANNER, fig3_trials
+from uamcts.experiments.pouring_figures import (
+    FIG3_BASELINE,
+    FIG3_PLANNER,
+    FIG3_XLABEL,
+    dodge_note,
+    fig3_trials,
+    path_styles,
+    plot_path,
+)
 from uamcts.mixing.plant import BOTTLES
 from uamcts.pouring.plant import default_alpha_grid, default_d_grid
 
-__all__ = ["DIMENSIONS", "fig_actions_dimension", "fig_states"]
+__all__ = ["DIMENSIONS", "dimension_unit", "fig_actions_dimension", "fig_states"]
 
 #: The state dimensions: (record key suffix, axis label, unit).
 DIMENSIONS = (("level", "level", "%"), ("concentration", "concentration", "g/l"))
+
+
+def dimension_unit(dimension: int) -> str:
+    """The unit of a state dimension (0 level, 1 concentration) as the report writes it
+    beside a quantity: ``% level``, ``g/l``."""
+    _, label, unit = DIMENSIONS[dimension]
+    return f"{unit} {label}" if unit == "%" else unit
+
 
 #: The pair Fig. 3 compares, as the paper's does.
 _PAIR = (FIG3_BASELINE, FIG3_PLANNER)
@@ -46,32 +62,38 @@ def fig_states(records: Sequence[dict[str, Any]], size: int, path: Path) -> tupl
     fig, axes = plt.subplots(
         2, len(chosen), figsize=(4.2 * len(chosen), 5.6), squeeze=False, sharex="col"
     )
+    panels = []
     for col, t in enumerate(chosen):
         ref = by[(FIG3_BASELINE, t)]
         boxes = ((ref["x_ref"], ref["tolerance"]), (ref["y_ref"], ref["tolerance_y"]))
-        for row, ((key, label, unit), (centre, half)) in enumerate(
+        paths = {
+            p: [(0.0, 0.0)]
+            + [tuple(s[f"true_{key}"] for key, _, _ in DIMENSIONS) for s in by[(p, t)]["steps"]]
+            for p in _PAIR
+        }
+        styles = path_styles(paths)
+        panels.append(styles)
+        for row, ((_, label, unit), (centre, half)) in enumerate(
             zip(DIMENSIONS, boxes, strict=True)
         ):
             ax = axes[row][col]
             ax.axhspan(centre - half, centre + half, color="tab:green", alpha=0.2, label="goal")
-            for planner, colour in zip(_PAIR, ("tab:red", "tab:blue"), strict=True):
-                r = by[(planner, t)]
-                values = [0.0] + [s[f"true_{key}"] for s in r["steps"]]
-                ok = "success" if r["success"] else "failure"
-                ax.plot(range(len(values)), values, "o-", color=colour, label=f"{planner} ({ok})")
+            for planner in _PAIR:
+                values = [point[row] for point in paths[planner]]
+                plot_path(ax, values, styles[planner], planner, by[(planner, t)]["success"])
             ax.set_ylabel(f"true {label} [{unit}]")
             ax.xaxis.get_major_locator().set_params(integer=True)
             if row == 0:
-                targets = f"x_ref {centre:.1f} %, y_ref {ref['y_ref']:.2f} g/l"
+                targets = f"x_ref = {centre:.1f} %, y_ref = {ref['y_ref']:.2f} g/l"
                 ax.set_title(f"trial {t} ({pick.how(t)})\n{targets}", fontsize=9)
                 ax.legend(fontsize=7, loc="lower right")
             else:
-                ax.set_xlabel("pour")
-    fig.suptitle(f"State after each pour, {size}-point model (cf. the paper's Fig. 3)")
+                ax.set_xlabel(FIG3_XLABEL)
+    fig.suptitle(f"State after each action, {size}-point model (cf. the paper's Fig. 3)")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
-    return path.name, pick.caption()
+    return path.name, pick.caption() + dodge_note(panels)
 
 
 def fig_actions_dimension(
@@ -87,7 +109,7 @@ def fig_actions_dimension(
     that dimension over ``(alpha, d)`` at the mean state the planners poured that bottle
     from, the markers are the executed pours of that bottle (o the first pour of an
     episode, x later ones)."""
-    _, label, unit = DIMENSIONS[dimension]
+    label = DIMENSIONS[dimension][1]
     alphas, ds = default_alpha_grid(), default_d_grid()
     a_fine = np.linspace(alphas[0] - 0.1, alphas[-1] + 0.1, 80)
     d_fine = np.linspace(ds[0] - 0.05, ds[-1] + 0.05, 80)
@@ -148,10 +170,14 @@ def fig_actions_dimension(
             f"{bottle} bottle\nfrom {x0:.0f} %, {y0:.1f} g/l on average\nd [s]", fontsize=8
         )
         if mesh is not None:
-            fig.colorbar(mesh, ax=axes[b].tolist(), label=f"std of the {label} [{unit}]")
+            fig.colorbar(
+                mesh,
+                ax=axes[b].tolist(),
+                label=f"std of the next {label} [{dimension_unit(dimension)}]",
+            )
     fig.suptitle(
-        f"Executed pours over the {size}-point model's standard deviation of the {label} "
-        "(cf. the paper's Fig. 4; o first pour, x later pours)",
+        f"Executed actions over the {size}-point model's standard deviation of the {label} "
+        "(cf. the paper's Fig. 4; o first action, x later actions)",
         fontsize=9,
     )
     fig.savefig(path, dpi=110, bbox_inches="tight")

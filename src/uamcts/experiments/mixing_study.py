@@ -215,20 +215,56 @@ class MixingStudy:
         self, outcome: ReproductionOutcome, models: Mapping[int, Any]
     ) -> list[tuple[str, str, str | None]]:
         """Fig. 3's analogue and Fig. 4's, one per dimension, for the smallest data set."""
-        from uamcts.experiments.mixing_figures import DIMENSIONS, fig_actions_dimension, fig_states
+        from uamcts.experiments.error_figures import (
+            FINAL_ERRORS_FILE,
+            LEVEL_ERROR,
+            FinalError,
+            fig_final_errors,
+            final_errors_caption,
+        )
+        from uamcts.experiments.mixing_figures import (
+            DIMENSIONS,
+            dimension_unit,
+            fig_actions_dimension,
+            fig_states,
+        )
+        from uamcts.experiments.pouring_figures import fig4_caption
 
         s, out, records = outcome.settings, outcome.out, outcome.records
         small = min(s.sizes)
         figures: list[tuple[str, str, str | None]] = []
         f3 = fig_states(records, small, out / "fig3_states.png")
         if f3:
-            figures.append(("Level and concentration after each pour (cf. Fig. 3)", *f3))
+            figures.append(
+                ("Level and concentration after each action: MCTS and UA-MCTS-1 (cf. Fig. 3)", *f3)
+            )
         if small in models:
             for i, (key, label, _) in enumerate(DIMENSIONS):
                 name = fig_actions_dimension(
                     records, models[small], small, s.planners, i, out / f"fig4_actions_{key}.png"
                 )
-                figures.append((f"Executed pours over the model's std of the {label}", name, None))
+                caption = fig4_caption(s.mde, label, dimension_unit(i))
+                figures.append(
+                    (
+                        f"Executed actions over the model's std of the {label} (cf. Fig. 4)",
+                        name,
+                        caption,
+                    )
+                )
+        concentration = FinalError(
+            "concentration",
+            "final_true_concentration",
+            "y_ref",
+            "tolerance_y",
+            dimension_unit(1),
+            "y_ref",
+            "c_y",
+        )
+        both = (LEVEL_ERROR, concentration)
+        errors = fig_final_errors(records, s.planners, s.sizes, both, out / FINAL_ERRORS_FILE)
+        if errors:
+            title = "Final error: true final level minus x_ref, concentration minus y_ref"
+            figures.append((title, errors, final_errors_caption(records, both)))
         return figures
 
 

@@ -4,7 +4,7 @@ How to read them: ``docs/results.md``."""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -18,15 +18,129 @@ if TYPE_CHECKING:
 
 __all__ = [
     "FIG3_BASELINE",
+    "FIG3_DODGE",
     "FIG3_PLANNER",
+    "FIG3_XLABEL",
     "Fig3Trials",
+    "PathStyle",
+    "dodge_note",
     "fig3_trials",
+    "fig4_caption",
     "fig_actions",
     "fig_levels",
+    "mde_relation",
+    "path_styles",
+    "plot_path",
 ]
 
 #: The pair of planners the paper's Fig. 3 compares.
 FIG3_BASELINE, FIG3_PLANNER = "mcts", "ua-mcts-1"
+#: The x axis of every Fig. 3 (pouring and mixing alike).
+FIG3_XLABEL = "actions executed"
+#: How Fig. 3 draws the planners, in order: colour, marker, marker size, line style (a
+#: large marker under a small one, a solid line under a dashed one, so both show).
+_FIG3_LOOKS = (("tab:red", "o", 7.0, "-"), ("tab:blue", "s", 4.0, "--"))
+#: The sideways distance (in actions) between planners whose paths share a point.
+FIG3_DODGE = 0.08
+
+
+@dataclass(frozen=True)
+class PathStyle:
+    """How Fig. 3 draws one planner's path: ``colour``, ``marker``, ``markersize``,
+    ``linestyle``, ``offset`` (its shift along the action axis, nonzero when its path
+    shares a point after the start with another planner's) and ``same_as`` (the first
+    planner whose path it repeats point for point, or ``None``)."""
+
+    colour: str
+    marker: str
+    markersize: float
+    linestyle: str
+    offset: float
+    same_as: str | None
+
+
+def path_styles(paths: Mapping[str, Sequence[Any]], rel_tol: float = 0.02) -> dict[str, PathStyle]:
+    """The style of each planner's path in one Fig. 3 panel. ``paths[planner]`` holds the
+    state after each action, the start first (a number or a vector per point). Two points
+    coincide when every component differs by at most ``rel_tol`` of that component's
+    range over all paths (what looks like one marker); paths that share a point after the
+    start are spread sideways by :data:`FIG3_DODGE`, and a path that coincides with an
+    earlier one at every point names it in ``same_as``."""
+    names = list(paths)
+    arrays = [np.asarray(paths[n], dtype=np.float64).reshape(len(paths[n]), -1) for n in names]
+    stacked = [a for a in arrays if a.size]
+    if stacked:
+        every = np.concatenate(stacked)
+        tol = rel_tol * np.maximum(every.max(axis=0) - every.min(axis=0), 1e-9)
+    else:
+        tol = np.zeros(1)
+
+    def close(a: np.ndarray, b: np.ndarray, k: int) -> bool:
+        return bool(np.all(np.abs(a[k] - b[k]) <= tol))
+
+    shared = any(
+        close(a, b, k)
+        for i, a in enumerate(arrays)
+        for b in arrays[i + 1 :]
+        for k in range(1, min(len(a), len(b)))
+    )
+    styles = {}
+    for i, (name, a) in enumerate(zip(names, arrays, strict=True)):
+        same = next(
+            (
+                names[j]
+                for j in range(i)
+                if len(arrays[j]) == len(a) and all(close(arrays[j], a, k) for k in range(len(a)))
+            ),
+            None,
+        )
+        colour, marker, size, line = _FIG3_LOOKS[i % len(_FIG3_LOOKS)]
+        offset = (i - (len(names) - 1) / 2) * FIG3_DODGE if shared else 0.0
+        styles[name] = PathStyle(colour, marker, size, line, offset, same)
+    return styles
+
+
+def dodge_note(panels: Sequence[Mapping[str, PathStyle]]) -> str:
+    """The caption's sentence on coinciding paths, empty when no panel has any."""
+    if not any(st.offset for styles in panels for st in styles.values()):
+        return ""
+    note = (
+        " Where the planners' paths share a point, their lines are drawn side by side "
+        f"({FIG3_DODGE:g} action apart) so that each stays visible"
+    )
+    if any(st.same_as for styles in panels for st in styles.values()):
+        note += "; the legend says where one planner took the same path as another"
+    return note + "."
+
+
+def fig4_caption(mde: str, dimension: str = "level", unit: str = "% level") -> str:
+    """Fig. 4's caption: what the colour is, with its unit, and how the run's MDE ``mde``
+    relates to it."""
+    text = (
+        f"The colour is the model's predictive standard deviation of the {dimension} after "
+        f"the action, in {unit}, from the state the actions were taken from (as in the "
+        "paper's Fig. 4); o marks an episode's first action, x a later one (jittered a "
+        "little so that repeated actions stay apart)."
+    )
+    relation = mde_relation(mde, unit)
+    return text + (f" The planners' MDE here ({mde}) is {relation}." if relation else "")
+
+
+def mde_relation(mde: str, unit: str) -> str:
+    """How the MDE ``mde`` relates to the model's standard deviation in ``unit``, with
+    the MDE's unit (for Fig. 4's caption); empty for an MDE this does not know."""
+    return {
+        "variance": f"its square, in ({unit})²",
+        "std": f"the standard deviation itself, in {unit}",
+        "normalized": "its square over the prior variance, unitless",
+        "normalized-variance": (
+            "the sum over both dimensions of each variance over its tolerance squared, unitless"
+        ),
+        "exceed-tolerance": (
+            "the probability that some dimension misses its tolerance, unitless, from both "
+            "dimensions' standard deviations"
+        ),
+    }.get(mde, "")
 
 
 @dataclass(frozen=True)
@@ -84,28 +198,47 @@ def fig_levels(records: Sequence[dict[str, Any]], size: int, path: Path) -> tupl
     pick = fig3_trials(records, size)
     if pick is None:
         return None
-    base, ours = FIG3_BASELINE, FIG3_PLANNER
+    pair = (FIG3_BASELINE, FIG3_PLANNER)
     by, chosen = pick.by, pick.chosen
     fig, axes = plt.subplots(1, len(chosen), figsize=(4.2 * len(chosen), 3.4), squeeze=False)
+    panels = []
     for ax, t in zip(axes[0], chosen, strict=True):
-        rec = by[(base, t)]
+        rec = by[(FIG3_BASELINE, t)]
         x_ref, c = rec["x_ref"], rec["tolerance"]
         ax.axhspan(x_ref - c, x_ref + c, color="tab:green", alpha=0.2, label="goal")
-        for planner, colour in ((base, "tab:red"), (ours, "tab:blue")):
-            r = by[(planner, t)]
-            levels = [0.0] + [s["true_level"] for s in r["steps"]]
-            ok = "success" if r["success"] else "failure"
-            ax.plot(range(len(levels)), levels, "o-", color=colour, label=f"{planner} ({ok})")
-        ax.set_xlabel("action")
+        paths = {p: [0.0] + [s["true_level"] for s in by[(p, t)]["steps"]] for p in pair}
+        styles = path_styles(paths)
+        panels.append(styles)
+        for planner in pair:
+            plot_path(ax, paths[planner], styles[planner], planner, by[(planner, t)]["success"])
+        ax.set_xlabel(FIG3_XLABEL)
         ax.xaxis.get_major_locator().set_params(integer=True)
         ax.set_ylabel("true level [%]")
-        ax.set_title(f"trial {t} ({pick.how(t)}), x_ref = {x_ref:.1f} %", fontsize=9)
+        ax.set_title(f"trial {t} ({pick.how(t)})\nx_ref = {x_ref:.1f} %", fontsize=9)
         ax.legend(fontsize=7, loc="lower right")
     fig.suptitle(f"Level after each action, {size}-point GP (cf. the paper's Fig. 3)")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
-    return path.name, pick.caption()
+    return path.name, pick.caption() + dodge_note(panels)
+
+
+def plot_path(
+    ax: Any, values: Sequence[float], style: PathStyle, planner: str, success: bool
+) -> None:
+    """Draw one planner's path of a Fig. 3 panel, its legend entry saying the outcome
+    and the planner whose path it repeats, if any."""
+    label = f"{planner} ({'success' if success else 'failure'}"
+    label += f"; same path as {style.same_as})" if style.same_as else ")"
+    ax.plot(
+        np.arange(len(values)) + style.offset,
+        values,
+        color=style.colour,
+        marker=style.marker,
+        markersize=style.markersize,
+        linestyle=style.linestyle,
+        label=label,
+    )
 
 
 def fig_actions(
@@ -170,7 +303,7 @@ def fig_actions(
                 ax.set_xlabel("alpha [rad]")
         axes[row][0].set_ylabel(f"{label}\nd [s]", fontsize=8)
         if mesh is not None:
-            fig.colorbar(mesh, ax=axes[row].tolist(), label=f"GP std at level {level:.0f} %")
+            fig.colorbar(mesh, ax=axes[row].tolist(), label="GP std of the next level [% level]")
     fig.suptitle(
         f"Executed actions on the {size}-point GP's standard deviation at the level they "
         "were taken from (cf. the paper's Fig. 4)",

@@ -170,7 +170,13 @@ class PouringStudy:
         self, outcome: ReproductionOutcome, models: Mapping[int, Any]
     ) -> list[tuple[str, str, str | None]]:
         """Fig. 3 and Fig. 4 of the smallest data set's runs."""
-        from uamcts.experiments.pouring_figures import fig_actions, fig_levels
+        from uamcts.experiments.error_figures import (
+            FINAL_ERRORS_FILE,
+            LEVEL_ERROR,
+            fig_final_errors,
+            final_errors_caption,
+        )
+        from uamcts.experiments.pouring_figures import fig4_caption, fig_actions, fig_levels
 
         s, out, records = outcome.settings, outcome.out, outcome.records
         small = min(s.sizes)
@@ -180,7 +186,19 @@ class PouringStudy:
             figures.append(("Level after each action: MCTS and UA-MCTS-1 (Fig. 3)", *f3))
         if small in models:
             f4 = fig_actions(records, models[small], small, s.planners, out / "fig4_actions.png")
-            figures.append(("Executed actions over the GP's standard deviation (Fig. 4)", f4, None))
+            figures.append(
+                (
+                    "Executed actions over the GP's standard deviation (Fig. 4)",
+                    f4,
+                    fig4_caption(s.mde),
+                )
+            )
+        errors = fig_final_errors(
+            records, s.planners, s.sizes, (LEVEL_ERROR,), out / FINAL_ERRORS_FILE
+        )
+        if errors:
+            caption = final_errors_caption(records, (LEVEL_ERROR,))
+            figures.append(("Final error: true final level minus x_ref", errors, caption))
         return figures
 
 

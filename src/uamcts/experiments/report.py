@@ -9,14 +9,17 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from uamcts.engine.config import PlannerConfig
+from uamcts.engine.planners import WIDEN
+from uamcts.engine.registry import get_planner_spec, planner_names
 from uamcts.experiments.analysis import format_paired
 from uamcts.experiments.settings import ReproduceSettings
-from uamcts.experiments.tasks import DEFAULT_TASK, get_task
+from uamcts.experiments.tasks import DEFAULT_TASK, get_task, task_names
 
 if TYPE_CHECKING:
     from uamcts.experiments.outcome import ReproductionOutcome
 
-__all__ = ["command_line", "write_report"]
+__all__ = ["applicable_settings", "command_line", "format_settings", "write_report"]
 
 
 #: Settings with a command-line option of their own, given when not the default.
@@ -60,6 +63,59 @@ def command_line(settings: ReproduceSettings) -> str:
     return " ".join(parts)
 
 
+def applicable_settings(settings: ReproduceSettings) -> dict[str, Any]:
+    """The fields of ``settings.json`` that this run reads, in its order with ``task``
+    and ``trials`` first: not another task's own fields (``TaskSpec.settings``), not
+    ``mde_rho`` on a task without the MDE-quality knob, not a planner parameter that none
+    of the run's planners reads (``PlannerSpec.reads``), not the widening parameters with
+    grid actions, and no field left unset (``None``: a budget or an option not used)."""
+    s = settings
+    task = get_task(s.task)
+    others = {n for t in task_names() for n in get_task(t).settings} - set(task.settings)
+    planner_fields = set(PlannerConfig.parameter_names())
+    read_by_some = {f for p in planner_names() for f in get_planner_spec(p).reads}
+    read_here = {f for p in s.planners for f in get_planner_spec(p).reads}
+    if s.actions != "continuous":
+        read_here -= set(WIDEN)
+    doc = s.to_dict()
+    out: dict[str, Any] = {"task": doc.pop("task"), "trials": doc.pop("trials")}
+    for name, value in doc.items():
+        if value is None or name in others or (name == "mde_rho" and not task.knob):
+            continue
+        if name in planner_fields and name in read_by_some and name not in read_here:
+            continue
+        out[name] = value
+    return out
+
+
+def _value(value: Any) -> str:
+    if isinstance(value, (list, tuple)):
+        return ",".join(_value(v) for v in value)
+    if isinstance(value, float):
+        return f"{value:.6g}"
+    return str(value)
+
+
+def format_settings(settings: ReproduceSettings) -> list[str]:
+    """The report's settings: the fields that apply (:func:`applicable_settings`) as
+    Markdown lines, the planner parameters apart from the task and run's."""
+    fields = applicable_settings(settings)
+    planner_fields = set(PlannerConfig.parameter_names())
+    groups = (
+        ("run and task", [n for n in fields if n not in planner_fields]),
+        ("planners", [n for n in fields if n in planner_fields]),
+    )
+    lines = [
+        f"Settings (those this {settings.task} run with {settings.actions} actions and these "
+        "planners reads; all of them: `settings.json`):",
+        "",
+    ]
+    for title, names in groups:
+        if names:
+            lines.append(f"- {title}: " + ", ".join(f"`{n}={_value(fields[n])}`" for n in names))
+    return [*lines, ""]
+
+
 def write_report(outcome: ReproductionOutcome, models: Mapping[int, Any]) -> Path:
     """Write ``report.md`` (and its PNG figures) into the outcome's folder."""
     s = outcome.settings
@@ -77,9 +133,8 @@ def write_report(outcome: ReproductionOutcome, models: Mapping[int, Any]) -> Pat
         f"{s.trials * len(s.planners) * len(s.sizes)}"
         + (" (interrupted: run the same command to resume)" if outcome.interrupted else ""),
         "",
-        "Settings (`settings.json`): " + ", ".join(f"{k}={v}" for k, v in s.to_dict().items()),
-        "",
     ]
+    lines += format_settings(s)
     lines += study.report_table1(outcome.table1)
     warned = [r for r in outcome.table1 if r.fit_warnings]
     if warned:

@@ -29,6 +29,7 @@ from uamcts.experiments.store import check_folder, folder_lock
 
 __all__ = [
     "DEFAULT_BUDGETS",
+    "budget_ticks",
     "format_sweep",
     "matching_budget",
     "run_sweep",
@@ -249,6 +250,7 @@ def plot_sweep(doc: dict[str, Any], path: Path) -> Path:
         axes[0, col].set_ylim(-5, 105)
         axes[1, col].set_xscale("log")
         axes[1, col].set_xlabel("planning budget per decision [s]")
+        set_budget_ticks(axes[1, col], sorted({float(r["seconds"]) for r in rows}))
     axes[0, 0].set_ylabel("success rate [%] (95 % Wilson)")
     axes[1, 0].set_ylabel("actions per episode (95 % CI)")
     axes[0, 0].legend(fontsize=7, loc="lower right")
@@ -256,6 +258,48 @@ def plot_sweep(doc: dict[str, Any], path: Path) -> Path:
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return path
+
+
+#: The sideways margin of a budget axis, as a share of its decades on each side.
+_BUDGET_PAD = 0.08
+#: Width (inches) of a budget axis and of one character of its tick labels (8 pt).
+_AXIS_INCHES, _CHAR_INCHES = 2.8, 0.07
+
+
+def budget_ticks(budgets: Sequence[float]) -> tuple[list[float], list[str], bool]:
+    """The x ticks of :func:`plot_sweep`'s log axis: the swept budgets only, labelled as
+    plain numbers (``0.05``, ``2``), and whether to slant the labels (when two
+    neighbouring labels would otherwise touch)."""
+    ticks = sorted({float(b) for b in budgets if b > 0})
+    labels = [f"{b:g}" for b in ticks]
+    if len(ticks) < 2:
+        return ticks, labels, False
+    logs = np.log10(ticks)
+    inches = _AXIS_INCHES / ((logs[-1] - logs[0]) * (1 + 2 * _BUDGET_PAD))
+    slant = any(
+        (logs[i + 1] - logs[i]) * inches
+        < _CHAR_INCHES * (len(labels[i]) + len(labels[i + 1])) / 2 + 0.06
+        for i in range(len(ticks) - 1)
+    )
+    return ticks, labels, slant
+
+
+def set_budget_ticks(ax: Any, budgets: Sequence[float]) -> None:
+    """Label a log budget axis at the swept budgets only, with no minor labels."""
+    from matplotlib.ticker import FixedLocator, NullLocator
+
+    ticks, labels, slant = budget_ticks(budgets)
+    if not ticks:
+        return
+    ax.xaxis.set_major_locator(FixedLocator(ticks))
+    ax.xaxis.set_minor_locator(NullLocator())
+    ax.set_xticks(ticks, labels, fontsize=8)
+    if slant:
+        for label in ax.get_xticklabels():
+            label.set(rotation=45, ha="right", rotation_mode="anchor")
+    lo, hi = ticks[0], ticks[-1]
+    pad = (hi / lo) ** _BUDGET_PAD if hi > lo else 1.5
+    ax.set_xlim(lo / pad, hi * pad)
 
 
 def format_sweep(doc: dict[str, Any]) -> str:
