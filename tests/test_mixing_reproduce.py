@@ -239,3 +239,19 @@ def test_analyze_reads_a_mixing_folder(run, capsys) -> None:  # type: ignore[no-
         assert r["abs_error_concentration_mean"] == pytest.approx(expected / len(mine))
     assert main(["analyze", str(out)]) == 0
     assert "|err| conc" in capsys.readouterr().out
+
+
+def test_the_mixing_report_shows_its_settings_units_and_final_errors(run) -> None:  # type: ignore[no-untyped-def]
+    pytest.importorskip("matplotlib")
+    out, _ = run
+    report = (out / "report.md").read_text()
+    settings = next(line for line in report.splitlines() if line.startswith("- run and task:"))
+    assert "`tolerance_y=0.25`" in settings and "`inflation_signs=1,0`" in settings
+    assert "mde_rho" not in report.split("## Table I")[0]
+    assert "k_action" not in report.split("## Table I")[0]
+    assert "Level and concentration after each action" in report  # the pouring word
+    assert "standard deviation of the concentration after the action, in g/l" in report
+    assert "MDE here (normalized-variance)" in report and "unitless" in report
+    assert "](final_errors.png)" in report and "band ±c_y = ±0.25 g/l" in report
+    data = (out / "final_errors.png").read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 1000

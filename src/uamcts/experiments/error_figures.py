@@ -58,19 +58,18 @@ def final_errors(
 
 
 def error_bins(errors: np.ndarray, tolerance: float, max_bins: int = MAX_BINS) -> np.ndarray:
-    """Bin edges for a histogram of ``errors``: multiples of half the ``tolerance`` (so
-    that the band ``+- tolerance`` is whole bins), widened by a whole factor to keep at
-    most ``max_bins`` bins, covering the band and every error."""
-    width = tolerance / 2.0
+    """Bin edges for a histogram of ``errors``, covering the band ``+- tolerance`` and
+    every error: half the ``tolerance`` wide, doubled until there are at most
+    ``max_bins`` bins; the band's edges are bin edges up to twice the tolerance."""
     lo = min(-tolerance, float(np.min(errors))) if errors.size else -tolerance
     hi = max(tolerance, float(np.max(errors))) if errors.size else tolerance
-    factor = max(1, int(np.ceil((hi - lo) / width / max_bins)))
-    width *= factor
-    first = np.floor(lo / width) * width
-    last = np.ceil(hi / width) * width
-    if last <= hi:
-        last += width
-    return np.arange(first, last + width / 2, width)
+    width = tolerance / 2.0
+    while True:
+        below = np.ceil((tolerance - lo) / width - 1e-9)
+        above = max(np.ceil((hi - tolerance) / width - 1e-9), 0.0)
+        if below + above <= max_bins:
+            return tolerance + width * np.arange(-below, above + 1)
+        width *= 2.0
 
 
 def fig_final_errors(
@@ -155,6 +154,6 @@ def final_errors_caption(
         "Each panel counts one planner's episodes with one data size by "
         + " and by ".join(parts)
         + ". Right of a band the final value lies above its target (for the level: an "
-        "overshoot), left of it below; the bins are half the tolerance wide (or a whole "
-        "multiple of that)."
+        "overshoot), left of it below; the bins are half the tolerance wide (or that "
+        "doubled, as often as a wide spread needs)."
     )

@@ -61,11 +61,12 @@ class PathStyle:
 
 def path_styles(paths: Mapping[str, Sequence[Any]], rel_tol: float = 0.02) -> dict[str, PathStyle]:
     """The style of each planner's path in one Fig. 3 panel. ``paths[planner]`` holds the
-    state after each action, the start first (a number or a vector per point). Two points
-    coincide when every component differs by at most ``rel_tol`` of that component's
-    range over all paths (what looks like one marker); paths that share a point after the
-    start are spread sideways by :data:`FIG3_DODGE`, and a path that coincides with an
-    earlier one at every point names it in ``same_as``."""
+    state after each action, the start first (a number or a vector per point, one
+    component per plotted row). Two values coincide when they differ by at most
+    ``rel_tol`` of that component's range over all paths (what looks like one marker);
+    when two paths share a value after the start (in any component), all paths are
+    spread sideways by :data:`FIG3_DODGE`, and a path that coincides with an earlier one
+    at every point names it in ``same_as``."""
     names = list(paths)
     arrays = [np.asarray(paths[n], dtype=np.float64).reshape(len(paths[n]), -1) for n in names]
     stacked = [a for a in arrays if a.size]
@@ -79,7 +80,7 @@ def path_styles(paths: Mapping[str, Sequence[Any]], rel_tol: float = 0.02) -> di
         return bool(np.all(np.abs(a[k] - b[k]) <= tol))
 
     shared = any(
-        close(a, b, k)
+        bool(np.any(np.abs(a[k] - b[k]) <= tol))
         for i, a in enumerate(arrays)
         for b in arrays[i + 1 :]
         for k in range(1, min(len(a), len(b)))
