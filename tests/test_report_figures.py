@@ -310,3 +310,13 @@ def test_uamcts_analyze_prints_the_legend(
     assert "over / under: episodes whose true final level ended above x_ref + c" in out
     assert {p.name: p.read_bytes() for p in pouring_run.iterdir() if p.is_file()} == before
     assert json.loads((pouring_run / "settings.json").read_text())["task"] == "pouring"
+
+
+def test_fig4_caption_says_when_the_planners_used_another_mde() -> None:
+    from uamcts.experiments.pouring_study import _planned_mde
+
+    assert _planned_mde(ReproduceSettings()) is None
+    knob = fig4_caption("variance", other=_planned_mde(ReproduceSettings(mde_rho=0.5)))
+    assert "knob's (mde_rho = 0.5)" in knob and "(% level)²" not in knob
+    oracle = _planned_mde(ReproduceSettings(model="oracle"))
+    assert oracle is not None and "oracle" in oracle

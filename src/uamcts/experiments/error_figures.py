@@ -23,7 +23,7 @@ __all__ = [
 
 #: The figure's file in a reproduction folder.
 FINAL_ERRORS_FILE = "final_errors.png"
-#: Most bins of one histogram (the bins are then a multiple of half the tolerance wide).
+#: Most bins of one histogram (a wider spread doubles the bins' width).
 MAX_BINS = 40
 
 

@@ -1,7 +1,8 @@
 """The mixing reproduction's figures (``docs/mixing.md``): the analogue of the paper's
 Fig. 3 (the true level and concentration after each pour of MCTS and UA-MCTS-1) and of
 Fig. 4, one picture per state dimension (the executed pours of each bottle over the
-model's standard deviation of that dimension)."""
+model's standard deviation of that dimension) and the concentration's final error
+(:data:`CONCENTRATION_ERROR`)."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ from typing import Any
 
 import numpy as np
 
+from uamcts.experiments.error_figures import FinalError
 from uamcts.experiments.pouring_figures import (
     FIG3_BASELINE,
     FIG3_PLANNER,
@@ -23,7 +25,13 @@ from uamcts.experiments.pouring_figures import (
 from uamcts.mixing.plant import BOTTLES
 from uamcts.pouring.plant import default_alpha_grid, default_d_grid
 
-__all__ = ["DIMENSIONS", "dimension_unit", "fig_actions_dimension", "fig_states"]
+__all__ = [
+    "CONCENTRATION_ERROR",
+    "DIMENSIONS",
+    "dimension_unit",
+    "fig_actions_dimension",
+    "fig_states",
+]
 
 #: The state dimensions: (record key suffix, axis label, unit).
 DIMENSIONS = (("level", "level", "%"), ("concentration", "concentration", "g/l"))
@@ -35,6 +43,17 @@ def dimension_unit(dimension: int) -> str:
     _, label, unit = DIMENSIONS[dimension]
     return f"{unit} {label}" if unit == "%" else unit
 
+
+#: The concentration's final error, beside the level's, in the final-error figure.
+CONCENTRATION_ERROR = FinalError(
+    "concentration",
+    "final_true_concentration",
+    "y_ref",
+    "tolerance_y",
+    dimension_unit(1),
+    "y_ref",
+    "c_y",
+)
 
 #: The pair Fig. 3 compares, as the paper's does.
 _PAIR = (FIG3_BASELINE, FIG3_PLANNER)

@@ -214,15 +214,16 @@ class MixingStudy:
     def figures(
         self, outcome: ReproductionOutcome, models: Mapping[int, Any]
     ) -> list[tuple[str, str, str | None]]:
-        """Fig. 3's analogue and Fig. 4's, one per dimension, for the smallest data set."""
+        """Fig. 3's analogue and Fig. 4's, one per dimension, for the smallest data set;
+        the final-error histograms of every planner and size."""
         from uamcts.experiments.error_figures import (
             FINAL_ERRORS_FILE,
             LEVEL_ERROR,
-            FinalError,
             fig_final_errors,
             final_errors_caption,
         )
         from uamcts.experiments.mixing_figures import (
+            CONCENTRATION_ERROR,
             DIMENSIONS,
             dimension_unit,
             fig_actions_dimension,
@@ -251,16 +252,7 @@ class MixingStudy:
                         caption,
                     )
                 )
-        concentration = FinalError(
-            "concentration",
-            "final_true_concentration",
-            "y_ref",
-            "tolerance_y",
-            dimension_unit(1),
-            "y_ref",
-            "c_y",
-        )
-        both = (LEVEL_ERROR, concentration)
+        both = (LEVEL_ERROR, CONCENTRATION_ERROR)
         errors = fig_final_errors(records, s.planners, s.sizes, both, out / FINAL_ERRORS_FILE)
         if errors:
             title = "Final error: true final level minus x_ref, concentration minus y_ref"

@@ -114,16 +114,19 @@ def dodge_note(panels: Sequence[Mapping[str, PathStyle]]) -> str:
     return note + "."
 
 
-def fig4_caption(mde: str, dimension: str = "level", unit: str = "% level") -> str:
+def fig4_caption(
+    mde: str, dimension: str = "level", unit: str = "% level", other: str | None = None
+) -> str:
     """Fig. 4's caption: what the colour is, with its unit, and how the run's MDE ``mde``
-    relates to it."""
+    relates to it, or ``other``: whose MDE the planners used instead (the knob's, a
+    data-free model's)."""
     text = (
         f"The colour is the model's predictive standard deviation of the {dimension} after "
         f"the action, in {unit}, from the state the actions were taken from (as in the "
         "paper's Fig. 4); o marks an episode's first action, x a later one (jittered a "
         "little so that repeated actions stay apart)."
     )
-    relation = mde_relation(mde, unit)
+    relation = other or mde_relation(mde, unit)
     return text + (f" The planners' MDE here ({mde}) is {relation}." if relation else "")
 
 

@@ -102,6 +102,15 @@ def _make_measure(settings: ReproduceSettings, seed: np.random.SeedSequence) -> 
     return camera_sensor(np.random.default_rng(seed))
 
 
+def _planned_mde(settings: ReproduceSettings) -> str | None:
+    """Whose MDE the planners used when it is not the fitted model's (Fig. 4's caption)."""
+    if settings.mde_rho is not None:
+        return f"the MDE-quality knob's (mde_rho = {settings.mde_rho:g}), not this one's"
+    if settings.model != settings.fitted_model:
+        return f"the {settings.model} model's, not this one's (the figure shows the fitted GP)"
+    return None
+
+
 class PouringStudy:
     """The pouring task of the reproduction (:class:`~uamcts.experiments.tasks.StudyTask`)."""
 
@@ -169,7 +178,8 @@ class PouringStudy:
     def figures(
         self, outcome: ReproductionOutcome, models: Mapping[int, Any]
     ) -> list[tuple[str, str, str | None]]:
-        """Fig. 3 and Fig. 4 of the smallest data set's runs."""
+        """Fig. 3 and Fig. 4 of the smallest data set's runs; the final-error histograms
+        of every planner and size."""
         from uamcts.experiments.error_figures import (
             FINAL_ERRORS_FILE,
             LEVEL_ERROR,
@@ -190,7 +200,7 @@ class PouringStudy:
                 (
                     "Executed actions over the GP's standard deviation (Fig. 4)",
                     f4,
-                    fig4_caption(s.mde),
+                    fig4_caption(s.mde, other=_planned_mde(s)),
                 )
             )
         errors = fig_final_errors(
