@@ -102,6 +102,15 @@ def _make_measure(settings: ReproduceSettings, seed: np.random.SeedSequence) -> 
     return camera_sensor(np.random.default_rng(seed))
 
 
+def _planned_mde(settings: ReproduceSettings) -> str | None:
+    """Whose MDE the planners used when it is not the fitted model's (Fig. 4's caption)."""
+    if settings.mde_rho is not None:
+        return f"the MDE-quality knob's (mde_rho = {settings.mde_rho:g}), not this one's"
+    if settings.model != settings.fitted_model:
+        return f"the {settings.model} model's, not this one's (the figure shows the fitted GP)"
+    return None
+
+
 class PouringStudy:
     """The pouring task of the reproduction (:class:`~uamcts.experiments.tasks.StudyTask`)."""
 
@@ -169,8 +178,15 @@ class PouringStudy:
     def figures(
         self, outcome: ReproductionOutcome, models: Mapping[int, Any]
     ) -> list[tuple[str, str, str | None]]:
-        """Fig. 3 and Fig. 4 of the smallest data set's runs."""
-        from uamcts.experiments.pouring_figures import fig_actions, fig_levels
+        """Fig. 3 and Fig. 4 of the smallest data set's runs; the final-error histograms
+        of every planner and size."""
+        from uamcts.experiments.error_figures import (
+            FINAL_ERRORS_FILE,
+            LEVEL_ERROR,
+            fig_final_errors,
+            final_errors_caption,
+        )
+        from uamcts.experiments.pouring_figures import fig4_caption, fig_actions, fig_levels
 
         s, out, records = outcome.settings, outcome.out, outcome.records
         small = min(s.sizes)
@@ -180,7 +196,19 @@ class PouringStudy:
             figures.append(("Level after each action: MCTS and UA-MCTS-1 (Fig. 3)", *f3))
         if small in models:
             f4 = fig_actions(records, models[small], small, s.planners, out / "fig4_actions.png")
-            figures.append(("Executed actions over the GP's standard deviation (Fig. 4)", f4, None))
+            figures.append(
+                (
+                    "Executed actions over the GP's standard deviation (Fig. 4)",
+                    f4,
+                    fig4_caption(s.mde, other=_planned_mde(s)),
+                )
+            )
+        errors = fig_final_errors(
+            records, s.planners, s.sizes, (LEVEL_ERROR,), out / FINAL_ERRORS_FILE
+        )
+        if errors:
+            caption = final_errors_caption(records, (LEVEL_ERROR,))
+            figures.append(("Final error: true final level minus x_ref", errors, caption))
         return figures
 
 
