@@ -32,8 +32,11 @@ def place(tmp_path, monkeypatch):
 
 
 CASES = [
-    (["reproduce", "--sizes", "7", "--iterations", "5", "--out", "r"], "--sizes must be among"),
-    (["sweep", "--sizes", "7", "--out", "s"], "--sizes must be among"),
+    (
+        ["reproduce", "--sizes", "41", "--iterations", "5", "--out", "r"],
+        "--sizes must be in [2, 40]",
+    ),
+    (["sweep", "--sizes", "41", "--out", "s"], "--sizes must be in [2, 40]"),
     (["bench", "--sizes", "7"], "--sizes must be among"),
     (["reproduce", "--out", "afile", "--iterations", "5"], "--out 'afile' is a file"),
     (["sweep", "--out", "afile"], "--out 'afile' is a file"),
@@ -108,8 +111,14 @@ CASES = [
         ["reproduce", "--model", "gp-ensemble", "--sizes", "5", "--iterations", "5", "--out", "r"],
         "needs at least 10 rows of data; sizes 5 are too small",
     ),
-    (["reproduce", "--k-action", "0", "--out", "r"], "--k-action must be in (0, 10000], got 0.0"),
-    (["reproduce", "--alpha-action", "1", "--out", "r"], "--alpha-action must be in (0, 1)"),
+    (
+        ["reproduce", "--actions", "continuous", "--k-action", "0", "--out", "r"],
+        "--k-action must be in (0, 10000], got 0.0",
+    ),
+    (
+        ["reproduce", "--actions", "continuous", "--alpha-action", "1", "--out", "r"],
+        "--alpha-action must be in (0, 1)",
+    ),
     (
         ["reproduce", "--actions", "continuous", "--model", "oracle", "--out", "r"],
         "--model 'oracle' predicts grid actions only",

@@ -61,5 +61,5 @@ def test_a_reproduction_plans_on_it(tmp_path) -> None:  # type: ignore[no-untype
     out = run_reproduction(s, tmp_path / "r", jobs=1, progress=False)
     assert len(out.records) == 2
     assert all(step["mde"] == 0.0 for r in out.records for step in r["steps"])
-    # Table I comes from the mixing GPs, as for pouring's oracle
-    assert (tmp_path / "r" / "models" / "mixing-gp_40.json").is_file()
+    # the oracle needs no data: no GP is fitted, there is no Table I
+    assert out.table1 == [] and not (tmp_path / "r" / "models").exists()

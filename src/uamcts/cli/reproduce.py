@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import os
+from collections.abc import Callable, Sequence
 from typing import Any
 
 from uamcts.cli._common import (
+    UsageError,
     add_backend_options,
     add_command,
     add_planners_option,
@@ -17,8 +20,25 @@ from uamcts.cli._common import (
 __all__ = ["add_parser", "run"]
 
 
+def _model_choice(names: Sequence[str]) -> Callable[[str], str]:
+    """``--model``'s type: a registered name, or anything that looks like a file (a path
+    with a folder, a ``.json`` name or an existing file), read by :func:`_sources`."""
+    known = tuple(names)
+
+    def parse(value: str) -> str:
+        if value in known or os.sep in value or value.endswith(".json") or os.path.exists(value):
+            return value
+        raise argparse.ArgumentTypeError(
+            f"invalid choice: {value!r} (choose from {', '.join(map(repr, known))}, "
+            "or give a model file)"
+        )
+
+    return parse
+
+
 def add_parser(sub: Any) -> argparse.ArgumentParser:
     from uamcts.experiments.reproduce import MEASURES, ReproduceSettings
+    from uamcts.experiments.settings import BUILTIN_POURS
     from uamcts.experiments.tasks import DEFAULT_TASK, get_task, task_names
     from uamcts.models import get_model_spec, model_names
     from uamcts.pouring.task import ACTION_KINDS, REWARDS
@@ -55,7 +75,23 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     p.add_argument("--out", default="runs/reproduce", help="output folder (resumable)")
     add_planners_option(p)
     p.add_argument(
-        "--sizes", nargs="+", type=int, default=list(d.sizes), help="GP training-set sizes"
+        "--sizes",
+        nargs="+",
+        type=int,
+        default=None,
+        metavar="N",
+        help=f"training-set sizes: any of 2 to {BUILTIN_POURS} (nested subsets of the built-in "
+        f"data's {BUILTIN_POURS} pours; default {' '.join(map(str, d.sizes))}); with --data, "
+        "sizes of the folder's train_<n>.csv (default all); with --model FILE, the one size "
+        "its runs are labelled with (default the pours it was fitted on)",
+    )
+    p.add_argument(
+        "--data",
+        metavar="DIR",
+        default=None,
+        help="fit the models on your own pours: a folder with train_<n>.csv (n pours each) "
+        "and test.csv, the CSV format of uamcts table1 --data; the episodes run on the "
+        "simulated plant (--task pouring)",
     )
     p.add_argument("--h", type=float, default=d.h, help="sigmoid steepness of Alg. 3")
     p.add_argument("--tau", type=float, default=d.tau, help="softmax temperature (eq. 4)")
@@ -78,9 +114,11 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--model",
-        choices=model_names(task=None),
+        type=_model_choice(model_names(task=None)),
         default=None,
-        help="the planners' model, one of the task's; default "
+        metavar="NAME|FILE",
+        help="the planners' model: a saved model file (as uamcts table1 --out writes them), "
+        "or one of the task's; default "
         + ", ".join(f"{t.default_model} ({t.name})" for t in tasks)
         + ": "
         + "; ".join(
@@ -99,15 +137,16 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     p.add_argument(
         "--k-action",
         type=float,
-        default=d.k_action,
+        default=None,
         help="with --actions continuous: a node visited N times has at most "
-        "ceil(k N^alpha) actions; k > 0",
+        f"ceil(k N^alpha) actions; k > 0 (default {d.k_action:g})",
     )
     p.add_argument(
         "--alpha-action",
         type=float,
-        default=d.alpha_action,
-        help="with --actions continuous: the widening exponent alpha, in (0, 1)",
+        default=None,
+        help=f"with --actions continuous: the widening exponent alpha, in (0, 1) (default "
+        f"{d.alpha_action:g})",
     )
     p.add_argument(
         "--mde-rho",
@@ -149,7 +188,8 @@ def run(args: argparse.Namespace) -> int:
     seconds = args.seconds
     if seconds is None and args.iterations is None:
         seconds = ReproduceSettings().seconds
-    settings = ReproduceSettings.from_args(args, seconds=seconds)
+    overrides, notes = _sources(args)
+    settings = ReproduceSettings.from_args(args, seconds=seconds, **overrides)
     outcome = run_reproduction(
         settings,
         args.out,
@@ -158,8 +198,91 @@ def run(args: argparse.Namespace) -> int:
         plugins=args.plugins,
         backend=backend_from_args(args),
     )
+    for note in notes:
+        print(f"\n{note}")
     print(f"\n{get_task(settings.task).study().format_table1(outcome.table1)}")
     print(f"\nTable II\n{format_table2(outcome.table2)}")
     print(f"\nran {outcome.ran} episodes ({outcome.skipped} resumed) with {outcome.jobs} job(s)")
     print(f"results in {outcome.out}: results.jsonl, summary.json, summary.csv, report.md")
     return 130 if outcome.interrupted else 0
+
+
+def _sources(args: argparse.Namespace) -> tuple[dict[str, Any], list[str]]:
+    """The settings that say where the models come from (the sizes, the model file's or
+    the data's digest, the widening parameters) and what to tell the user about them;
+    a flag that does not apply is a :class:`UsageError` naming it."""
+    from uamcts.experiments.settings import NO_DATA_SIZE, ReproduceSettings
+    from uamcts.experiments.sources import read_model_file
+    from uamcts.experiments.table1 import load_user_datasets
+    from uamcts.experiments.tasks import get_task
+    from uamcts.models import get_model_spec, model_names
+
+    d = ReproduceSettings()
+    widening = (("--k-action", args.k_action), ("--alpha-action", args.alpha_action))
+    given = [flag for flag, value in widening if value is not None]
+    if given and args.actions != "continuous":
+        raise UsageError(
+            f"{given[0]} is for --actions continuous (progressive widening); the grid's "
+            "actions are fixed"
+        )
+    out: dict[str, Any] = {
+        "k_action": d.k_action if args.k_action is None else args.k_action,
+        "alpha_action": d.alpha_action if args.alpha_action is None else args.alpha_action,
+    }
+    task = get_task(args.task)
+    name = task.default_model if args.model is None else args.model
+    if name not in model_names(task=None):
+        if args.data is not None:
+            raise UsageError(
+                "--data and --model FILE exclude each other: a model file is fitted already"
+            )
+        features = getattr(task.study(), "n_features", None)
+        try:
+            loaded = read_model_file(name, task.name, features, what="--model")
+        except ValueError as exc:
+            raise UsageError(str(exc)) from exc
+        if args.sizes is not None and len(args.sizes) != 1:
+            raise UsageError(
+                "--sizes must be one size with --model FILE (the label of its runs), got "
+                + " ".join(map(str, args.sizes))
+            )
+        if args.sizes is None and loaded.rows is None:
+            raise UsageError(
+                f"--model {name!r} does not say how many pours it was fitted on: give the "
+                "label of its runs with --sizes N"
+            )
+        label = args.sizes[0] if args.sizes is not None else loaded.rows
+        fitted = f"fitted on {loaded.rows} pours" if loaded.rows is not None else "fitted"
+        out.update(model=loaded.name, model_sha256=loaded.sha256, model_file=name, sizes=[label])
+        return out, [
+            f"model: the {loaded.name!r} model of {name} ({fitted}, sha256 "
+            f"{loaded.sha256[:12]}...); its runs are size {label} in the tables"
+        ]
+    if args.data is not None:
+        if task.name != "pouring":
+            raise UsageError("--data holds pours of the pouring task; it is not for --task mixing")
+        try:
+            user = load_user_datasets(args.data, args.sizes, what="--data")
+        except ValueError as exc:
+            raise UsageError(str(exc)) from exc
+        sizes = list(user.train)
+        out.update(data_sha256=user.digest, data_dir=args.data, sizes=sizes)
+        return out, [
+            f"data: your pours in {args.data} (sizes {', '.join(map(str, sizes))}; "
+            f"{len(user.test)} test pours; digest {user.digest[:12]}...); the episodes run on "
+            f"the simulated plant {args.plant!r}"
+        ]
+    spec = get_model_spec(name)
+    if spec.fit is None and spec.make is not None:
+        if args.sizes is not None and args.sizes != [NO_DATA_SIZE]:
+            raise UsageError(
+                f"--sizes does not apply to --model {name}: it needs no data and runs once "
+                f"(as size {NO_DATA_SIZE})"
+            )
+        out["sizes"] = [NO_DATA_SIZE]
+        return out, [
+            f"model {name!r} needs no data: it runs once per planner and trial, recorded "
+            f"as size {NO_DATA_SIZE}, and there is no Table I"
+        ]
+    out["sizes"] = list(d.sizes) if args.sizes is None else args.sizes
+    return out, []

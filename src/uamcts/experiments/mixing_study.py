@@ -16,18 +16,20 @@ from __future__ import annotations
 
 import time
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from uamcts.experiments.paper import DATASET_SIZES
 from uamcts.experiments.settings import ReproduceSettings, episode_planner, trial_plant_seed
+from uamcts.experiments.sources import read_model_file
 from uamcts.mixing.data import FEATURE_NAMES, TARGET_NAMES, MixingDatasets, make_mixing_datasets
 from uamcts.mixing.episode import draw_mixing_targets, run_mixing_episode
 from uamcts.mixing.plant import MixingPlant, MixingPlantConfig
 from uamcts.mixing.task import MixingTask, MixingTaskConfig, reachable_levels
-from uamcts.models import fit_model, get_model_spec, load_model, model_from_dict
+from uamcts.models import fit_model, load_model, model_from_dict
 from uamcts.pouring.plants import plant_config
 
 if TYPE_CHECKING:
@@ -88,6 +90,8 @@ class MixingStudy:
     """The mixing task of the reproduction (:class:`~uamcts.experiments.tasks.StudyTask`)."""
 
     paper_table2: Mapping[str, Mapping[int, tuple[float, float, float]]] = {}
+    #: The model's features (:data:`~uamcts.mixing.data.FEATURE_NAMES`).
+    n_features = len(FEATURE_NAMES)
 
     def check(self, settings: ReproduceSettings) -> None:
         """The targets' level range must lie within what the two bottles can reach."""
@@ -98,9 +102,24 @@ class MixingStudy:
                 f"{settings.plant!r} (what its two bottles can reach); got {settings.x_ref_high:g}"
             )
 
-    def fit(self, settings: ReproduceSettings) -> tuple[MixingDatasets, dict[int, Any]]:
-        """The mixing data sets of the data seed and the settings' model on each size."""
-        data = make_mixing_datasets(settings.data_seed, mixing_plant_config(settings))
+    def fit(self, settings: ReproduceSettings) -> tuple[MixingDatasets | None, dict[int, Any]]:
+        """The mixing data sets of the data seed and the settings' model on each size
+        (any size up to the largest paper size: a nested subset of the same pours), or
+        the model of the model file (its Table I on the test pours); no data and no
+        model for a model that needs none."""
+        if not settings.needs_data:
+            return None, {}
+        if settings.data_sha256 is not None:
+            raise ValueError("data_sha256: the user's own pours are read for the pouring task only")
+        sizes = tuple(sorted(set(DATASET_SIZES) | set(settings.sizes)))
+        data = make_mixing_datasets(settings.data_seed, mixing_plant_config(settings), sizes=sizes)
+        if settings.model_sha256 is not None:
+            if settings.model_file is None:
+                raise ValueError("model_file must name the file of model_sha256 to run")
+            loaded = read_model_file(
+                settings.model_file, settings.task, self.n_features, sha256=settings.model_sha256
+            )
+            return replace(data, train={}), {settings.sizes[0]: loaded.model}
         models = {
             s: fit_model(settings.fitted_model, data.train[s].features, data.train[s].targets)
             for s in settings.sizes
@@ -109,7 +128,9 @@ class MixingStudy:
 
     def save_datasets(self, data: Any, folder: Path) -> None:
         """``train_<n>.csv`` for each size and ``test.csv``: the features, then the
-        targets, with a header."""
+        targets, with a header (nothing for a run without data)."""
+        if data is None:
+            return
         folder.mkdir(parents=True, exist_ok=True)
         for n, pours in sorted(data.train.items()):
             _write_pours(pours, folder / f"train_{n}.csv")
@@ -117,7 +138,7 @@ class MixingStudy:
 
     def table1(self, models: Mapping[int, Any], data: Any) -> list[MixingModelRow]:
         """The test MSE per output of each model, largest data set first."""
-        rows = []
+        rows: list[MixingModelRow] = []
         for size in sorted(models, reverse=True):
             mean, _ = models[size].predict_mean_var(data.test.features)
             mse = ((np.asarray(mean) - data.test.targets) ** 2).mean(axis=0)
@@ -130,6 +151,8 @@ class MixingStudy:
         return rows
 
     def format_table1(self, rows: Sequence[Any]) -> str:
+        if not rows:
+            return "Table I (mixing): none (the model needs no data)"
         head = f"{'dataset size':<28}" + "".join(f"{r.dataset_size:>10d}" for r in rows)
         return "\n".join(
             [
@@ -143,6 +166,8 @@ class MixingStudy:
         )
 
     def report_table1(self, rows: Sequence[Any]) -> list[str]:
+        if not rows:
+            return ["## Table I (mixing)", "", "None: the model needs no data.", ""]
         return [
             "## Table I (mixing): test MSE of each output",
             "",
@@ -171,7 +196,7 @@ class MixingStudy:
     ) -> dict[str, Any]:
         """One closed-loop episode (:func:`~uamcts.mixing.episode.run_mixing_episode`)."""
         plant_cfg = mixing_plant_config(settings)
-        if get_model_spec(settings.model).make is not None:  # needs no data: the oracle
+        if not settings.needs_data:  # the oracle
             key = f"{settings.model}:{settings.plant}"
             if key not in _MODEL_CACHE:
                 _MODEL_CACHE[key] = load_model(settings.model, plant_config=plant_cfg)

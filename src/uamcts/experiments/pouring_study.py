@@ -22,14 +22,20 @@ from uamcts.experiments.settings import (
     trial_plant_seed,
     trial_x_ref,
 )
+from uamcts.experiments.sources import read_model_file
 from uamcts.experiments.table1 import (
     ModelRow,
+    UserDatasets,
+    copy_datasets,
+    fit_models,
     fit_paper_models,
     format_table1,
+    load_user_datasets,
     save_datasets,
     table1,
 )
-from uamcts.models import get_model_spec, load_model, model_from_dict
+from uamcts.models import load_model, model_from_dict
+from uamcts.pouring.data import PaperDatasets, make_paper_datasets
 from uamcts.pouring.knob import KnobMDE
 from uamcts.pouring.oracle import NominalPlantModel
 from uamcts.pouring.plant import PouringPlant
@@ -39,7 +45,10 @@ from uamcts.pouring.task import PouringTask, PouringTaskConfig
 if TYPE_CHECKING:
     from uamcts.experiments.outcome import ReproductionOutcome
 
-__all__ = ["POURING", "PouringStudy", "knob_seed"]
+__all__ = ["NO_TABLE1", "POURING", "PouringStudy", "knob_seed"]
+
+#: Table I of a run whose model needs no data.
+NO_TABLE1 = "Table I: none (the model needs no data)"
 
 _MODEL_CACHE: dict[tuple[Any, ...], Any] = {}
 
@@ -64,7 +73,7 @@ def _model(settings: ReproduceSettings, doc: dict[str, Any], size: int) -> Any:
     needs no data (the oracle, of the settings' plant), else the fitted model of the
     document ``doc``, its MDE replaced by the knob's if ``settings.mde_rho`` is set."""
     name, plant = settings.model, settings.plant
-    if get_model_spec(name).make is not None:
+    if not settings.needs_data:
         key: tuple[Any, ...] = (name, plant)
         if key not in _MODEL_CACHE:
             _MODEL_CACHE[key] = load_model(name, plant_config=plant_config(plant))
@@ -106,33 +115,71 @@ class PouringStudy:
     """The pouring task of the reproduction (:class:`~uamcts.experiments.tasks.StudyTask`)."""
 
     paper_table2 = TABLE2
+    #: The model's features: level before, tilt, duration.
+    n_features = 3
 
     def check(self, settings: ReproduceSettings) -> None:
         """Nothing beyond :class:`ReproduceSettings`'s own checks."""
 
     def fit(self, settings: ReproduceSettings) -> tuple[Any, dict[int, Any]]:
-        """The paper's data sets and one model per size (``settings.fitted_model``)."""
+        """The data sets and one model per size: fitted (``settings.fitted_model``) on
+        the paper's data sets of the data seed or on the user's pours
+        (``settings.data_dir``), or read from the model file (its Table I on the data
+        seed's test pours); no data and no model for a model that needs none."""
+        if not settings.needs_data:
+            return None, {}
+        if settings.model_sha256 is not None:
+            if settings.model_file is None:
+                raise ValueError("model_file must name the file of model_sha256 to run")
+            loaded = read_model_file(
+                settings.model_file, settings.task, self.n_features, sha256=settings.model_sha256
+            )
+            data = make_paper_datasets(settings.data_seed, plant_config(settings.plant))
+            test_only = PaperDatasets(train={}, test=data.test, train_indices={}, seed=data.seed)
+            return test_only, {settings.sizes[0]: loaded.model}
+        if settings.data_sha256 is not None:
+            if settings.data_dir is None:
+                raise ValueError("data_dir must name the folder of data_sha256 to run")
+            user = load_user_datasets(settings.data_dir, settings.sizes)
+            if user.digest != settings.data_sha256:
+                raise ValueError(
+                    f"the data of {settings.data_dir!r} changed: its digest is {user.digest}, "
+                    f"the run's settings have {settings.data_sha256}"
+                )
+            return user, fit_models(user.train, model=settings.fitted_model)
         return fit_paper_models(
             settings.data_seed, settings.sizes, settings.fitted_model, plant_config(settings.plant)
         )
 
     def save_datasets(self, data: Any, folder: Path) -> None:
-        save_datasets(data, folder)
+        """The data sets into ``folder``: the user's files as they are, the built-in
+        ones as CSV; nothing for a run without data."""
+        if isinstance(data, UserDatasets):
+            copy_datasets(data, folder)
+        elif data is not None:
+            save_datasets(data, folder)
 
     def table1(self, models: Mapping[int, Any], data: Any) -> list[ModelRow]:
-        return table1(models, data.test)
+        return table1(models, data.test) if models else []
 
     def format_table1(self, rows: Sequence[Any]) -> str:
+        if not rows:
+            return NO_TABLE1
         return f"Table I: test MSE of the models, (% level)^2\n{format_table1(rows)}"
 
     def report_table1(self, rows: Sequence[Any]) -> list[str]:
+        if not rows:
+            return ["## Table I", "", "None: the model needs no data.", ""]
         return [
             "## Table I: GP test MSE, (% level)^2",
             "",
             "| dataset size | " + " | ".join(str(r.dataset_size) for r in rows) + " |",
             "|---|" + "---|" * len(rows),
             "| paper | "
-            + " | ".join(f"{TABLE1_MSE.get(r.dataset_size, float('nan')):.1f}" for r in rows)
+            + " | ".join(
+                f"{TABLE1_MSE[r.dataset_size]:.1f}" if r.dataset_size in TABLE1_MSE else "-"
+                for r in rows
+            )
             + " |",
             "| this run | " + " | ".join(f"{r.mse:.1f}" for r in rows) + " |",
             "",

@@ -5,6 +5,7 @@ pouring the paper's Figs. 3 and 4). How to read them: ``docs/results.md``.
 
 from __future__ import annotations
 
+import shlex
 from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -52,11 +53,18 @@ def command_line(settings: ReproduceSettings) -> str:
     parts += [f"--seed {s.seed}", f"--data-seed {s.data_seed}"]
     parts.append("--planners " + " ".join(s.planners))
     parts.append("--sizes " + " ".join(str(x) for x in s.sizes))
+    skip = {"model"} if s.model_sha256 is not None else set()
+    if s.actions == "grid":  # the widening parameters are for continuous actions only
+        skip |= {"k_action", "alpha_action"}
     for name in _OPTIONS:
         value = getattr(s, name)
-        if value != getattr(default, name):
+        if value != getattr(default, name) and name not in skip:
             text = " ".join(map(str, value)) if isinstance(value, tuple) else str(value)
             parts.append(f"--{name.replace('_', '-')} {text}")
+    if s.model_sha256 is not None:
+        parts.append(f"--model {shlex.quote(s.model_file or 'FILE')}")
+    if s.data_sha256 is not None:
+        parts.append(f"--data {shlex.quote(s.data_dir or 'DIR')}")
     return " ".join(parts)
 
 

@@ -193,7 +193,8 @@ def run_reproduction(
         # Table I: the task's data, models and their test MSE.
         data, models = study.fit(settings)
         study.save_datasets(data, store.out / "data")
-        (store.out / "models").mkdir(exist_ok=True)
+        if models:
+            (store.out / "models").mkdir(exist_ok=True)
         docs = {}
         for size, model in models.items():
             docs[size] = model.to_dict()
@@ -217,7 +218,7 @@ def run_reproduction(
         bar = Progress(total, skipped) if progress else None
         interrupted = ""  # why the run stopped early
         sdict = settings.to_dict()
-        tasks = [(sdict, docs[s], p, s, t, plugins) for p, s, t in todo]
+        tasks = [(sdict, docs.get(s, {}), p, s, t, plugins) for p, s, t in todo]
         results = execute(tasks, run_one, n_jobs, backend=backend)
         try:
             with _sigterm_interrupts(), _closing(results):

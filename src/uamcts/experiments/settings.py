@@ -32,7 +32,10 @@ from uamcts.pouring.task import REWARDS, PouringTaskConfig
 
 __all__ = [
     "ADDED",
+    "BUILTIN_POURS",
+    "LOCATIONS",
     "MEASURES",
+    "NO_DATA_SIZE",
     "RENAMED",
     "ReproduceSettings",
     "SettingsMismatchError",
@@ -64,7 +67,20 @@ ADDED: dict[str, Any] = {
     "task": DEFAULT_TASK,
     "tolerance_y": MixingTaskConfig.tolerance_y,
     "inflation_signs": None,
+    "data_sha256": None,
+    "model_sha256": None,
 }
+
+#: Fields that say where the data or the model file lies: read by the run, never part
+#: of the settings' identity or of ``settings.json`` (the content hashes are).
+LOCATIONS = ("data_dir", "model_file")
+
+#: The pours of the built-in data's largest training set: every size from 2 up to it is
+#: a nested random subset of it (:func:`~uamcts.pouring.data.make_paper_datasets`).
+BUILTIN_POURS = max(DATASET_SIZES)
+
+#: The ``dataset_size`` of a run whose model needs no data (the oracle runs once).
+NO_DATA_SIZE = 0
 
 
 class SettingsMismatchError(ValueError):
@@ -89,6 +105,13 @@ class ReproduceSettings:
     more trials, whose episodes get their own seeds. The planner and task parameters
     default to :class:`~uamcts.engine.config.PlannerConfig`'s and
     :class:`~uamcts.pouring.task.PouringTaskConfig`'s.
+
+    A run on the user's own pours has ``data_sha256``, the digest of the data files
+    (:func:`~uamcts.experiments.table1.data_digest`), and ``data_dir``, the folder; a run
+    with a saved model file has ``model_sha256``, the SHA-256 of the file, and
+    ``model_file``, its path; ``model`` is then the registered name of the file's format
+    and ``sizes`` the one size it is labelled with. The digests are part of the identity,
+    the paths are not (a moved folder resumes, a changed file does not).
     """
 
     trials: int = 30
@@ -119,6 +142,10 @@ class ReproduceSettings:
     task: str = DEFAULT_TASK
     tolerance_y: float = MixingTaskConfig.tolerance_y
     inflation_signs: tuple[int, int] | None = None
+    data_sha256: str | None = None
+    model_sha256: str | None = None
+    data_dir: str | None = field(default=None, compare=False)
+    model_file: str | None = field(default=None, compare=False)
 
     def __post_init__(self) -> None:
         task = get_task(self.task, "task")
@@ -136,20 +163,16 @@ class ReproduceSettings:
             get_planner_spec(p, what="planners")
         if len(set(self.planners)) != len(self.planners):
             raise ValueError(f"planners must not repeat a name, got {list(self.planners)}")
-        if not self.sizes:
-            raise ValueError(f"sizes must name at least one of {DATASET_SIZES}")
-        check_sizes(self.sizes)
         models = model_names(task=self.task)
         spec = get_model_spec(self.model) if self.model in models else None
-        if spec is not None and spec.fit is not None:
+        self._check_sources(spec)
+        if spec is not None and spec.fit is not None and self.model_sha256 is None:
             small = [s for s in self.sizes if s < spec.min_rows]
             if small:
                 raise ValueError(
                     f"model {self.model!r} needs at least {spec.min_rows} rows of data; "
                     f"sizes {', '.join(map(str, small))} are too small for it"
                 )
-        if len(set(self.sizes)) != len(self.sizes):
-            raise ValueError(f"sizes must not repeat a size, got {list(self.sizes)}")
         check_real("h", self.h, low=0.0)
         check_real("tau", self.tau, low=0.0, low_open=True)
         check_real("w", self.w, low=0.0)
@@ -201,11 +224,67 @@ class ReproduceSettings:
 
     @property
     def fitted_model(self) -> str:
-        """The model fitted on each data set: ``model``, or the task's default model for
-        a model that needs no data (the oracle plans alone; the fits give Table I)."""
-        if get_model_spec(self.model).fit is not None:
+        """The model fitted on each data set (or read from the model file): ``model``,
+        or the task's default model for a model that needs no data."""
+        if self.model_sha256 is not None or get_model_spec(self.model).fit is not None:
             return self.model
         return get_task(self.task).default_model
+
+    @property
+    def needs_data(self) -> bool:
+        """Whether the run has models of data (fitted, or read from a file) and so a
+        Table I; the oracle, which needs no data, has neither."""
+        return self.model_sha256 is not None or get_model_spec(self.model).make is None
+
+    def _check_sources(self, spec: Any) -> None:
+        """Check ``sizes`` against where the models come from: the built-in data (any
+        size from 2 to :data:`BUILTIN_POURS`), the user's data (``data_sha256``), a
+        model file (``model_sha256``, one size) or no data at all (the oracle: size
+        :data:`NO_DATA_SIZE`, or the paper's sizes of a folder from before)."""
+        for name in ("data_sha256", "model_sha256"):
+            value = getattr(self, name)
+            if value is not None and not _is_sha256(value):
+                raise ValueError(f"{name} must be 64 lowercase hex digits, got {value!r}")
+        for where, digest in (("data_dir", "data_sha256"), ("model_file", "model_sha256")):
+            if getattr(self, where) is not None and getattr(self, digest) is None:
+                raise ValueError(f"{where} needs {digest}, the digest of its content")
+        if self.data_sha256 is not None and self.model_sha256 is not None:
+            raise ValueError(
+                "data_sha256 and model_sha256 exclude each other: a model file is fitted "
+                "already, on its own data"
+            )
+        if not self.sizes:
+            raise ValueError("sizes must name at least one data-set size")
+        for s in self.sizes:
+            check_int("sizes", s, low=0)
+        if len(set(self.sizes)) != len(self.sizes):
+            raise ValueError(f"sizes must not repeat a size, got {list(self.sizes)}")
+        if self.model_sha256 is not None:
+            if spec is not None and spec.from_dict is None:
+                raise ValueError(f"model {self.model!r} has no file format to read")
+            if len(self.sizes) != 1:
+                raise ValueError(
+                    f"sizes must be one size with a model file (its label), got {list(self.sizes)}"
+                )
+            return
+        if spec is not None and spec.make is not None and spec.fit is None:
+            # (0,); or the paper's sizes, one run each, of a folder written before
+            if tuple(self.sizes) != (NO_DATA_SIZE,) and not set(self.sizes) <= set(DATASET_SIZES):
+                raise ValueError(
+                    f"sizes must be ({NO_DATA_SIZE},) with model {self.model!r}: it needs "
+                    f"no data and runs once; got {list(self.sizes)}"
+                )
+            return
+        if self.data_sha256 is not None:
+            for s in self.sizes:
+                check_int("sizes", s, low=1)
+            return
+        for s in self.sizes:
+            if not 2 <= s <= BUILTIN_POURS:
+                raise ValueError(
+                    f"sizes must be in [2, {BUILTIN_POURS}] (nested subsets of the built-in "
+                    f"data's {BUILTIN_POURS} training pours), got {s}"
+                )
 
     def _check_task_fields(self, task: str, own: Sequence[str]) -> None:
         """Refuse a setting of another task away from its default; check the task's own."""
@@ -240,8 +319,13 @@ class ReproduceSettings:
     @classmethod
     def from_args(cls, args: argparse.Namespace, **overrides: Any) -> ReproduceSettings:
         """The settings named by a command line: every field that ``args`` has (lists
-        become tuples), then ``overrides``; the others keep their defaults."""
-        kw = {f.name: getattr(args, f.name) for f in fields(cls) if hasattr(args, f.name)}
+        become tuples; ``None``, an option not given, keeps a default that is not
+        ``None``), then ``overrides``; the others keep their defaults."""
+        kw = {
+            f.name: getattr(args, f.name)
+            for f in fields(cls)
+            if hasattr(args, f.name) and (getattr(args, f.name) is not None or f.default is None)
+        }
         kw.update(overrides)
         return cls.from_dict(kw)
 
@@ -249,6 +333,8 @@ class ReproduceSettings:
         """The settings that must match for results to be combined (all but ``trials``)."""
         d = asdict(self)
         d.pop("trials")
+        for name in LOCATIONS:
+            d.pop(name)
         d["planners"] = list(self.planners)
         d["sizes"] = list(self.sizes)
         if self.inflation_signs is not None:
@@ -275,8 +361,15 @@ class ReproduceSettings:
         return d
 
 
+def _is_sha256(value: Any) -> bool:
+    return (
+        isinstance(value, str) and len(value) == 64 and all(c in "0123456789abcdef" for c in value)
+    )
+
+
 def check_sizes(sizes: Sequence[int]) -> None:
-    """Refuse a data-set size the paper's data sets do not have."""
+    """Refuse a data-set size the paper's data sets do not have (the studies that run
+    the paper's sizes only: bench, tune, knob)."""
     for s in sizes:
         check_int("sizes", s, low=1)
         if s not in DATASET_SIZES:

@@ -5,7 +5,9 @@ The data sets and their seeds: ``docs/defaults.md``; the numbers: ``docs/results
 
 from __future__ import annotations
 
+import hashlib
 import logging
+import re
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -27,10 +29,15 @@ from uamcts.pouring.plant import PlantConfig
 
 __all__ = [
     "ModelRow",
+    "UserDatasets",
+    "copy_datasets",
+    "data_digest",
+    "data_sizes",
     "fit_models",
     "fit_paper_models",
     "format_table1",
     "load_datasets",
+    "load_user_datasets",
     "save_datasets",
     "table1",
     "table1_over_seeds",
@@ -86,8 +93,14 @@ def fit_paper_models(
     """The paper's data sets of ``data_seed`` on the plant ``plant_config`` (default the
     default plant) and a model fitted on each of ``sizes``: the models of the
     reproduction and of the benchmark. The data sets are drawn for every paper size, so
-    that the nested subsets are the same whichever sizes are fitted."""
-    data = make_paper_datasets(data_seed, plant_config, sizes=tuple(sorted(set(DATASET_SIZES))))
+    that the nested subsets are the same whichever sizes are fitted; any other size up to
+    the largest paper size is a nested subset of the same pours."""
+    top = max(DATASET_SIZES)
+    wrong = [s for s in sizes if not 1 <= s <= top]
+    if wrong:
+        raise ValueError(f"sizes must be in [1, {top}] (the built-in data's pours), got {wrong[0]}")
+    drawn = tuple(sorted(set(DATASET_SIZES) | set(sizes)))
+    data = make_paper_datasets(data_seed, plant_config, sizes=drawn)
     return data, fit_models({s: data.train[s] for s in sizes}, model=model)
 
 
@@ -157,7 +170,7 @@ def format_table1(rows: Sequence[ModelRow], spread: Mapping[int, np.ndarray] | N
     return "\n".join(lines)
 
 
-def save_datasets(data: PaperDatasets, folder: str | Path) -> list[Path]:
+def save_datasets(data: PaperDatasets | UserDatasets, folder: str | Path) -> list[Path]:
     """Write ``train_<n>.csv`` for each size and ``test.csv``."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
@@ -184,3 +197,95 @@ def load_datasets(
     train = {n: load_csv(folder / f"train_{n}.csv") for n in sizes}
     test_path = folder / "test.csv"
     return train, load_csv(test_path)
+
+
+_TRAIN_FILE = re.compile(r"^train_([1-9][0-9]*)\.csv$")
+
+
+@dataclass(frozen=True)
+class UserDatasets:
+    """The user's pours read from a folder (``train_<n>.csv``, ``test.csv``):
+    ``train[n]`` holds the ``n`` pours of ``train_<n>.csv``, ``digest`` is
+    :func:`data_digest` of the files read."""
+
+    train: dict[int, PourDataset]
+    test: PourDataset
+    folder: Path
+    digest: str
+
+
+def data_sizes(folder: str | Path) -> tuple[int, ...]:
+    """The sizes ``n`` of the ``train_<n>.csv`` files in ``folder``, largest first."""
+    found = (_TRAIN_FILE.match(p.name) for p in Path(folder).iterdir() if p.is_file())
+    return tuple(sorted((int(m.group(1)) for m in found if m), reverse=True))
+
+
+def _data_files(sizes: Sequence[int]) -> list[str]:
+    return sorted([f"train_{n}.csv" for n in sizes] + ["test.csv"])
+
+
+def data_digest(folder: str | Path, sizes: Sequence[int]) -> str:
+    """The SHA-256 of the listing ``"<sha256 of the file>  <name>\\n"`` of ``test.csv``
+    and ``train_<n>.csv`` for each of ``sizes``, in name order (what ``sha256sum`` prints
+    for them): any change to the bytes of a file read changes it."""
+    folder = Path(folder)
+    listing = "".join(
+        f"{hashlib.sha256((folder / name).read_bytes()).hexdigest()}  {name}\n"
+        for name in _data_files(sizes)
+    )
+    return hashlib.sha256(listing.encode()).hexdigest()
+
+
+def load_user_datasets(
+    folder: str | Path, sizes: Sequence[int] | None = None, *, what: str = "data folder"
+) -> UserDatasets:
+    """The user's pours of ``folder`` for ``sizes`` (default: every ``train_<n>.csv``
+    there) and its ``test.csv``. A missing folder, a size without its file, a
+    ``train_<n>.csv`` that does not hold ``n`` pours and a malformed file raise
+    :class:`ValueError` naming ``what`` (for example the command-line flag) and the file."""
+    folder = Path(folder)
+    where = f"{what} {str(folder)!r}"
+    if not folder.exists():
+        raise ValueError(f"{where} does not exist")
+    if not folder.is_dir():
+        raise ValueError(f"{where} is a file, not a folder")
+    found = data_sizes(folder)
+    if sizes is None:
+        if not found:
+            raise ValueError(
+                f"{where} has no train_<n>.csv file (it needs train_<n>.csv files of n "
+                "pours and test.csv, as uamcts table1 --out writes them)"
+            )
+        sizes = found
+    missing = [f"train_{n}.csv" for n in sizes if n not in found]
+    if not (folder / "test.csv").is_file():
+        missing.append("test.csv")
+    if missing:
+        has = ", ".join(f"train_{n}.csv" for n in found) or "no train_<n>.csv"
+        raise ValueError(f"{where} has no {', '.join(missing)} (it has {has})")
+    digest = data_digest(folder, sizes)
+    try:
+        train = {n: load_csv(folder / f"train_{n}.csv") for n in sizes}
+        test = load_csv(folder / "test.csv")
+    except ValueError as exc:
+        raise ValueError(f"{what}: {exc}") from exc
+    for n, ds in train.items():
+        if len(ds) != n:
+            raise ValueError(
+                f"{where}: train_{n}.csv holds {len(ds)} pours; train_<n>.csv must hold n pours"
+            )
+    return UserDatasets(train, test, folder, digest)
+
+
+def copy_datasets(data: UserDatasets, folder: str | Path) -> list[Path]:
+    """Copy the user's files read (``train_<n>.csv``, ``test.csv``) byte for byte into
+    ``folder``."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for name in _data_files(tuple(data.train)):
+        (folder / name).write_bytes((data.folder / name).read_bytes())
+        paths.append(folder / name)
+    if data_digest(folder, tuple(data.train)) != data.digest:
+        raise ValueError(f"the data files of {str(data.folder)!r} changed while the run read them")
+    return paths
