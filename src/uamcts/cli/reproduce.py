@@ -83,7 +83,8 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
         help=f"training-set sizes: any of 2 to {BUILTIN_POURS} (nested subsets of the built-in "
         f"data's {BUILTIN_POURS} pours; default {' '.join(map(str, d.sizes))}); with --data, "
         "sizes of the folder's train_<n>.csv (default all); with --model FILE, the one size "
-        "its runs are labelled with (default the pours it was fitted on)",
+        "its runs are labelled with (default the pours it was fitted on); with a model that "
+        "needs no data (oracle), the label of its one run (default 0)",
     )
     p.add_argument(
         "--data",
@@ -274,15 +275,17 @@ def _sources(args: argparse.Namespace) -> tuple[dict[str, Any], list[str]]:
         ]
     spec = get_model_spec(name)
     if spec.fit is None and spec.make is not None:
-        if args.sizes is not None and args.sizes != [NO_DATA_SIZE]:
+        if args.sizes is not None and len(args.sizes) != 1:
             raise UsageError(
-                f"--sizes does not apply to --model {name}: it needs no data and runs once "
-                f"(as size {NO_DATA_SIZE})"
+                f"--sizes must be one size with --model {name}: it needs no data and runs "
+                f"once, labelled with that size (default {NO_DATA_SIZE}); got "
+                + " ".join(map(str, args.sizes))
             )
-        out["sizes"] = [NO_DATA_SIZE]
+        label = NO_DATA_SIZE if args.sizes is None else args.sizes[0]
+        out["sizes"] = [label]
         return out, [
             f"model {name!r} needs no data: it runs once per planner and trial, recorded "
-            f"as size {NO_DATA_SIZE}, and there is no Table I"
+            f"as size {label}, and there is no Table I"
         ]
     out["sizes"] = list(d.sizes) if args.sizes is None else args.sizes
     return out, []

@@ -79,7 +79,8 @@ LOCATIONS = ("data_dir", "model_file")
 #: a nested random subset of it (:func:`~uamcts.pouring.data.make_paper_datasets`).
 BUILTIN_POURS = max(DATASET_SIZES)
 
-#: The ``dataset_size`` of a run whose model needs no data (the oracle runs once).
+#: The ``dataset_size`` of the one run of a model that needs no data (the oracle) unless
+#: the run names another.
 NO_DATA_SIZE = 0
 
 
@@ -239,8 +240,8 @@ class ReproduceSettings:
     def _check_sources(self, spec: Any) -> None:
         """Check ``sizes`` against where the models come from: the built-in data (any
         size from 2 to :data:`BUILTIN_POURS`), the user's data (``data_sha256``), a
-        model file (``model_sha256``, one size) or no data at all (the oracle: size
-        :data:`NO_DATA_SIZE`, or the paper's sizes of a folder from before)."""
+        model file (``model_sha256``, one size) or no data at all (the oracle: one size,
+        by default :data:`NO_DATA_SIZE`, or the paper's sizes of a folder from before)."""
         for name in ("data_sha256", "model_sha256"):
             value = getattr(self, name)
             if value is not None and not _is_sha256(value):
@@ -268,11 +269,13 @@ class ReproduceSettings:
                 )
             return
         if spec is not None and spec.make is not None and spec.fit is None:
-            # (0,); or the paper's sizes, one run each, of a folder written before
-            if tuple(self.sizes) != (NO_DATA_SIZE,) and not set(self.sizes) <= set(DATASET_SIZES):
+            # one size, the label of its one run; or the paper's sizes, one run each, of
+            # a folder written before
+            if len(self.sizes) > 1 and not set(self.sizes) <= set(DATASET_SIZES):
                 raise ValueError(
-                    f"sizes must be ({NO_DATA_SIZE},) with model {self.model!r}: it needs "
-                    f"no data and runs once; got {list(self.sizes)}"
+                    f"sizes must be one size with model {self.model!r} (it needs no data and "
+                    f"runs once, labelled with it; {NO_DATA_SIZE} by default); "
+                    f"got {list(self.sizes)}"
                 )
             return
         if self.data_sha256 is not None:
