@@ -127,7 +127,7 @@ def test_settings_validation():
         ReproduceSettings(seconds=None, iterations=None)
     with pytest.raises(ValueError, match="planners must be one of"):
         ReproduceSettings(planners=("uct",))
-    with pytest.raises(ValueError, match="sizes must be among the paper's data sets"):
+    with pytest.raises(ValueError, match=r"sizes must be in \[2, 40\]"):
         ReproduceSettings(sizes=(400,))
     with pytest.raises(ValueError, match="measure must be one of direct, camera"):
         ReproduceSettings(measure="lidar")

@@ -279,6 +279,8 @@ def test_settings_sizes_and_sources():
         ReproduceSettings(data_sha256="abc")
     with pytest.raises(ValueError, match="data_dir needs data_sha256"):
         ReproduceSettings(data_dir="here")
+    with pytest.raises(ValueError, match="model 'oracle' needs no data"):
+        ReproduceSettings(model="oracle", sizes=(5,), data_sha256=DIGEST)
 
 
 def test_report_command_line_leaves_out_the_widening_of_the_grid():
@@ -300,6 +302,7 @@ def test_report_command_line_leaves_out_the_widening_of_the_grid():
         (["--data", "{root}/bad"], "--data: {root}/bad/train_5.csv, row 1 (line 2)"),
         (["--data", "{root}/pours", "--task", "mixing"], "--data holds pours of the pouring"),
         (["--data", "{root}/pours", "--model", "{root}/gp_5.json"], "exclude each other"),
+        (["--data", "{root}/pours", "--model", "oracle"], "--data does not apply to --model"),
         (["--model", "{root}/nope.json"], "--model '{root}/nope.json' does not exist"),
         (["--model", "{root}"], "is a folder, not a model file"),
         (["--model", "{root}/notamodel.json"], "notamodel.json' is not a model file: not a"),

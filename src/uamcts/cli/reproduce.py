@@ -259,7 +259,11 @@ def _sources(args: argparse.Namespace) -> tuple[dict[str, Any], list[str]]:
             f"model: the {loaded.name!r} model of {name} ({fitted}, sha256 "
             f"{loaded.sha256[:12]}...); its runs are size {label} in the tables"
         ]
+    spec = get_model_spec(name)
+    data_free = spec.fit is None and spec.make is not None
     if args.data is not None:
+        if data_free:
+            raise UsageError(f"--data does not apply to --model {name}: it needs no data")
         if task.name != "pouring":
             raise UsageError("--data holds pours of the pouring task; it is not for --task mixing")
         try:
@@ -273,8 +277,7 @@ def _sources(args: argparse.Namespace) -> tuple[dict[str, Any], list[str]]:
             f"{len(user.test)} test pours; digest {user.digest[:12]}...); the episodes run on "
             f"the simulated plant {args.plant!r}"
         ]
-    spec = get_model_spec(name)
-    if spec.fit is None and spec.make is not None:
+    if data_free:
         if args.sizes is not None and len(args.sizes) != 1:
             raise UsageError(
                 f"--sizes must be one size with --model {name}: it needs no data and runs "

@@ -235,7 +235,8 @@ class ReproduceSettings:
     def needs_data(self) -> bool:
         """Whether the run has models of data (fitted, or read from a file) and so a
         Table I; the oracle, which needs no data, has neither."""
-        return self.model_sha256 is not None or get_model_spec(self.model).make is None
+        spec = get_model_spec(self.model)
+        return self.model_sha256 is not None or spec.make is None or spec.fit is not None
 
     def _check_sources(self, spec: Any) -> None:
         """Check ``sizes`` against where the models come from: the built-in data (any
@@ -269,6 +270,8 @@ class ReproduceSettings:
                 )
             return
         if spec is not None and spec.make is not None and spec.fit is None:
+            if self.data_sha256 is not None:
+                raise ValueError(f"data_sha256: model {self.model!r} needs no data")
             # one size, the label of its one run; or the paper's sizes, one run each, of
             # a folder written before
             if len(self.sizes) > 1 and not set(self.sizes) <= set(DATASET_SIZES):
