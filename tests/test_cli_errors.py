@@ -45,7 +45,7 @@ CASES = [
     (["analyze", "afile"], "is a file, not a reproduction folder"),
     (["analyze", "sweep"], "holds reproduction folders, not one"),
     (["analyze", "listed"], "must hold a JSON object"),
-    (["analyze", "norec"], "lacks dataset_size, success"),
+    (["analyze", "norec"], "line 1: lacks settings_id, dataset_size, success"),
     (["reproduce", "--out", "listed", "--iterations", "5"], "listed"),
     (["table1", "--data", "nope"], "does not exist"),
     (["table1", "--data", "afile"], "is a file, not a folder"),

@@ -2,6 +2,7 @@
 
 import json
 import os
+import re
 import subprocess
 import sys
 import warnings
@@ -340,19 +341,21 @@ def test_everything_is_checked_before_anything_is_written(tmp_path, name, text, 
     assert (out.read_bytes() if name is None else _tree(out)) == before
 
 
-def test_summary_counts_each_episode_once(tmp_path):
+def test_a_second_record_of_an_episode_is_refused_with_its_line(tmp_path):
     out = tmp_path / "run"
     run_reproduction(ReproduceSettings(trials=2, **SMALL), out, progress=False, report=False)
     path = out / "results.jsonl"
     lines = path.read_text().splitlines()
     dup = json.loads(lines[0])
-    dup["success"] = not dup["success"]  # a later duplicate must not count
+    dup["success"] = not dup["success"]
     path.write_text("\n".join([*lines, json.dumps(dup), lines[1]]) + "\n")
-    res = run_reproduction(ReproduceSettings(trials=2, **SMALL), out, progress=False, report=False)
-    assert res.ran == 0 and res.skipped == 4 and len(res.records) == 4
-    assert [r["trials"] for r in res.table2] == [2, 2]
-    recs = load_results(path)
-    assert summarize(recs, SMALL["planners"], SMALL["sizes"]) == res.table2
+    before = _tree(out)
+    key = f"({dup['planner']}, {dup['dataset_size']} points, trial {dup['trial']})"
+    with pytest.raises(ValueError, match=rf"line 5: a second record of the episode of line 1 {re.escape(key)}"):
+        run_reproduction(ReproduceSettings(trials=2, **SMALL), out, progress=False, report=False)
+    with pytest.raises(ValueError, match="line 5: a second record"):
+        load_results(path)
+    assert _tree(out) == before
 
 
 def test_legacy_folder_with_c_resumes_without_rerunning(tmp_path):
@@ -427,8 +430,11 @@ def test_workers_load_the_plugins(tmp_path, monkeypatch):
 
 def test_corrupt_line_in_the_middle_is_an_error(tmp_path):
     path = tmp_path / "results.jsonl"
-    path.write_text('{"a": 1}\nnot json\n{"b": 2}\n')
+    path.write_text('\nnot json\n{"b": 2}\n')
     with pytest.raises(ValueError, match="line 2: not a JSON record"):
+        load_results(path)
+    path.write_text('{"a": 1}\nnot json\n{"b": 2}\n')
+    with pytest.raises(ValueError, match="line 1: lacks settings_id, planner"):
         load_results(path)
 
 

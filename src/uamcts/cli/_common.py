@@ -137,9 +137,10 @@ def backend_from_args(args: argparse.Namespace) -> Backend | None:
     return ray_backend.RayBackend(address=address)
 
 
-def check_output_folder(path: str | None, flag: str) -> None:
+def check_output_folder(path: str | None, flag: str, kind: str | None = None) -> None:
     """Refuse an output folder that is a file, cannot be created or is not writable,
-    before anything runs."""
+    and, with ``kind``, one that is neither empty nor a folder of that kind
+    (:func:`uamcts.experiments.folders.claim_folder`), before anything runs."""
     import os
 
     if path is None:
@@ -153,6 +154,13 @@ def check_output_folder(path: str | None, flag: str) -> None:
         raise UsageError(f"{flag} {path!r} cannot be created: {probe!r} is a file")
     if not os.access(probe or ".", os.W_OK | os.X_OK):
         raise UsageError(f"{flag} {path!r} is not writable (no write permission on {probe!r})")
+    if kind is not None:
+        from uamcts.experiments.folders import FolderKindError, claim_folder
+
+        try:
+            claim_folder(path, kind, flag)
+        except FolderKindError as exc:
+            raise UsageError(str(exc)) from None
 
 
 def check_output_file(path: str | None, flag: str) -> None:

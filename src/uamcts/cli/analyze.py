@@ -26,16 +26,24 @@ def run(args: argparse.Namespace) -> int:
         diagnose,
         format_diagnosis,
         format_paired,
-        read_run,
+        load_run,
     )
 
     if args.compare:
         print(compare_runs(args.folders))
         return 0
     for folder in args.folders:
-        settings, records = read_run(folder)
+        run = load_run(folder)
+        settings, records = run.settings, run.records
+        trials = settings.get("trials")
+        counted = f" of {trials} trials" if isinstance(trials, int) else ""
+        if run.beyond:
+            counted += (
+                f" (the trials of settings.json; {run.beyond} more of later trials are "
+                "recorded and not counted)"
+            )
         print(
-            f"{folder}: {len(records)} episodes, mde={settings.get('mde')}, "
+            f"{folder}: {len(records)} episodes{counted}, mde={settings.get('mde')}, "
             f"model={settings.get('model', 'gp')}"
         )
         print(format_diagnosis(diagnose(records), str(settings.get("mde"))))

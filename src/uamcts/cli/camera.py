@@ -45,7 +45,7 @@ def run(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
         return 2
-    check_output_folder(args.examples, "--examples")
+    check_output_folder(args.examples, "--examples", "camera-examples")
     if args.n_per_level < 1:
         raise UsageError(f"--n-per-level must be an integer >= 1, got {args.n_per_level}")
     if args.by_level:
@@ -65,6 +65,9 @@ def run(args: argparse.Namespace) -> int:
             c = "all" if r.concentration is None else f"{r.concentration:g}"
             print(f"| {c} | {r.n} | {r.mean:+.3f} | {r.std:.3f} | {r.max_abs:.3f} |")
     if args.examples:
+        from uamcts.experiments.folders import make_folder
+
+        make_folder(args.examples, "camera-examples")
         for path in camera.render_example_images(args.examples, seed=args.seed).values():
             print(f"wrote {path}")
     if args.robustness:

@@ -70,7 +70,7 @@ def run(args: argparse.Namespace) -> int:
     from uamcts.experiments.knob import run_knob, settings_from_args
 
     logging.getLogger("uamcts").setLevel(logging.ERROR)
-    check_output_folder(args.out, "--out")
+    check_output_folder(args.out, "--out", "knob")
     settings = settings_from_args(args)
     backend = backend_from_args(args)
     try:

@@ -144,7 +144,7 @@ def run(args: argparse.Namespace) -> int:
     from uamcts.experiments.tasks import get_task
 
     logging.getLogger("uamcts").setLevel(logging.ERROR)  # fit warnings go to the report
-    check_output_folder(args.out, "--out")
+    check_output_folder(args.out, "--out", "reproduction")
     # --iterations alone is a pure iteration budget; with neither, the paper's budget.
     seconds = args.seconds
     if seconds is None and args.iterations is None:

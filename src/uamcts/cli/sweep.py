@@ -70,7 +70,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
 def run(args: argparse.Namespace) -> int:
     import logging
 
-    check_output_folder(args.out, "--out")
+    check_output_folder(args.out, "--out", "sweep")
     logging.getLogger("uamcts").setLevel(logging.ERROR)
     base = ReproduceSettings.from_args(args, seconds=REFERENCE_BUDGET)
     backend = backend_from_args(args)

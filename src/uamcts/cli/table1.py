@@ -46,11 +46,12 @@ def run(args: argparse.Namespace) -> int:
         table1,
         table1_over_seeds,
     )
+    from uamcts.experiments.folders import make_folder
     from uamcts.models.gp.estimator import explain_fit_warnings
     from uamcts.pouring.data import make_paper_datasets
 
     logging.getLogger("uamcts").setLevel(logging.ERROR)  # warnings are listed below
-    check_output_folder(args.out, "--out")
+    check_output_folder(args.out, "--out", "table1")
     if args.seeds < 1:
         raise UsageError(f"--seeds must be an integer >= 1, got {args.seeds}")
     if args.seed < 0:
@@ -74,6 +75,7 @@ def run(args: argparse.Namespace) -> int:
         train, test = data.train, data.test
         source = f"pours from the simulated plant {args.plant!r}, data seed {args.seed}"
         if args.out:
+            make_folder(args.out, "table1")
             for path in save_datasets(data, args.out):
                 print(f"wrote {path}")
     models = fit_models(train)
@@ -96,7 +98,7 @@ def run(args: argparse.Namespace) -> int:
         for r in warned:
             print(f"  {r.dataset_size}-point GP: {explain_fit_warnings(list(r.fit_warnings))}")
     if args.out:
-        Path(args.out).mkdir(parents=True, exist_ok=True)
+        make_folder(args.out, "table1")
         for size, model in models.items():
             path = model.save(Path(args.out) / f"gp_{size}.json")
             print(f"wrote {path}")

@@ -63,7 +63,7 @@ def run(args: argparse.Namespace) -> int:
     from uamcts.experiments.tune import run_tune, settings_from_args
 
     logging.getLogger("uamcts").setLevel(logging.ERROR)
-    check_output_folder(args.out, "--out")
+    check_output_folder(args.out, "--out", "tune")
     settings = settings_from_args(args)
     backend = backend_from_args(args)
     summary = run_tune(

@@ -11,35 +11,71 @@ the folders and writes nothing. What the diagnostics showed: ``docs/results.md``
 from __future__ import annotations
 
 import json
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from uamcts.engine.registry import planner_names
-from uamcts.experiments.stats import group_episodes, summarize, unique_episodes
+from uamcts.experiments.folders import folder_kind
+from uamcts.experiments.settings import ADDED, upgrade_record
+from uamcts.experiments.stats import counted_episodes, group_episodes, summarize, unique_episodes
 from uamcts.experiments.store import RESULTS, SETTINGS, load_results
+from uamcts.experiments.tasks import DEFAULT_TASK
 
-__all__ = ["compare_runs", "diagnose", "format_diagnosis", "format_paired", "read_run"]
+__all__ = [
+    "Run",
+    "compare_runs",
+    "diagnose",
+    "format_diagnosis",
+    "format_paired",
+    "load_run",
+    "read_run",
+    "settings_differences",
+]
 
 
 def read_run(folder: str | Path) -> tuple[dict[str, Any], list[dict[str, Any]]]:
-    """Settings and episode records of a reproduction folder. A path that is not such a
-    folder raises :class:`ValueError` saying what it is instead."""
+    """Settings and the counted episode records of a reproduction folder: those of the
+    trials its settings hold (:func:`~uamcts.experiments.stats.counted_episodes`, the
+    rule of the report). A path that is not such a folder raises :class:`ValueError`
+    saying what it is instead; so does a record that is not what the writer writes."""
+    run = load_run(folder)
+    return run.settings, run.records
+
+
+@dataclass(frozen=True)
+class Run:
+    """A reproduction folder as its summaries count it: ``settings`` (its
+    ``settings.json``), ``records`` (those of its trials, each episode once) and
+    ``beyond`` (recorded episodes of later trials, not counted)."""
+
+    settings: dict[str, Any]
+    records: list[dict[str, Any]]
+    beyond: int
+
+
+def load_run(folder: str | Path) -> Run:
+    """The :class:`Run` of a reproduction folder (see :func:`read_run`). Reads only."""
     folder = Path(folder)
     if not folder.exists():
         raise ValueError(f"{folder} does not exist")
     if not folder.is_dir():
         raise ValueError(f"{folder} is a file, not a reproduction folder")
+    kind = folder_kind(folder)
     if not (folder / SETTINGS).is_file():
         subs = sorted(p.name for p in folder.iterdir() if (p / SETTINGS).is_file())
+        what = f"a {kind} folder" if kind else "a folder of reproduction folders"
         if subs:
             raise ValueError(
-                f"{folder} holds reproduction folders, not one (a sweep?): "
+                f"{folder} holds reproduction folders, not one ({what}): "
                 f"analyze {', '.join(str(folder / s) for s in subs[:3])}"
                 + (" ..." if len(subs) > 3 else "")
             )
+        if kind:
+            raise ValueError(f"{folder} is a {kind} folder, not a reproduction folder")
         raise ValueError(f"{folder} is not a reproduction folder: it has no {SETTINGS}")
     try:
         settings = json.loads((folder / SETTINGS).read_text())
@@ -49,15 +85,26 @@ def read_run(folder: str | Path) -> tuple[dict[str, Any], list[dict[str, Any]]]:
         raise ValueError(
             f"{folder / SETTINGS} must hold a JSON object, not {type(settings).__name__}"
         )
-    records = load_results(folder / RESULTS)
-    for i, rec in enumerate(records):
-        missing = [k for k in ("planner", "dataset_size", "trial", "success") if k not in rec]
-        if missing:
-            raise ValueError(
-                f"{folder / RESULTS}: record {i + 1} lacks {', '.join(missing)}: "
-                "not a record of uamcts reproduce"
-            )
-    return settings, records
+    if kind != "reproduction":
+        raise ValueError(f"{folder} is a {kind} folder, not a reproduction folder")
+    settings = upgrade_record(settings)
+    task = settings.get("task", DEFAULT_TASK)
+    records = load_results(folder / RESULTS, _settings_id(settings), task)
+    trials = settings.get("trials")
+    counted, beyond = counted_episodes(records, trials if isinstance(trials, int) else None)
+    return Run(settings, counted, beyond)
+
+
+def _settings_id(settings: dict[str, Any]) -> str | None:
+    """The ``settings_id`` of a folder's settings, which its records must carry; ``None``
+    when this process cannot read them as settings (a planner of a plugin not loaded):
+    the records' fields are checked, not their id."""
+    from uamcts.experiments.settings import ReproduceSettings
+
+    try:
+        return ReproduceSettings.from_dict(settings).identity_hash()
+    except (ValueError, TypeError):
+        return None
 
 
 def _planner_rank(name: str) -> tuple[int, str]:
@@ -170,12 +217,42 @@ def format_paired(records: Iterable[dict[str, Any]], baseline: str = "mcts") -> 
     return "\n".join(lines)
 
 
+def settings_differences(settings: Sequence[Mapping[str, Any]]) -> dict[str, list[Any]]:
+    """The settings that differ between runs, each with its value per run (a field a
+    folder predates at the value it had then, so an old folder differs from a new one
+    only in what it ran)."""
+    full = [{**ADDED, **upgrade_record(s)} for s in settings]
+    keys = sorted({k for s in full for k in s}, key=lambda k: (k != "task", k))
+    return {
+        k: [s.get(k) for s in full]
+        for k in keys
+        if any(s.get(k) != full[0].get(k) for s in full[1:])
+    }
+
+
+def _differences_line(settings: Sequence[Mapping[str, Any]]) -> str:
+    diffs = settings_differences(settings)
+    if not diffs:
+        return "these runs have the same settings"
+
+    def show(v: Any) -> str:
+        text = " ".join(map(str, v)) if isinstance(v, list) else str(v)
+        return text if len(text) <= 24 else text[:21] + "..."
+
+    return "these runs differ in: " + "; ".join(
+        f"{k} ({', '.join(show(v) for v in values)})" for k, values in diffs.items()
+    )
+
+
 def compare_runs(folders: Sequence[str | Path]) -> str:
-    """Success rate (and mean actions) per planner and size, one column per run folder."""
+    """Success rate (and mean actions) per planner and size, one column per run folder,
+    after a line naming the settings in which the runs differ."""
     cols = []
     keys: list[tuple[int, str]] = []
+    settings = []
     for f in folders:
-        _, records = read_run(f)
+        s, records = read_run(f)
+        settings.append(s)
         planners = sorted({r["planner"] for r in records}, key=_planner_rank)
         sizes = sorted({int(r["dataset_size"]) for r in records}, reverse=True)
         rows = summarize(records, planners, sizes)
@@ -188,7 +265,7 @@ def compare_runs(folders: Sequence[str | Path]) -> str:
     names = [Path(f).name for f in folders]
     width = max(18, *(len(n) + 2 for n in names))
     head = f"{'size':>4} {'planner':<14}" + "".join(f"{n:>{width}}" for n in names)
-    lines = [head, "-" * len(head)]
+    lines = [_differences_line(settings), head, "-" * len(head)]
     for k in keys:
         cells = []
         for c in cols:

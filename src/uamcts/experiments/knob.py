@@ -29,7 +29,8 @@ from uamcts.experiments.paired import paired_difference, paired_successes
 from uamcts.experiments.paper import DATASET_SIZES
 from uamcts.experiments.reproduce import ReproduceSettings, run_reproduction
 from uamcts.experiments.settings import MAX_TRIALS, check_sizes
-from uamcts.experiments.stats import unique_episodes
+from uamcts.experiments.folders import claim_folder, make_folder
+from uamcts.experiments.stats import counted_episodes
 from uamcts.experiments.store import (
     RESULTS,
     SETTINGS,
@@ -122,8 +123,9 @@ def run_knob(
     written to ``out/knob_summary.json``, with ``out/knob.md`` and ``out/knob.png``)."""
     tell = say or (lambda m: print(m, file=sys.stderr))
     out = Path(out)
+    claim_folder(out, "knob")
     check_study_folder(out, SETTINGS, settings.to_dict(), ignore=("trials",))
-    out.mkdir(parents=True, exist_ok=True)
+    make_folder(out, "knob")
     with folder_lock(out):
         (out / SETTINGS).write_text(json.dumps(settings.to_dict(), indent=2) + "\n")
         cells = [(p, r) for p in settings.plants for r in settings.rhos]
@@ -151,8 +153,8 @@ def run_knob(
 
 def _records(settings: KnobSettings, out: Path, plant: str, rho: float) -> list[dict[str, Any]]:
     s = settings.reproduction(plant, rho)
-    recs = load_results(folder(out, plant, rho) / RESULTS, s.identity_hash())
-    return unique_episodes(r for r in recs if int(r["trial"]) < settings.trials)
+    recs = load_results(folder(out, plant, rho) / RESULTS, s.identity_hash(), s.task)
+    return counted_episodes(recs, settings.trials)[0]
 
 
 def _episode_key(r: dict[str, Any]) -> tuple[Any, ...]:

@@ -23,7 +23,9 @@ class ReproductionOutcome:
     """What ``run_reproduction`` returns.
 
     ``records`` are the folder's episode records of this run's trials, each
-    (planner, dataset size, trial) once; ``table2`` summarises them.
+    (planner, dataset size, trial) once (:func:`~uamcts.experiments.stats.counted_episodes`);
+    ``table2`` summarises them; ``beyond`` counts the recorded episodes of later trials
+    (of an earlier run with more trials), which they leave out.
     """
 
     out: Path
@@ -36,3 +38,4 @@ class ReproductionOutcome:
     jobs: int = 1
     messages: list[str] = field(default_factory=list)
     records: list[dict[str, Any]] = field(default_factory=list)
+    beyond: int = 0

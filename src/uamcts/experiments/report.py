@@ -75,7 +75,13 @@ def write_report(outcome: ReproductionOutcome, models: Mapping[int, Any]) -> Pat
         "",
         f"Episodes recorded: {len(records)} of "
         f"{s.trials * len(s.planners) * len(s.sizes)}"
-        + (" (interrupted: run the same command to resume)" if outcome.interrupted else ""),
+        + (" (interrupted: run the same command to resume)" if outcome.interrupted else "")
+        + (
+            f"; {outcome.beyond} more of trials {s.trials} and later are recorded and not "
+            f"counted (run with a larger --trials to count them)"
+            if outcome.beyond
+            else ""
+        ),
         "",
         "Settings (`settings.json`): " + ", ".join(f"{k}={v}" for k, v in s.to_dict().items()),
         "",

@@ -42,9 +42,9 @@ from uamcts.experiments.settings import (
     upgrade_record,
 )
 from uamcts.experiments.stats import (
+    counted_episodes,
     format_table2,
     summarize,
-    unique_episodes,
     wilson_interval,
     write_summary,
 )
@@ -230,14 +230,14 @@ def run_reproduction(
             interrupted = "\ninterrupted: "
         except WorkerDiedError as exc:
             interrupted = f"\na worker process died ({exc}); "
-        on_file = load_results(store.path, sid)
+        on_file = load_results(store.path, sid, settings.task)
         ran = len(on_file) - len(store.records)  # exact, however the loop ended
         if interrupted:
             say(
                 f"{interrupted}{ran} episodes recorded in {store.path}; "
                 "run the same command again to resume"
             )
-        records = unique_episodes(r for r in on_file if int(r["trial"]) < settings.trials)
+        records, beyond = counted_episodes(on_file, settings.trials)
         outcome = ReproductionOutcome(
             store.out,
             settings,
@@ -249,6 +249,7 @@ def run_reproduction(
             n_jobs,
             messages,
             records,
+            beyond,
         )
         write_summary(outcome)
         if report:

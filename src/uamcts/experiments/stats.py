@@ -1,8 +1,11 @@
 """Statistics of episode records: success rates with Wilson intervals, Table II and
 the summary files of an output folder.
 
-Each (planner, dataset size, trial) counts once, whatever a results file holds
-(:func:`unique_episodes`). How the numbers are read: ``docs/results.md``.
+A summary of a folder (its report, ``summary.json``, ``uamcts analyze``) counts the
+records of the trials its ``settings.json`` holds, each (planner, dataset size, trial)
+once (:func:`counted_episodes`); episodes of further trials, recorded by an earlier run
+with more trials, stay in the file and count again once a run asks for those trials.
+How the numbers are read: ``docs/results.md``; the rule: ``docs/folders.md``.
 """
 
 from __future__ import annotations
@@ -21,6 +24,7 @@ if TYPE_CHECKING:
     from uamcts.experiments.outcome import ReproductionOutcome
 
 __all__ = [
+    "counted_episodes",
     "format_table2",
     "group_episodes",
     "success_and_actions",
@@ -73,6 +77,19 @@ def unique_episodes(records: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
             seen.add(key)
         out.append(r)
     return out
+
+
+def counted_episodes(
+    records: Iterable[dict[str, Any]], trials: int | None
+) -> tuple[list[dict[str, Any]], int]:
+    """The records a summary counts, each episode once: those of trials ``0 ..
+    trials - 1``, the trials of the folder's settings (all of them for ``None``); and
+    how many recorded episodes of later trials it leaves out."""
+    unique = unique_episodes(records)
+    if trials is None:
+        return unique, 0
+    counted = [r for r in unique if int(r["trial"]) < trials]
+    return counted, len(unique) - len(counted)
 
 
 def group_episodes(

@@ -6,9 +6,11 @@ Rules (the folder's files are listed in ``docs/results.md``):
   line with a warning and leaves the file as it is;
 * one writer per folder: :class:`ResultsWriter` holds an OS lock on ``writer.lock``
   (with its pid and command in it) for the whole run; the lock goes with the process;
-* everything is checked before anything is written: an ``--out`` that is a file, a
-  ``settings.json`` that is not a JSON object or holds other settings, records of other
-  settings or a malformed line are refused before any file is touched;
+* everything is checked before anything is written: an ``--out`` that is a file or a
+  folder of something else (:mod:`uamcts.experiments.folders`), a ``settings.json``
+  that is not a JSON object or holds other settings, records of other settings, a
+  malformed line or record (:mod:`uamcts.experiments.records`) and a second record of
+  an episode are refused before any file is touched;
 * only the writer repairs: at the start of a run it moves a half-written last line
   (an interrupted append) to ``results.jsonl.torn`` and says so in one line.
 """
@@ -27,6 +29,8 @@ from pathlib import Path
 from types import TracebackType
 from typing import IO, Any
 
+from uamcts.experiments.folders import claim_folder, make_folder
+from uamcts.experiments.records import episode_key, record_problem
 from uamcts.experiments.settings import (
     ADDED,
     ReproduceSettings,
@@ -78,41 +82,82 @@ class _Scan:
     missing_newline: bool
 
 
-def _scan(path: Path, settings_id: str | None) -> _Scan:
-    """Read ``results.jsonl`` without changing it. A malformed line before the last one
-    and a record of other settings are errors."""
+def _scan(
+    path: Path,
+    settings_id: str | None,
+    task: str | None = None,
+    problems: list[str] | None = None,
+) -> _Scan:
+    """Read ``results.jsonl`` without changing it. A malformed line before the last one,
+    a record that is not what the writer of ``task`` writes
+    (:func:`~uamcts.experiments.records.record_problem`), a record of other settings
+    and a second record of an episode are errors; with ``problems``, each is appended
+    to it (its record left out) instead of raised."""
     if not path.exists():
         return _Scan([], 0, b"", False)
     raw = path.read_bytes()
     lines = raw.split(b"\n")
     records: list[dict[str, Any]] = []
+    seen: dict[tuple[str, int, int], int] = {}
     offset = 0
+
+    def refuse(exc: ValueError) -> None:
+        if problems is None:
+            raise exc
+        problems.append(str(exc))
+
     for i, line in enumerate(lines):
-        if line.strip():
-            try:
-                rec = json.loads(line)
-                if not isinstance(rec, dict):
-                    raise ValueError("not an object")
-            except ValueError as exc:
-                if all(not x.strip() for x in lines[i + 1 :]):
-                    return _Scan(records, offset, raw[offset:], False)
-                raise ValueError(f"{path}, line {i + 1}: not a JSON record ({exc})") from exc
-            if settings_id is not None and rec.get("settings_id") != settings_id:
-                raise SettingsMismatchError(
+        offset += len(line) + 1
+        if not line.strip():
+            continue
+        try:
+            rec = json.loads(line)
+            if not isinstance(rec, dict):
+                raise ValueError("not an object")
+        except ValueError as exc:
+            if all(not x.strip() for x in lines[i + 1 :]):
+                good = offset - len(line) - 1
+                return _Scan(records, good, raw[good:], False)
+            refuse(ValueError(f"{path}, line {i + 1}: not a JSON record ({exc})"))
+            continue
+        rec = upgrade_record(rec)
+        if settings_id is not None and rec.get("settings_id", settings_id) != settings_id:
+            refuse(
+                SettingsMismatchError(
                     f"{path}, line {i + 1}: this episode was run with other settings "
                     f"(settings_id {rec.get('settings_id')!r}, now {settings_id!r}); "
                     "use another --out folder"
                 )
-            records.append(upgrade_record(rec))
-        offset += len(line) + 1
+            )
+            continue
+        problem = record_problem(rec, task)
+        if problem:
+            refuse(ValueError(f"{path}, line {i + 1}: {problem}"))
+            continue
+        key = episode_key(rec)
+        if key in seen:
+            refuse(
+                ValueError(
+                    f"{path}, line {i + 1}: a second record of the episode of line "
+                    f"{seen[key]} ({key[0]}, {key[1]} points, trial {key[2]})"
+                )
+            )
+            continue
+        seen[key] = i + 1
+        records.append(rec)
     return _Scan(records, len(raw), b"", bool(raw) and not raw.endswith(b"\n"))
 
 
-def load_results(path: Path, settings_id: str | None = None) -> list[dict[str, Any]]:
-    """The records of ``results.jsonl`` (old field names upgraded), read only. A
-    half-written last line (an interrupted write) is skipped with a warning and left in
-    the file for the next writer; a malformed line elsewhere is an error."""
-    scan = _scan(Path(path), settings_id)
+def load_results(
+    path: Path, settings_id: str | None = None, task: str | None = None
+) -> list[dict[str, Any]]:
+    """The records of ``results.jsonl`` (old field names upgraded), read only, each
+    checked against what the writer of ``task`` writes (every task's fields if
+    ``None``) and against ``settings_id`` if given. A half-written last line (an
+    interrupted write) is skipped with a warning and left in the file for the next
+    writer; a malformed line elsewhere, a malformed record and a second record of an
+    episode are errors naming the line."""
+    scan = _scan(Path(path), settings_id, task)
     if scan.torn:
         warnings.warn(
             f"{path}: ignoring a half-written last line ({len(scan.torn.rstrip())} bytes); "
@@ -154,6 +199,7 @@ def check_folder(out: Path, settings: ReproduceSettings) -> _Scan:
     return what its ``results.jsonl`` holds. Reads only."""
     out = Path(out)
     _refuse_file(out)
+    claim_folder(out, "reproduction")
     old = _folder_settings(out)
     if old is not None:
         new = settings.identity()
@@ -170,7 +216,7 @@ def check_folder(out: Path, settings: ReproduceSettings) -> _Scan:
                 f"{out} holds results made with other settings ({'; '.join(diffs)}); "
                 "run with the same settings to resume, or choose another --out folder"
             )
-    return _scan(out / RESULTS, settings.identity_hash())
+    return _scan(out / RESULTS, settings.identity_hash(), settings.task)
 
 
 def check_study_folder(
@@ -253,10 +299,12 @@ class ResultsWriter:
 
     def __enter__(self) -> ResultsWriter:
         _refuse_file(self.out)
+        claim_folder(self.out, "reproduction")
         self.out.mkdir(parents=True, exist_ok=True)
         with ExitStack() as stack:
             stack.enter_context(folder_lock(self.out))
             scan = check_folder(self.out, self.settings)
+            make_folder(self.out, "reproduction")
             self._repair(scan)
             (self.out / SETTINGS).write_text(
                 json.dumps(self.settings.to_dict(), indent=2, sort_keys=True) + "\n"

@@ -23,6 +23,7 @@ import numpy as np
 
 from uamcts.engine.registry import planner_names
 from uamcts.experiments.backend import DEFAULT_JOBS, Backend, backend_capacity
+from uamcts.experiments.folders import claim_folder, make_folder
 from uamcts.experiments.settings import ReproduceSettings
 from uamcts.experiments.stats import group_episodes, success_and_actions
 from uamcts.experiments.store import check_folder, folder_lock
@@ -145,11 +146,12 @@ def run_sweep(
         raise ValueError(f"budgets must be positive seconds, got {list(budgets)}")
     say = on_message or (lambda m: print(m, file=sys.stderr))
     out = Path(out)
+    claim_folder(out, "sweep")
     runs = {b: (replace(base, seconds=b), out / _folder(b)) for b in budgets}
     for settings, folder in runs.values():
         check_folder(folder, settings)
     backend_capacity(backend)  # a cluster that cannot be joined: refused before writing
-    out.mkdir(parents=True, exist_ok=True)
+    make_folder(out, "sweep")
     records: dict[float, list[dict[str, Any]]] = {}
     interrupted = False
     with folder_lock(out):

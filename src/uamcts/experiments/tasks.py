@@ -105,6 +105,11 @@ class TaskSpec:
         knob: whether ``mde_rho`` (the MDE-quality knob) applies.
         settings: the names of the settings fields that only this task reads.
         runner: ``"module:attribute"`` of its :class:`StudyTask`.
+        record: ``"module:attribute"`` of the dataclass whose ``to_dict()`` an episode
+            record holds (its ``steps`` typed ``tuple[StepClass, ...]``); the records of
+            ``results.jsonl`` are checked against its fields when read
+            (:mod:`uamcts.experiments.records`). Empty: only the fields every task's
+            records have are checked.
     """
 
     name: str
@@ -116,12 +121,15 @@ class TaskSpec:
     knob: bool
     runner: str
     settings: tuple[str, ...] = field(default=())
+    record: str = ""
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name or self.name != self.name.strip():
             raise ValueError(f"task name must be a non-empty, unpadded string, got {self.name!r}")
         if ":" not in self.runner:
             raise ValueError(f"task {self.name!r}: runner must be 'module:attribute'")
+        if self.record and ":" not in self.record:
+            raise ValueError(f"task {self.name!r}: record must be 'module:attribute'")
         for attr in ("mde_kinds", "action_kinds", "measures"):
             if not getattr(self, attr):
                 raise ValueError(f"task {self.name!r}: {attr} must name at least one")
@@ -171,6 +179,7 @@ register_task(
         measures=("direct", "camera"),
         knob=True,
         runner="uamcts.experiments.pouring_study:POURING",
+        record="uamcts.experiments.episode:EpisodeResult",
     )
 )
 register_task(
@@ -184,5 +193,6 @@ register_task(
         knob=False,
         runner="uamcts.experiments.mixing_study:MIXING",
         settings=("tolerance_y", "inflation_signs"),
+        record="uamcts.mixing.episode:MixingEpisodeResult",
     )
 )

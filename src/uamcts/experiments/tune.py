@@ -22,6 +22,7 @@ from uamcts._validation import check_int
 from uamcts.engine.config import PlannerConfig, check_budget
 from uamcts.engine.registry import get_planner_spec, planner_names
 from uamcts.experiments.backend import Backend
+from uamcts.experiments.folders import claim_folder, make_folder
 from uamcts.experiments.paired import paired_difference, paired_successes
 from uamcts.experiments.reproduce import run_reproduction
 from uamcts.experiments.settings import ReproduceSettings, check_sizes
@@ -150,8 +151,9 @@ def run_tune(
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     tell = say or (lambda m: print(m, file=sys.stderr))
     out = Path(out)
+    claim_folder(out, "tune")
     _check_folder(out, settings)
-    out.mkdir(parents=True, exist_ok=True)
+    make_folder(out, "tune")
     with folder_lock(out):
         (out / SETTINGS).write_text(json.dumps(settings.to_dict(), indent=2) + "\n")
         storage = JournalStorage(JournalFileBackend(str(out / JOURNAL)))
