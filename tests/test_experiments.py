@@ -351,7 +351,9 @@ def test_a_second_record_of_an_episode_is_refused_with_its_line(tmp_path):
     path.write_text("\n".join([*lines, json.dumps(dup), lines[1]]) + "\n")
     before = _tree(out)
     key = f"({dup['planner']}, {dup['dataset_size']} points, trial {dup['trial']})"
-    with pytest.raises(ValueError, match=rf"line 5: a second record of the episode of line 1 {re.escape(key)}"):
+    with pytest.raises(
+        ValueError, match=rf"line 5: a second record of the episode of line 1 {re.escape(key)}"
+    ):
         run_reproduction(ReproduceSettings(trials=2, **SMALL), out, progress=False, report=False)
     with pytest.raises(ValueError, match="line 5: a second record"):
         load_results(path)

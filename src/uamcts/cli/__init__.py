@@ -26,6 +26,7 @@ COMMANDS = (
     "calibrate",
     "reproduce",
     "analyze",
+    "check",
     "sweep",
     "tune",
     "knob",

@@ -38,6 +38,7 @@ def run(args: argparse.Namespace) -> int:
     import logging
     import sys
 
+    from uamcts.experiments.folders import make_folder
     from uamcts.experiments.table1 import (
         fit_models,
         format_table1,
@@ -46,7 +47,6 @@ def run(args: argparse.Namespace) -> int:
         table1,
         table1_over_seeds,
     )
-    from uamcts.experiments.folders import make_folder
     from uamcts.models.gp.estimator import explain_fit_warnings
     from uamcts.pouring.data import make_paper_datasets
 

@@ -165,8 +165,9 @@ def claim_folder(folder: str | Path, kind: str, flag: str = "--out") -> None:
     names = [e for e in _entries(folder) if e not in _IGNORED]
     shown = ", ".join(names[:4]) + (", ..." if len(names) > 4 else "")
     raise FolderKindError(
-        f"{flag} {str(folder)!r} holds files that {want.command} did not write ({shown}); "
-        f"it writes only into an empty folder or its own: choose another {flag} folder"
+        f"{flag} {str(folder)!r} is not empty ({shown}) and not a {want.name} folder: "
+        f"{want.command} writes only into an empty folder or its own; choose another "
+        f"{flag} folder"
     )
 
 

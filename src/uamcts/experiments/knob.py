@@ -25,11 +25,11 @@ import numpy as np
 from uamcts._validation import check_int, check_real
 from uamcts.engine.registry import get_planner_spec, planner_names
 from uamcts.experiments.backend import Backend
+from uamcts.experiments.folders import claim_folder, make_folder
 from uamcts.experiments.paired import paired_difference, paired_successes
 from uamcts.experiments.paper import DATASET_SIZES
 from uamcts.experiments.reproduce import ReproduceSettings, run_reproduction
 from uamcts.experiments.settings import MAX_TRIALS, check_sizes
-from uamcts.experiments.folders import claim_folder, make_folder
 from uamcts.experiments.stats import counted_episodes
 from uamcts.experiments.store import (
     RESULTS,

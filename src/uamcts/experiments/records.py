@@ -22,7 +22,7 @@ from typing import Any
 
 from uamcts.experiments.tasks import get_task, task_names
 
-__all__ = ["COMMON_FIELDS", "episode_key", "record_problem", "record_fields"]
+__all__ = ["COMMON_FIELDS", "episode_key", "record_fields", "record_problem"]
 
 #: The fields of every task's records, in the order a message lists missing ones:
 #: the worker's key, then what ``StudyTask.episode`` guarantees.

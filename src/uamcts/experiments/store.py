@@ -52,6 +52,7 @@ __all__ = [
     "OutputFolderError",
     "ResultsWriter",
     "check_folder",
+    "check_results",
     "check_study_folder",
     "folder_lock",
     "load_results",
@@ -166,6 +167,17 @@ def load_results(
             stacklevel=2,
         )
     return scan.records
+
+
+def check_results(
+    path: Path, settings_id: str | None = None, task: str | None = None
+) -> tuple[list[dict[str, Any]], list[str], int]:
+    """Every problem of ``results.jsonl``, read only: the good records, one line per
+    problem (each naming the file and line), and the length of a half-written last
+    line (0 if none), which is an interrupted write, not a problem."""
+    problems: list[str] = []
+    scan = _scan(Path(path), settings_id, task, problems)
+    return scan.records, problems, len(scan.torn.rstrip())
 
 
 def _refuse_file(out: Path) -> None:
