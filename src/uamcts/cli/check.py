@@ -40,7 +40,10 @@ def run(args: argparse.Namespace) -> int:
             for line in check.notes:
                 print(f"note: {line}")
         what = KINDS[check.kind].name if check.kind else "no uamcts"
-        checked = f"{check.files} files, {check.episodes} episodes checked"
+        checked = f"{check.files} files" + (
+            f", {check.episodes} episodes" if check.episodes or check.kind == "reproduction" else ""
+        )
+        checked += " checked"
         if check.ok:
             if not args.quiet:
                 print(f"{folder}: ok ({what} folder; {checked})")

@@ -237,8 +237,11 @@ def _check_camera_examples(folder: Path, check: FolderCheck) -> None:
     check.files += 1
     for line in lines:
         name = line.split("=", 1)[0].strip()
-        if name.endswith(".png") and not (folder / name).is_file():
-            check.problems.append(f"{folder / name}: missing (params.txt lists it)")
+        if name.endswith(".png"):
+            if (folder / name).is_file():
+                check.files += 1
+            else:
+                check.problems.append(f"{folder / name}: missing (params.txt lists it)")
 
 
 _CHECKS: dict[str, Callable[[Path, FolderCheck], None]] = {

@@ -1,6 +1,6 @@
 """The results store of an output folder: ``settings.json`` and ``results.jsonl``.
 
-Rules (the folder's files are listed in ``docs/results.md``):
+Rules (the folder kinds and the record checks: ``docs/folders.md``):
 
 * a command that reads never writes: :func:`load_results` skips a half-written last
   line with a warning and leaves the file as it is;
