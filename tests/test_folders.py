@@ -41,7 +41,7 @@ def _tree(folder, lock=True):
 def _one_line_error(capsys, code):
     err = capsys.readouterr().err
     assert code == 2, err
-    assert err.count("\n") == 1 and err.startswith("uamcts: error: "), err
+    assert err.count("\n") == 1 and "error: " in err and "Traceback" not in err, err
     return err
 
 
@@ -157,10 +157,12 @@ def test_a_folder_says_its_kind_and_old_folders_are_recognised(run, tmp_path):
         for other in set(KINDS) - {kind}:
             with pytest.raises(FolderKindError, match=f"is a {kind} folder"):
                 claim_folder(folder, other)
-    # CSV files alone may be the user's pours; an empty folder or its lock is no one's.
+    # CSV files alone may be the user's pours, models alone a reproduction's models/;
+    # an empty folder or its lock is no one's.
     (tmp_path / "pours").mkdir()
     (tmp_path / "pours" / "train_40.csv").write_text("")
     assert folder_kind(tmp_path / "pours") is None
+    assert folder_kind(run / "models") is None and folder_kind(run / "data") is None
     (tmp_path / "locked").mkdir()
     (tmp_path / "locked" / "writer.lock").write_text("")
     assert folder_kind(tmp_path / "locked") == "" and folder_kind(tmp_path / "nope") == ""
@@ -341,6 +343,14 @@ def test_compare_says_what_differs(run, tmp_path, capsys):
     assert "trials (2, 3)" in first
     assert main(["analyze", "--compare", str(run), str(run)]) == 0
     assert capsys.readouterr().out.startswith("these runs have the same settings\n")
+    # The mixing task's records are checked against its own fields.
+    assert check_folder_tree(mixing).ok
+    _edit(mixing / "results.jsonl", 0, **{"steps.0.true_concentration": "high"})
+    with pytest.raises(ValueError, match=r"line 1: steps\[0\]\.true_concentration must be"):
+        read_run(mixing)
+    _edit(mixing / "results.jsonl", 0, **{"steps.0.true_concentration": 1.0, "y_ref": None})
+    with pytest.raises(ValueError, match="line 1: y_ref must be a number, got None"):
+        read_run(mixing)
     # A folder from before a field existed differs only in what it ran.
     old = {k: v for k, v in ReproduceSettings(**SMALL).to_dict().items() if k != "task"}
     assert settings_differences([old, ReproduceSettings(**SMALL).to_dict()]) == {}

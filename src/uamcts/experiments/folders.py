@@ -78,12 +78,13 @@ _TABLE1 = re.compile(r"(train_\d+\.csv|test\.csv|gp_\d+\.json)")
 
 
 def _table1(folder: Path) -> bool:
-    """Only the data sets and models of ``table1 --out``, the models among them: a folder
-    of CSV files alone may be the user's own pours."""
+    """Only the data sets and models of ``table1 --out``, its ``test.csv`` and models
+    among them: CSV files alone may be the user's own pours, models alone a
+    reproduction's ``models/``."""
     names = [p.name for p in folder.iterdir() if p.name not in _IGNORED]
     return (
-        bool(names)
-        and all(_TABLE1.fullmatch(n) and (folder / n).is_file() for n in names)
+        all(_TABLE1.fullmatch(n) and (folder / n).is_file() for n in names)
+        and "test.csv" in names
         and any(n.startswith("gp_") for n in names)
     )
 
