@@ -20,7 +20,7 @@ import numpy as np
 
 from uamcts.engine.registry import planner_names
 from uamcts.experiments.folders import folder_kind
-from uamcts.experiments.settings import ADDED, upgrade_record
+from uamcts.experiments.settings import ADDED, ReproduceSettings, upgrade_record
 from uamcts.experiments.stats import counted_episodes, group_episodes, summarize, unique_episodes
 from uamcts.experiments.store import RESULTS, SETTINGS, load_results
 from uamcts.experiments.tasks import DEFAULT_TASK
@@ -99,8 +99,6 @@ def _settings_id(settings: dict[str, Any]) -> str | None:
     """The ``settings_id`` of a folder's settings, which its records must carry; ``None``
     when this process cannot read them as settings (a planner of a plugin not loaded):
     the records' fields are checked, not their id."""
-    from uamcts.experiments.settings import ReproduceSettings
-
     try:
         return ReproduceSettings.from_dict(settings).identity_hash()
     except (ValueError, TypeError):
