@@ -39,25 +39,66 @@ def model():
     return GPModel(n_restarts_optimizer=0).fit(X, y)
 
 
-def test_run_bench_rows_and_json(model):
+@pytest.fixture
+def iteration_budget(monkeypatch):
+    """Our planners and the naive reference on 30 iterations per decision instead of the
+    time budget: every comparison does iterations, however busy the machine."""
+    from uamcts.experiments.bench.timed import timed_search
+
+    def ours(model, name, x_ref, level, seconds, rng):
+        return timed_search(model, name, x_ref, level, rng, iterations=30, seconds=None)[0]
+
+    def naive(model, name, x_ref, level, seconds, rng):
+        planner = NaivePouringPlanner(name, model, PouringTaskConfig(x_ref=x_ref), rng=rng)
+        info = planner.plan(level, iterations=30)
+        return info.iterations, info.elapsed_s, info.model_s, info.model_calls
+
+    monkeypatch.setattr(bench_runner, "_ours", ours)
+    monkeypatch.setattr(bench_runner, "_naive", naive)
+
+
+def test_run_bench_rows_and_json(model, iteration_budget):
     settings = BenchSettings(
         seconds=0.02, targets=1, sizes=(5,), planners=("mcts", "ua-mcts-0"), mcts_package=False
     )
     result = run_bench(settings, models={5: model})
-    json.dumps(result)  # serialisable
+    json.dumps(result, allow_nan=False)  # serialisable, strict JSON
     assert {"seconds", "decisions", "compiled_kernels", "mcts_package"} <= set(result["settings"])
     assert result["settings"]["mcts_package"] is None
     assert [r["planner"] for r in result["rows"]] == ["mcts", "ua-mcts-0"]
     for r in result["rows"]:
         assert set(r) >= ROW_KEYS
-        assert r["dataset_size"] == 5 and r["iterations_per_s"] > 0
+        assert r["dataset_size"] == 5 and r["iterations"] == 2 * 30
+        assert r["iterations_per_s"] > 0
         assert 0.0 <= r["model_share"] <= 1.0
         # The model is called only inside the iterations that grow the tree.
         assert r["model_share"] <= r["model_share_growth"] <= 1.0
         assert 0 < r["growth_iterations"] <= r["iterations"]
-        assert r["ratio_vs_naive"] > 0 and r["ratio_vs_mcts_package"] is None
+        assert r["naive"] == "measured" and r["ratio_vs_naive"] > 0
+        assert r["ratio_vs_mcts_package"] is None and r["mcts_package_status"] == "skipped"
     text = format_bench(result)
     assert "x naive" in text and "ua-mcts-0" in text
+    # --no-mcts-package skips the package: the heading does not call it missing.
+    assert "mcts package skipped" in text.splitlines()[0]
+
+
+def test_a_comparison_without_an_iteration_has_no_ratio(model, monkeypatch):
+    # A busy machine: the naive reference and the mcts package finish no iteration in
+    # their budget. Nothing divides by their rate of 0; the row and the table say so.
+    monkeypatch.setattr(bench_runner, "_naive", lambda *a: (0, 0.02, 0.0, 0))
+    monkeypatch.setattr(bench_runner, "mcts_package_version", lambda: "1.0.4")
+    monkeypatch.setattr(bench_runner, "package_search", lambda *a: (0, 0.02, 0.0, 0))
+    monkeypatch.setattr(bench_runner, "_ours", lambda *a: (0, 0.02, 0.0, 0, 0, 0.0))
+    settings = BenchSettings(seconds=0.02, targets=1, sizes=(5,), planners=("mcts",))
+    result = run_bench(settings, models={5: model})
+    (row,) = result["rows"]
+    json.dumps(result, allow_nan=False)  # no NaN: nothing measured is null
+    assert row["naive"] == "no iteration" and row["ratio_vs_naive"] is None
+    assert row["naive_iterations_per_s"] == 0.0
+    assert row["mcts_package_status"] == "no iteration" and row["ratio_vs_mcts_package"] is None
+    assert row["model_share_growth"] is None and row["iterations"] == 0
+    line = next(x for x in format_bench(result).splitlines() if x.lstrip().startswith("5 "))
+    assert line.count("no iteration") == 2, line
 
 
 def test_bench_without_naive_has_null_ratio(model):
@@ -83,7 +124,7 @@ def test_bench_command_prints_json(model, monkeypatch, capsys):
     assert set(doc) == {"settings", "rows"} and set(doc["rows"][0]) >= ROW_KEYS
 
 
-def test_planner_without_naive_reference(model, monkeypatch):
+def test_planner_without_naive_reference(model, monkeypatch, iteration_budget):
     from dataclasses import replace
 
     from uamcts.engine import registry

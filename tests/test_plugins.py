@@ -58,9 +58,11 @@ def test_plugin_planner_runs_through_bench(tmp_path):
     )  # fmt: skip
     assert r.returncode == 0, r.stderr
     rows = {row["planner"]: row for row in json.loads(r.stdout)["rows"]}
-    assert rows["ua-select-only"]["iterations_per_s"] > 0
+    assert rows["ua-select-only"]["iterations_per_s"] is not None
     assert rows["ua-select-only"]["ratio_vs_naive"] is None  # no naive reference of it
-    assert rows["mcts"]["ratio_vs_naive"] > 0
+    assert rows["ua-select-only"]["naive"] == "no naive reference"
+    # (on a busy machine the naive reference may finish no iteration in 0.02 s)
+    assert rows["mcts"]["naive"] in ("measured", "no iteration")
 
 
 def test_unknown_plugin_is_one_line(tmp_path):

@@ -271,7 +271,7 @@ def test_the_command_line_joins_a_cluster_with_a_plugin(cluster, tmp_path):
     )  # fmt: skip
     stdout, stderr = proc.communicate(timeout=300)
     assert proc.returncode == 0, stderr
-    assert "ran 2 episodes (0 resumed) with 2 job(s)" in stdout
+    assert "ran 2 episodes (0 resumed) with 2 Ray tasks at a time on the Ray cluster at" in stdout
     records = load_results(out / "results.jsonl")
     assert sorted(r["planner"] for r in records) == ["mcts", "uct-numpy"]
 

@@ -13,7 +13,32 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["check_array", "check_int", "check_real"]
+__all__ = ["check_array", "check_int", "check_real", "non_finite_text", "plain"]
+
+
+def plain(value: Any) -> str:
+    """``value`` as a message shows it: a numpy scalar as the plain number (``nan``, ``3``,
+    ``0.5``), not its repr (``np.float64(nan)``); anything else as ``repr``."""
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return str(value)
+    return repr(value)
+
+
+def non_finite_text(what: str, values: Any) -> str:
+    """``what`` (say, ``"problem.reward returned a non-finite reward"``) and which rows of
+    the batch ``values`` (one row per entry of its first axis) hold NaN and which inf, at
+    most five listed of each."""
+    arr = np.asarray(values, dtype=np.float64)
+    rows = arr.reshape(arr.shape[0], -1) if arr.ndim else arr.reshape(1, 1)
+    parts = []
+    for label, mask in (("NaN", np.isnan(rows)), ("inf", np.isinf(rows))):
+        idx = np.flatnonzero(mask.any(axis=1))
+        if idx.size:
+            shown = ", ".join(str(int(i)) for i in idx[:5]) + (", ..." if idx.size > 5 else "")
+            parts.append(f"{label} at row{'s' if idx.size > 1 else ''} {shown}")
+    return f"{what}: {' and '.join(parts)} of a batch of {rows.shape[0]}"
 
 
 def _num(v: float) -> str:
@@ -47,7 +72,7 @@ def check_real(
     """
     allowed = _range_text(low, high, low_open, high_open)
     if isinstance(value, bool) or not isinstance(value, Real):
-        raise TypeError(f"{name} must be a real number {allowed}, got {value!r}")
+        raise TypeError(f"{name} must be a real number {allowed}, got {plain(value)}")
     v = float(value)
     if not math.isfinite(v):
         raise ValueError(f"{name} must be a finite number {allowed}, got {v!r}")
@@ -62,7 +87,7 @@ def check_int(name: str, value: Any, *, low: int | None = None, high: int | None
     """Return ``value`` as an int after checking it is an integer in ``[low, high]``."""
     allowed = _range_text(low, high, False, False)
     if isinstance(value, bool) or not isinstance(value, Integral):
-        raise TypeError(f"{name} must be an integer {allowed}, got {value!r}")
+        raise TypeError(f"{name} must be an integer {allowed}, got {plain(value)}")
     v = int(value)
     if (low is not None and v < low) or (high is not None and v > high):
         raise ValueError(f"{name} must be an integer {allowed}, got {v!r}")
@@ -97,7 +122,7 @@ def check_array(
     if finite and not np.all(np.isfinite(arr)):
         bad = np.flatnonzero(~np.isfinite(arr.ravel()))
         raise ValueError(
-            f"{name} must contain only finite numbers; found {arr.ravel()[bad[0]]!r} "
+            f"{name} must contain only finite numbers; found {plain(arr.ravel()[bad[0]])} "
             f"at flat index {int(bad[0])} ({bad.size} non-finite value(s))"
         )
     return arr

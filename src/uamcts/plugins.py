@@ -10,13 +10,26 @@ same modules before they run an episode. See ``docs/architecture.md``.
 from __future__ import annotations
 
 import importlib
+import json
 import os
 from collections.abc import Iterable
+from pathlib import Path
 
-__all__ = ["ENV_VAR", "load_plugins", "plugin_modules"]
+__all__ = [
+    "ENV_VAR",
+    "PLUGINS_FILE",
+    "load_plugins",
+    "plugin_modules",
+    "record_plugins",
+    "recorded_plugins",
+]
 
 #: Environment variable with comma-separated plugin module names.
 ENV_VAR = "UAMCTS_PLUGINS"
+
+#: The file of an output folder that names the plugin modules its run loaded (only
+#: written when there were any), so that a resume without them can say which to load.
+PLUGINS_FILE = "plugins.json"
 
 _LOADED: list[str] = []
 
@@ -48,3 +61,24 @@ def load_plugins(extra: Iterable[str] = ()) -> tuple[str, ...]:
             ) from exc
         _LOADED.append(name)
     return names
+
+
+def record_plugins(folder: str | Path, modules: Iterable[str]) -> None:
+    """Write :data:`PLUGINS_FILE` into ``folder`` naming ``modules`` (nothing if none)."""
+    names = list(dict.fromkeys(modules))
+    if names:
+        doc = {"plugins": names}
+        (Path(folder) / PLUGINS_FILE).write_text(json.dumps(doc, indent=2) + "\n")
+
+
+def recorded_plugins(folder: str | Path) -> tuple[str, ...]:
+    """The plugin modules :func:`record_plugins` wrote into ``folder`` (none if it did
+    not, or the file is unreadable)."""
+    try:
+        doc = json.loads((Path(folder) / PLUGINS_FILE).read_text())
+    except (OSError, ValueError):
+        return ()
+    names = doc.get("plugins") if isinstance(doc, dict) else None
+    if not isinstance(names, list):
+        return ()
+    return tuple(n for n in names if isinstance(n, str) and n)

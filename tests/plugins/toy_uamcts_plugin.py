@@ -1,7 +1,8 @@
 """A plugin as a user would write it, outside the package: a planner and a model.
 
 - planner ``ua-select-only``: UA-MCTS-1's selection (eq. 4) with plain MCTS's full
-  expansion, an ablation of Alg. 3; it runs on the compiled ``"ua1"`` kernel.
+  expansion, an ablation of Alg. 3; it runs on the compiled ``"ua1"`` kernel, and
+  ``uamcts tune`` can tune its ``tau``.
 - planner ``uct-numpy``: plain MCTS declared without a compiled kernel (it says so).
 - model ``toy-knn``: the mean of the k nearest training pours, a variance that grows
   with the distance to them; saved and loaded through the package's file format.
@@ -93,6 +94,7 @@ uamcts.register_planner(
     uamcts.PlannerSpec(
         "ua-select-only", "UA-select", _select_only, ("c_uct", "tau"),
         "UA-MCTS-1's selection with full expansion (an ablation of Alg. 3)", kernel="ua1",
+        search_space={"tau": (1e-3, 100.0)},
     )
 )  # fmt: skip
 uamcts.register_planner(

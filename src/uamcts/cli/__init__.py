@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import re
 import sys
 import warnings
 from collections.abc import Sequence
@@ -42,12 +43,23 @@ def _version() -> str:
     return __version__
 
 
+#: What a refused plugin planner or model needs (set by :func:`main` for the folder of
+#: ``--out``; :func:`~uamcts.cli._common.plugin_hint`).
+_PLUGIN_HINT = ["", "a planner or model of a plugin needs --plugin MODULE"]
+_NAMED_BY_PLUGINS = ("argument --planners: invalid choice", "argument --model: invalid choice")
+
+
 class _OneLineParser(argparse.ArgumentParser):
     """An argument parser whose usage errors are one line (the flag, what is allowed and
-    where the help is), exit status 2, instead of the usage text and then the error."""
+    where the help is), exit status 2, instead of the usage text and then the error; the
+    line has the style of every other refusal (:func:`~uamcts.cli._common.error_line`)."""
 
     def error(self, message: str) -> NoReturn:
-        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+        from uamcts.cli._common import error_line
+
+        if message.startswith(_NAMED_BY_PLUGINS) or "argument --planner: invalid" in message:
+            message = f"{message}; {_PLUGIN_HINT[0]}"
+        self.exit(2, f"{error_line(message)} (see {self.prog} --help)\n")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -67,15 +79,35 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name in COMMANDS:
         importlib.import_module(f"uamcts.cli.{name}").add_parser(sub)
+    for command in sub.choices.values():  # main loads them from either place
+        command.add_argument(
+            "--plugin",
+            action="append",
+            dest="plugin_after_command",
+            default=argparse.SUPPRESS,
+            metavar="MODULE",
+            help="import MODULE first, to register its planners or models (repeatable; "
+            "the same as uamcts --plugin MODULE before the command)",
+        )
     return parser
 
 
 def _plugins_in(argv: Sequence[str]) -> list[str]:
-    """The ``--plugin`` values before the command (parsed before the full parser exists)."""
+    """The ``--plugin`` values, before or after the command (parsed before the full
+    parser exists, so that its option lists have the plugins' planners and models)."""
+    return list(_pre_parse(argv).plugin)
+
+
+def _pre_parse(argv: Sequence[str]) -> argparse.Namespace:
+    """``--plugin`` and ``--out`` wherever they stand, without the full parser."""
     pre = argparse.ArgumentParser(add_help=False)
     pre.add_argument("--plugin", action="append", default=[])
-    known, _ = pre.parse_known_args(list(argv))
-    return list(known.plugin)
+    pre.add_argument("--out", default=None)
+    try:
+        known, _ = pre.parse_known_args(list(argv))
+    except SystemExit:  # a malformed line: the full parser says what is wrong
+        return argparse.Namespace(plugin=[], out=None)
+    return known
 
 
 def _as_typed(message: str, parser: argparse.ArgumentParser, args: argparse.Namespace) -> str:
@@ -95,6 +127,36 @@ def _as_typed(message: str, parser: argparse.ArgumentParser, args: argparse.Name
     return message
 
 
+#: A value that starts like a negative number but is not one to argparse (``-5,0,10,10``,
+#: ``-1e3``): argparse would take it for an option and say "expected one argument".
+_NEGATIVE_LIKE = re.compile(r"^-\.?\d")
+_PLAIN_NEGATIVE = re.compile(r"^-\d+$|^-\d*\.\d+$")
+
+
+def _attach_negative_values(argv: Sequence[str]) -> list[str]:
+    """``argv`` with ``--flag -5,0,10,10`` written ``--flag=-5,0,10,10``, so that the value
+    reaches the option's check (which names the allowed range) instead of being taken for
+    an unknown option. Plain negative numbers (``-5``, ``-0.5``) argparse reads itself."""
+    out: list[str] = []
+    args = list(argv)
+    i = 0
+    while i < len(args):
+        flag = args[i]
+        value = args[i + 1] if i + 1 < len(args) else ""
+        if (
+            flag.startswith("--")
+            and "=" not in flag
+            and _NEGATIVE_LIKE.match(value)
+            and not _PLAIN_NEGATIVE.match(value)
+        ):
+            out.append(f"{flag}={value}")
+            i += 2
+        else:
+            out.append(flag)
+            i += 1
+    return out
+
+
 def _one_line_warning(
     message: Warning | str, category: type[Warning], *args: object, **kwargs: object
 ) -> str:
@@ -104,14 +166,17 @@ def _one_line_warning(
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``uamcts`` console script. A bad value ends with one line on
     stderr and exit status 2."""
+    from uamcts.cli._common import plugin_hint, print_error
     from uamcts.plugins import load_plugins
 
-    args_in = list(sys.argv[1:] if argv is None else argv)
+    args_in = _attach_negative_values(sys.argv[1:] if argv is None else argv)
+    pre = _pre_parse(args_in)
     try:
-        plugins = load_plugins(_plugins_in(args_in))
+        plugins = load_plugins(pre.plugin)
     except ValueError as exc:
-        print(f"uamcts: error: {exc}", file=sys.stderr)
+        print_error(str(exc))
         return 2
+    _PLUGIN_HINT[0] = plugin_hint(pre.out) or _PLUGIN_HINT[-1]
     if plugins:  # child processes (experiment workers, launched ROS nodes) load them too
         import os
 
@@ -130,11 +195,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 1
     except (ValueError, TypeError) as exc:
-        print(f"uamcts: error: {_as_typed(str(exc), parser, args)}", file=sys.stderr)
+        hint = plugin_hint(getattr(args, "out", None))
+        print_error(_as_typed(str(exc), parser, args) + (f"; {hint}" if hint else ""))
         return 2
     except OSError as exc:  # a file or folder problem no option check caught
         where = f": {exc.filename!r}" if exc.filename else ""
-        print(f"uamcts: error: {exc.strerror or exc}{where}", file=sys.stderr)
+        print_error(f"{exc.strerror or exc}{where}")
         return 2
     except KeyboardInterrupt:
         print("uamcts: interrupted", file=sys.stderr)

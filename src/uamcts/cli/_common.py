@@ -24,6 +24,10 @@ __all__ = [
     "check_input_file",
     "check_output_file",
     "check_output_folder",
+    "error_line",
+    "plain_numbers",
+    "plugin_hint",
+    "print_error",
 ]
 
 
@@ -83,6 +87,72 @@ def add_plant_option(p: argparse.ArgumentParser) -> None:
 
 class UsageError(ValueError):
     """A bad command-line value; the message names the option the user typed."""
+
+
+_NUMPY_SCALAR = re.compile(r"\bnp\.(?:float|int|uint|bool|complex|str|bytes)\w*\(([^()]*)\)")
+
+
+def plain_numbers(message: str) -> str:
+    """``message`` with numpy's scalar reprs written as plain values (``np.float64(nan)``
+    becomes ``nan``)."""
+    return _NUMPY_SCALAR.sub(r"\1", message)
+
+
+def error_line(message: str) -> str:
+    """The one line every refusal of the command line prints, whichever part refused
+    (the option parser or a command): ``uamcts: error: MESSAGE``, the message on one
+    line with plain numbers."""
+    text = " ".join(plain_numbers(str(message)).split())
+    return f"uamcts: error: {text}"
+
+
+def print_error(message: str) -> None:
+    """Print :func:`error_line` of ``message`` on stderr."""
+    import sys
+
+    print(error_line(message), file=sys.stderr, flush=True)
+
+
+def plugin_hint(folder: str | None) -> str:
+    """What resuming ``folder`` needs if its settings name planners or a model that no
+    loaded module registers: the plugin modules its run recorded
+    (:func:`uamcts.plugins.recorded_plugins`), or ``--plugin MODULE``; ``""`` if the
+    folder names none such (or has no settings)."""
+    import json
+    import os
+
+    from uamcts.models import model_names
+    from uamcts.plugins import recorded_plugins
+
+    if not folder or not os.path.isdir(folder):
+        return ""
+    missing: list[str] = []
+    for name in ("settings.json", "tune.json"):
+        try:
+            with open(os.path.join(folder, name), encoding="utf-8") as fh:
+                doc = json.load(fh)
+        except (OSError, ValueError):
+            continue
+        if not isinstance(doc, dict):
+            continue
+        planners = doc.get("planners")
+        for p in planners if isinstance(planners, list) else ():
+            if isinstance(p, str) and p not in planner_names():
+                missing.append(f"planner {p!r}")
+        model = doc.get("model")
+        is_name = isinstance(model, str) and not re.search(r"[/\\]|\.json$", model)
+        if is_name and model not in model_names(task=None):
+            missing.append(f"model {model!r}")
+    if not missing:
+        return ""
+    missing = list(dict.fromkeys(missing))
+    modules = recorded_plugins(folder)
+    load = (
+        "resume with " + " ".join(f"--plugin {m}" for m in modules)
+        if modules
+        else "load the plugin module that registers them with --plugin MODULE"
+    )
+    return f"{folder!r} was made with {' and '.join(missing)}, which no loaded module registers: {load}"
 
 
 #: ``--backend`` choices: this machine's processes, or Ray tasks.

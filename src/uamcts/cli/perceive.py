@@ -46,7 +46,12 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
 
 def run(args: argparse.Namespace) -> int:
     from uamcts.pouring.perception import NoLiquidFound, perceive_image, write_stage_panel
+    from uamcts.pouring.perception.checks import HUE_MAX, SV_MAX, check_roi, check_triple
 
+    # the numbers first: a bad --roi is refused before the image is read
+    check_roi(args.roi)
+    check_triple("hsv_low", args.hsv_low, (HUE_MAX, SV_MAX, SV_MAX))
+    check_triple("hsv_high", args.hsv_high, (HUE_MAX, SV_MAX, SV_MAX))
     check_input_file(args.image, "IMAGE")
     check_input_file(args.full, "--full")
     check_output_file(args.panel, "--panel")

@@ -160,6 +160,7 @@ def run(args: argparse.Namespace) -> int:
     )
     print(f"\n{get_task(settings.task).study().format_table1(outcome.table1)}")
     print(f"\nTable II\n{format_table2(outcome.table2)}")
-    print(f"\nran {outcome.ran} episodes ({outcome.skipped} resumed) with {outcome.jobs} job(s)")
+    workers = outcome.workers or f"{outcome.jobs} job(s)"
+    print(f"\nran {outcome.ran} episodes ({outcome.skipped} resumed) with {workers}")
     print(f"results in {outcome.out}: results.jsonl, summary.json, summary.csv, report.md")
     return 130 if outcome.interrupted else 0

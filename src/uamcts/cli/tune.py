@@ -19,6 +19,7 @@ __all__ = ["add_parser", "run"]
 
 
 def add_parser(sub: Any) -> argparse.ArgumentParser:
+    from uamcts.engine.registry import planner_names
     from uamcts.experiments.tune import TuneSettings, tunable_planners
 
     d = TuneSettings()
@@ -30,10 +31,11 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     p.add_argument(
         "--planners",
         nargs="+",
-        choices=tunable_planners(),
+        choices=planner_names(),
         default=list(d.planners),
         metavar="NAME",
-        help=f"planners to tune: any of {', '.join(tunable_planners())}",
+        help=f"planners to tune: any of {', '.join(tunable_planners())} (a planner with a "
+        "search space; planners of --plugin modules too)",
     )
     p.add_argument("--sizes", nargs="+", type=int, default=list(d.sizes), help="GP sizes")
     p.add_argument("--candidates", type=int, default=d.candidates, help="TPE proposals per cell")

@@ -14,6 +14,7 @@ import math
 
 import numpy as np
 
+from uamcts._validation import non_finite_text
 from uamcts.engine.actions import ActionBox, UniformBoxSampler, check_sampled
 from uamcts.engine.problem import ModelOutputError, Problem
 from uamcts.engine.strategies import ModelStep
@@ -85,7 +86,9 @@ class SearchContext:
         # overflow) needs the element-wise checks.
         if not math.isfinite(float(nxt.sum()) + float(mde.sum())):
             if not np.isfinite(nxt).all():
-                raise ModelOutputError("problem.step returned non-finite next_states (NaN or inf)")
+                raise ModelOutputError(
+                    non_finite_text("problem.step returned non-finite next_states", nxt)
+                )
             if not np.isfinite(mde).all():
                 raise ModelOutputError(
                     "problem.step returned an mde outside [0, inf) (negative, NaN or inf)"
@@ -103,9 +106,13 @@ class SearchContext:
         r_raw, t_raw = self.problem.reward_and_terminal(states, acts, next_states, k)
         r = np.asarray(r_raw, dtype=np.float64)
         t = np.asarray(t_raw, dtype=bool)
-        if r.shape != (b,) or (not math.isfinite(float(r.sum())) and not np.isfinite(r).all()):
+        if r.shape != (b,):
             raise ModelOutputError(
                 f"problem.reward must return {b} finite values, got shape {r.shape}"
+            )
+        if not math.isfinite(float(r.sum())) and not np.isfinite(r).all():
+            raise ModelOutputError(
+                non_finite_text("problem.reward returned a non-finite reward", r)
             )
         if t.shape != (b,):
             raise ModelOutputError(

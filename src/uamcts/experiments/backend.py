@@ -21,6 +21,7 @@ __all__ = [
     "LocalBackend",
     "WorkerDiedError",
     "backend_capacity",
+    "describe_workers",
     "execute",
 ]
 
@@ -58,6 +59,13 @@ def backend_capacity(backend: Backend | None) -> tuple[int, str]:
     return capacity() if callable(capacity) else _machine()
 
 
+def describe_workers(backend: Backend | None, jobs: int) -> str:
+    """What runs a run's episodes at once, for a message: "2 worker processes", "4 Ray
+    tasks at a time on ..." (the backend's ``describe(jobs)`` if it has one)."""
+    describe = getattr(backend if backend is not None else LocalBackend(), "describe", None)
+    return str(describe(jobs)) if callable(describe) else f"{jobs} job(s)"
+
+
 class LocalBackend:
     """Processes on this machine: in this process for one job, else joblib's loky
     processes."""
@@ -65,6 +73,12 @@ class LocalBackend:
     def capacity(self) -> tuple[int, str]:
         """This machine's cores."""
         return _machine()
+
+    def describe(self, jobs: int) -> str:
+        """``jobs`` worker processes, as a message says it."""
+        if jobs == 1:
+            return "1 worker process (--jobs 1)"
+        return f"{jobs} worker processes"
 
     def execute(
         self, tasks: Sequence[tuple[Any, ...]], fn: Callable[..., T], n_jobs: int

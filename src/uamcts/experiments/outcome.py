@@ -36,3 +36,6 @@ class ReproductionOutcome:
     jobs: int = 1
     messages: list[str] = field(default_factory=list)
     records: list[dict[str, Any]] = field(default_factory=list)
+    workers: str = ""
+    """What ran the episodes at once, in words (``"2 worker processes"``, ``"4 Ray tasks at
+    a time on a local Ray on this machine's 4 cores"``)."""

@@ -213,6 +213,7 @@ class RayBackend:
         self.address = address
         self.num_cpus = num_cpus
         self._connected = False  # whether this backend called ray.init
+        self._capacity: tuple[int, str] | None = None
 
     def _connect(self) -> Any:
         if init_ray(self.address, self.num_cpus):
@@ -236,10 +237,31 @@ class RayBackend:
 
         if self.address is None and not ray.is_initialized():
             n = self.num_cpus or os.cpu_count() or 1
-            return n, f"this machine's {n} cores"
+            self._capacity = (n, f"this machine's {n} cores")
+            return self._capacity
         ray = self._connect()
         n = max(1, int(ray.cluster_resources().get("CPU", 1)))
-        return n, f"the Ray cluster's {n} CPUs"
+        self._capacity = (n, f"the Ray cluster's {n} CPUs")
+        return self._capacity
+
+    @property
+    def starts_local_ray(self) -> bool:
+        """Whether :meth:`execute` starts a Ray of its own on this machine (no
+        ``address``, and this process is not connected to one already)."""
+        import ray
+
+        return self.address is None and (self._connected or not ray.is_initialized())
+
+    def describe(self, jobs: int) -> str:
+        """``jobs`` tasks in flight and where, as a message says it (the CPUs last counted
+        by :meth:`capacity`; it is not asked again)."""
+        n = self._capacity[0] if self._capacity else self.num_cpus or os.cpu_count() or 1
+        if self.address is None:
+            place = f"a local Ray on this machine's {n} cores"
+        else:
+            place = f"the Ray cluster at {self.address} ({n} CPUs)"
+        more = " (--jobs -1: one per CPU)" if jobs < n else ""
+        return f"{jobs} Ray task{'s' if jobs != 1 else ''} at a time on {place}{more}"
 
     def execute(
         self, tasks: Sequence[tuple[Any, ...]], fn: Callable[..., T], n_jobs: int

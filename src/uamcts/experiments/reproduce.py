@@ -26,6 +26,7 @@ from uamcts.experiments.backend import (
     Backend,
     WorkerDiedError,
     backend_capacity,
+    describe_workers,
     execute,
 )
 from uamcts.experiments.outcome import ReproductionOutcome
@@ -59,7 +60,7 @@ from uamcts.experiments.store import (
 from uamcts.experiments.tasks import get_task
 from uamcts.experiments.worker import run_one
 from uamcts.models.fileformat import write_document
-from uamcts.plugins import load_plugins
+from uamcts.plugins import load_plugins, record_plugins
 
 __all__ = [
     "MEASURES",
@@ -187,9 +188,13 @@ def run_reproduction(
     study = get_task(settings.task).study()
     study.check(settings)
     with ResultsWriter(Path(out), settings, say) as store:
+        record_plugins(store.out, plugins)
         if msg:
             say(msg)
             messages.append(msg)
+        if progress:  # the first line at once: fitting can take a while
+            sizes = ", ".join(str(n) for n in settings.sizes)
+            say(f"fitting the {settings.fitted_model} models ({sizes} points; Table I)")
         # Table I: the task's data, models and their test MSE.
         data, models = study.fit(settings)
         study.save_datasets(data, store.out / "data")
@@ -214,7 +219,12 @@ def run_reproduction(
         skipped = total - len(todo)
         if skipped:
             say(f"resuming: {skipped} episodes already in {store.path}, {len(todo)} to run")
-        bar = Progress(total, skipped) if progress else None
+        workers = describe_workers(backend, n_jobs)
+        if todo and getattr(backend, "starts_local_ray", False):
+            say(f"starting a local Ray for this run (no --address): {workers}")
+        elif todo and progress:
+            say(f"running {len(todo)} episodes on {workers}")
+        bar = Progress(total, skipped, pending=[(p, s) for p, s, _ in todo]) if progress else None
         interrupted = ""  # why the run stopped early
         sdict = settings.to_dict()
         tasks = [(sdict, docs[s], p, s, t, plugins) for p, s, t in todo]
@@ -225,7 +235,8 @@ def run_reproduction(
                     store.append(rec)
                     if bar is not None:
                         note = f"{rec['planner']} {rec['dataset_size']}pt #{rec['trial']}"
-                        bar.update(1, note)
+                        key = (rec["planner"], rec["dataset_size"])
+                        bar.update(1, note, key=key, cost=rec.get("wall_s"))
         except KeyboardInterrupt:
             interrupted = "\ninterrupted: "
         except WorkerDiedError as exc:
@@ -249,6 +260,7 @@ def run_reproduction(
             n_jobs,
             messages,
             records,
+            workers,
         )
         write_summary(outcome)
         if report:

@@ -21,6 +21,8 @@ from typing import Any
 
 import numpy as np
 
+from uamcts._validation import check_real
+from uamcts.engine.config import MAX_SECONDS
 from uamcts.engine.registry import planner_names
 from uamcts.experiments.backend import DEFAULT_JOBS, Backend, backend_capacity
 from uamcts.experiments.settings import ReproduceSettings
@@ -140,9 +142,11 @@ def run_sweep(
 
     if base.iterations is not None:
         raise ValueError("a budget sweep varies seconds: base.iterations must be None")
-    budgets = sorted({float(b) for b in budgets})
-    if not budgets or any(b <= 0 for b in budgets):
-        raise ValueError(f"budgets must be positive seconds, got {list(budgets)}")
+    if not list(budgets):
+        raise ValueError("budgets must name at least one budget (seconds per decision)")
+    budgets = sorted(
+        {check_real("budgets", b, low=0.0, high=MAX_SECONDS, low_open=True) for b in budgets}
+    )
     say = on_message or (lambda m: print(m, file=sys.stderr))
     out = Path(out)
     runs = {b: (replace(base, seconds=b), out / _folder(b)) for b in budgets}

@@ -27,6 +27,7 @@ from uamcts.experiments.reproduce import run_reproduction
 from uamcts.experiments.settings import ReproduceSettings, check_sizes
 from uamcts.experiments.store import check_study_folder, folder_lock
 from uamcts.pouring.plants import DEFAULT_PLANT, get_plant
+from uamcts.plugins import record_plugins
 
 __all__ = ["TuneSettings", "run_tune", "tunable_planners"]
 
@@ -73,7 +74,8 @@ class TuneSettings:
         for p in self.planners:
             if not get_planner_spec(p, what="planners").search_space:
                 raise ValueError(
-                    f"planners: {p!r} has no search space to tune; tunable: "
+                    f"planners {p!r} has no search space to tune (a planner declares one "
+                    "with PlannerSpec(search_space=...)); tunable: "
                     f"{', '.join(tunable_planners())}"
                 )
         check_sizes(self.sizes)
@@ -154,6 +156,7 @@ def run_tune(
     out.mkdir(parents=True, exist_ok=True)
     with folder_lock(out):
         (out / SETTINGS).write_text(json.dumps(settings.to_dict(), indent=2) + "\n")
+        record_plugins(out, plugins)
         storage = JournalStorage(JournalFileBackend(str(out / JOURNAL)))
         common: dict[str, Any] = dict(
             jobs=jobs, backend=backend, plugins=plugins, progress=False, report=False

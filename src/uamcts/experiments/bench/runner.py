@@ -17,6 +17,7 @@ asserts a speed.
 
 from __future__ import annotations
 
+import math
 import os
 import platform
 import time
@@ -45,6 +46,9 @@ __all__ = ["BenchSettings", "bench_decisions", "fit_bench_models", "format_bench
 
 #: ``naive`` of a row: the reference ran, was not asked for, or has no such planner.
 NAIVE_MEASURED, NAIVE_SKIPPED, NO_NAIVE = "measured", "skipped", "no naive reference"
+#: ``naive`` or ``mcts_package_status`` of a row whose comparison ran but did not finish
+#: one iteration in its budget (a busy machine): no rate to divide by, so no ratio.
+NO_ITERATION = "no iteration"
 
 
 @dataclass(frozen=True)
@@ -241,7 +245,10 @@ def run_bench(
             )
             extra = {"model_rows": model_rows, "models_not_fitted": not_fitted}
         meta.update(
-            mcts_package=pkg, load_average_end=_loadavg(), wall_s=time.perf_counter() - t_start
+            mcts_package=pkg,
+            mcts_package_compared=bool(settings.mcts_package),
+            load_average_end=_loadavg(),
+            wall_s=time.perf_counter() - t_start,
         )
         if extra:
             meta["model_predict_rounds"] = model_cost.PREDICT_ROUNDS
@@ -325,30 +332,49 @@ def _row(
     naive: dict[tuple[int, str], _Tally],
     lib: _Tally | None,
 ) -> dict[str, Any]:
-    """One row of the table; the model share of the growing iterations leads."""
+    """One row of the table; the model share of the growing iterations leads. A
+    comparison that did no iteration in its budget has no ratio (``None``) and says
+    :data:`NO_ITERATION`; a share or rate of nothing measured is ``None``, not NaN."""
     ref = naive.get((size, name))
     if ref is not None:
-        status = NAIVE_MEASURED
+        status = NAIVE_MEASURED if ref.iterations > 0 else NO_ITERATION
     else:
         status = NAIVE_SKIPPED if not settings.naive else NO_NAIVE
+    if lib is None:
+        lib_status = NAIVE_SKIPPED
+    else:
+        lib_status = NAIVE_MEASURED if lib.iterations > 0 else NO_ITERATION
     return {
         "planner": name,
         "dataset_size": size,
-        "model_share_growth": mine.growth_share,
-        "model_share": mine.share,
-        "iterations_per_s": mine.rate,
-        "ratio_vs_naive": mine.rate / ref.rate if ref else None,
-        "ratio_vs_mcts_package": mine.rate / lib.rate if lib else None,
+        "model_share_growth": _number(mine.growth_share),
+        "model_share": _number(mine.share),
+        "iterations_per_s": _number(mine.rate),
+        "ratio_vs_naive": _ratio(mine, ref),
+        "ratio_vs_mcts_package": _ratio(mine, lib),
         "naive": status,
+        "mcts_package_status": lib_status,
         "growth_iterations": mine.growth_iterations,
         "growth_s": mine.growth_s,
         "iterations": mine.iterations,
         "model_calls_per_iteration": mine.model_calls / max(mine.iterations, 1),
-        "naive_iterations_per_s": ref.rate if ref else None,
-        "naive_model_share": ref.share if ref else None,
-        "mcts_package_iterations_per_s": lib.rate if lib else None,
-        "mcts_package_model_share": lib.share if lib else None,
+        "naive_iterations_per_s": _number(ref.rate) if ref else None,
+        "naive_model_share": _number(ref.share) if ref else None,
+        "mcts_package_iterations_per_s": _number(lib.rate) if lib else None,
+        "mcts_package_model_share": _number(lib.share) if lib else None,
     }
+
+
+def _number(x: float) -> float | None:
+    """``x``, or ``None`` where nothing was measured (NaN)."""
+    return None if math.isnan(x) else x
+
+
+def _ratio(mine: _Tally, other: _Tally | None) -> float | None:
+    """Our rate over ``other``'s; ``None`` if ``other`` did not run or did no iteration."""
+    if other is None or not other.iterations > 0 or not other.rate > 0:
+        return None
+    return _number(mine.rate / other.rate)
 
 
 def _loadavg() -> list[float] | None:
@@ -370,6 +396,19 @@ def _fmt(x: float | None, spec: str) -> str:
     return "-" if x is None else format(x, spec)
 
 
+def _pct(x: float | None) -> str:
+    return "-" if x is None else f"{100 * x:.1f}%"
+
+
+def _package_text(s: dict[str, Any]) -> str:
+    """The ``mcts`` package of the table's heading: its version, or why it is not there."""
+    if s.get("mcts_package"):
+        return str(s["mcts_package"])
+    if s.get("mcts_package_compared") is False:
+        return "skipped"
+    return "not installed"
+
+
 def format_bench(result: dict[str, Any]) -> str:
     """The benchmark as a plain-text table."""
     s = result["settings"]
@@ -388,25 +427,29 @@ def format_bench(result: dict[str, Any]) -> str:
     lines = [
         f"uamcts bench: {s['seconds']:g} s per decision, {len(s['decisions'])} decisions "
         f"per planner and GP; compiled kernels {'on' if s['compiled_kernels'] else 'off'}"
-        f" (numba {s['numba'] or 'not installed'}); mcts package "
-        f"{s['mcts_package'] or 'not installed'}",
+        f" (numba {s['numba'] or 'not installed'}); mcts package {_package_text(s)}",
         head,
         "-" * len(head),
     ]
     for r in result["rows"]:
-        if r.get("naive") == NO_NAIVE:
-            naive = f"{NO_NAIVE:>19}"
+        if r.get("naive") in (NO_NAIVE, NO_ITERATION):
+            naive = f"{r['naive']:>19}"
         else:
             naive = (
                 f"{_fmt(r['naive_iterations_per_s'], '10.0f'):>10} "
                 f"{_fmt(r['ratio_vs_naive'], '8.1f'):>8}"
             )
+        if r.get("mcts_package_status") == NO_ITERATION:
+            package = f"{NO_ITERATION:>24}"
+        else:
+            package = (
+                f"{_fmt(r['mcts_package_iterations_per_s'], '13.0f'):>13} "
+                f"{_fmt(r['ratio_vs_mcts_package'], '10.1f'):>10}"
+            )
         lines.append(
-            f"{r['dataset_size']:>4}  {r['planner']:<14} {100 * r['model_share_growth']:>5.1f}% "
-            f"{100 * r['model_share']:>5.1f}% {r['iterations_per_s']:>10.0f} "
-            f"{r['model_calls_per_iteration']:>8.3f} {naive} "
-            f"{_fmt(r['mcts_package_iterations_per_s'], '13.0f'):>13} "
-            f"{_fmt(r['ratio_vs_mcts_package'], '10.1f'):>10}"
+            f"{r['dataset_size']:>4}  {r['planner']:<14} {_pct(r['model_share_growth']):>6} "
+            f"{_pct(r['model_share']):>6} {_fmt(r['iterations_per_s'], '10.0f'):>10} "
+            f"{r['model_calls_per_iteration']:>8.3f} {naive} {package}"
         )
     lines.append(
         f"load average {s['load_average_start']} -> {s['load_average_end']} "
