@@ -28,6 +28,7 @@ from uamcts.mixing.episode import draw_mixing_targets, run_mixing_episode
 from uamcts.mixing.plant import MixingPlant, MixingPlantConfig
 from uamcts.mixing.task import MixingTask, MixingTaskConfig, reachable_levels
 from uamcts.models import fit_model, get_model_spec, load_model, model_from_dict
+from uamcts.pouring.data import CSV_LINE_END
 from uamcts.pouring.plants import plant_config
 
 if TYPE_CHECKING:
@@ -79,6 +80,7 @@ def _write_pours(pours: Any, path: Path) -> None:
         data,
         fmt="%.10g",
         delimiter=",",
+        newline=CSV_LINE_END,
         header=",".join(FEATURE_NAMES + TARGET_NAMES),
         comments="",
     )

@@ -17,6 +17,7 @@ the file, the row and the column of the first bad one.
 from __future__ import annotations
 
 import csv
+import io
 import math
 import os
 from collections.abc import Callable, Iterable, Sequence
@@ -39,6 +40,7 @@ from uamcts.pouring.plant import (
 __all__ = [
     "ALPHA_COLUMN",
     "CSV_COLUMNS",
+    "CSV_LINE_END",
     "DURATION_COLUMN",
     "LEVEL_AFTER_COLUMN",
     "LEVEL_BEFORE_COLUMN",
@@ -265,11 +267,16 @@ def nested_datasets(
     return train, test, indices
 
 
+#: The line ending of every CSV file the package writes (the csv module's, RFC 4180's).
+CSV_LINE_END = "\r\n"
+
+
 def write_csv(dataset: PourDataset, path: str | os.PathLike[str]) -> Path:
-    """Write ``dataset`` to ``path`` with the header :data:`CSV_COLUMNS`; returns the path."""
+    """Write ``dataset`` to ``path`` with the header :data:`CSV_COLUMNS`; returns the path.
+    Lines end with :data:`CSV_LINE_END`."""
     p = Path(path)
     with p.open("w", newline="", encoding="utf-8") as fh:
-        writer = csv.writer(fh)
+        writer = csv.writer(fh, lineterminator=CSV_LINE_END)
         writer.writerow(CSV_COLUMNS)
         for row in dataset.rows():
             writer.writerow([f"{v:.6f}" for v in row])
@@ -288,7 +295,8 @@ def load_csv(
     The header must contain the four :data:`CSV_COLUMNS` (any order; other columns are
     ignored). Every value must be a finite number within its range (levels in
     ``level_range`` %, ``alpha_rad`` in ``alpha_range``, ``duration_s`` in ``d_range``).
-    Blank lines are skipped. Anything else raises :class:`DataFormatError` with a message
+    Blank lines are skipped; a UTF-8 byte-order mark and either line ending are fine. Anything
+    else (text that is not UTF-8 too) raises :class:`DataFormatError` with a message
     ``"<file>, row <r> (line <l>), column '<name>': <problem>"``; rows count data rows from 1.
     """
     p = Path(path)
@@ -299,10 +307,18 @@ def load_csv(
         LEVEL_AFTER_COLUMN: level_range,
     }
     try:
-        fh = p.open(newline="", encoding="utf-8")
+        raw = p.read_bytes()
     except OSError as exc:
         raise DataFormatError(f"{p}: cannot open the file ({exc})") from exc
-    with fh:
+    try:
+        text = raw.decode("utf-8-sig")  # a byte-order mark, as spreadsheets write, is fine
+    except UnicodeDecodeError as exc:
+        line = raw.count(b"\n", 0, exc.start) + 1
+        raise DataFormatError(
+            f"{p}, line {line}: not UTF-8 text (byte 0x{raw[exc.start]:02x} at offset "
+            f"{exc.start}); expected a CSV file with the header {', '.join(CSV_COLUMNS)}"
+        ) from None
+    with io.StringIO(text, newline="") as fh:
         reader = csv.reader(fh)
         try:
             header = next(reader)
