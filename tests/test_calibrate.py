@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -164,11 +165,16 @@ def test_calibrate_json_on_a_small_run(capsys: pytest.CaptureFixture[str]) -> No
 def test_calibrate_table_on_a_users_data(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    save_datasets(make_paper_datasets(3), tmp_path)
-    argv = ["calibrate", "--models", "gbr-ensemble", "--sizes", "10", "--data", str(tmp_path)]
+    # A long folder name with hyphens: the note below is wrapped at 100 columns, and a
+    # path of any length may be broken at a space or a hyphen (pytest-xdist's are longer).
+    data = tmp_path / "the-pours-of-a-robot-recorded-on-a-long-afternoon"
+    data.mkdir()
+    save_datasets(make_paper_datasets(3), data)
+    argv = ["calibrate", "--models", "gbr-ensemble", "--sizes", "10", "--data", str(data)]
     assert main([*argv, "--quiet"]) == 0
     text = capsys.readouterr().out
-    assert f"Scored on the 20 pours of {tmp_path}/test.csv." in text
+    note = re.sub(r"\s+", "", f"Scored on the 20 pours of {data}/test.csv.")
+    assert note in re.sub(r"\s+", "", text), text
     line = next(ln for ln in text.splitlines() if ln.startswith("gbr-ensemble"))
     assert line.split()[1] == "10" and line.split()[-1] == "-"  # no NLL, no oracle column
     assert "oracle" not in text
