@@ -7,7 +7,8 @@ launch file and the ``uamcts ros-episode`` command, kill and restart nodes mid-e
 the camera fail, and feed the planner, perception and robot nodes with bad input through a
 probe node (``tests/ros_probe.py``).
 
-Without ROS they skip, saying why and how to install it; with ``CI=true`` they fail instead.
+Without ROS, or without OpenCV (the simulated camera and the perception node need it), they
+skip, saying why and how to install it; with ``CI=true`` they fail instead.
 """
 
 from __future__ import annotations
@@ -54,6 +55,21 @@ def _ros_problem() -> str | None:
     return None
 
 
+def _opencv_problem() -> str | None:
+    """Why the simulated camera and the perception node cannot run here, if they cannot:
+    without OpenCV no node publishes a level, and every episode would only time out."""
+    r = subprocess.run(
+        [sys.executable, "-c", "import cv2"], capture_output=True, text=True, timeout=60
+    )
+    if r.returncode != 0:
+        lines = r.stderr.strip().splitlines()
+        return (
+            f"OpenCV (cv2) cannot be imported ({lines[-1] if lines else 'unknown error'}): "
+            "the simulated camera and the perception node need it (pip install uamcts[camera])"
+        )
+    return None
+
+
 @pytest.fixture(scope="module")
 def ros_ready() -> None:
     problem = _ros_problem()
@@ -62,6 +78,11 @@ def ros_ready() -> None:
         if IN_CI:
             pytest.fail(f"{msg}\nCI=true: the ROS tests must run (.ci/run installs ROS)")
         pytest.skip(msg)
+    problem = _opencv_problem()
+    if problem is not None:
+        if IN_CI:
+            pytest.fail(f"{problem}\nCI=true: the ROS tests must run (the dev extra has it)")
+        pytest.skip(problem)
 
 
 # -- processes ---------------------------------------------------------------------------------
@@ -338,6 +359,17 @@ def _check_record(rec: dict[str, Any], *, limits=((1.5, 2.25), (0.1, 1.5))) -> d
 
 
 # -- tests -------------------------------------------------------------------------------------
+def test_without_opencv_the_ros_tests_say_why(tmp_path: Path, monkeypatch) -> None:
+    # (needs no ROS) a cv2 that cannot be imported, first on the path of the child Python
+    (tmp_path / "cv2.py").write_text("raise ImportError('libGL.so.1: cannot open')\n")
+    monkeypatch.setenv(
+        "PYTHONPATH", os.pathsep.join([str(tmp_path), os.environ.get("PYTHONPATH", "")])
+    )
+    problem = _opencv_problem()
+    assert problem is not None and "OpenCV (cv2) cannot be imported" in problem
+    assert "libGL.so.1" in problem and "pip install uamcts[camera]" in problem
+
+
 def test_episode_command_launches_the_loop_and_prints_the_result(
     master: Master, model_file: str
 ) -> None:
@@ -364,6 +396,26 @@ def test_episode_command_launches_the_loop_and_prints_the_result(
     assert "/launched/perception" in messages and "camera/image_raw" in messages
     # the launched nodes are gone again
     assert master.node_pid("/launched/planner") is None
+
+
+def test_a_launched_node_that_cannot_start_stops_the_command_at_once(
+    master: Master, tmp_path: Path
+) -> None:
+    broken = tmp_path / "broken.json"
+    broken.write_text("not a model\n")
+    t0 = time.monotonic()
+    out = _episode(
+        master, "--launch", "--ns", "/broken", "--model-file", str(broken),
+        "--startup-timeout", "120", "--launch-log", str(tmp_path / "launch.log"),
+        timeout=150.0,
+    )  # fmt: skip
+    took = time.monotonic() - t0
+    assert out.returncode == 2, out.stdout + out.stderr
+    assert out.stderr.count("\n") == 1, out.stderr
+    assert out.stderr.startswith("uamcts: error: --launch: the node /broken/planner stopped")
+    assert "cannot load the model" in out.stderr and str(broken) in out.stderr
+    assert took < 110.0  # not the start-up timeout: the node's own error, when it came
+    assert master.node_pid("/broken/sim_robot") is None  # the launched nodes are gone
 
 
 def test_full_episode_through_the_nodes(loop: Master) -> None:

@@ -567,12 +567,15 @@ class FakeMeter:
 def test_perception_pauses_instead_of_guessing() -> None:
     clock = Clock()
     meter = FakeMeter()
-    pc = PerceptionCore(meter)
+    pc = PerceptionCore(meter, no_liquid_grace=1.0)
     robot = RobotCore((1.5, 2.25), (0.1, 1.5), 5.0, clock)
     fields = images.bgr_to_image_fields(np.zeros((8, 8, 3), dtype=np.uint8))
     meter.value = NoLiquidFound("nothing")
-    # no robot report yet: an empty view is not known to be an empty container
+    # no robot report yet: an empty view is not known to be an empty container; no level,
+    # a warning while the report may be on its way, then the pause
     r = pc.process(*fields, clock.tick(0.1))
+    assert r.level is None and r.diag_level == WARN and "no liquid found" in r.message
+    r = pc.process(*fields, clock.tick(1.0))
     assert r.level is None and r.diag_level == ERROR and "no liquid found" in r.message
     pc.on_report(robot.report())
     r = pc.process(*fields, clock.tick(0.1))
@@ -585,7 +588,9 @@ def test_perception_pauses_instead_of_guessing() -> None:
     robot.finish(SUCCEEDED, "poured")
     pc.on_report(robot.report())
     r = pc.process(*fields, clock.tick(0.1))
-    assert r.level is None and "no liquid found" in r.message
+    assert r.level is None and r.diag_level == WARN and "no liquid found" in r.message
+    r = pc.process(*fields, clock.tick(1.0))
+    assert r.level is None and r.diag_level == ERROR and "no liquid found" in r.message
     meter.value = 130.0
     assert pc.process(*fields, clock()).level == 115.0  # clipped to the brim
     meter.value = ValueError("roi outside the image")
@@ -595,6 +600,56 @@ def test_perception_pauses_instead_of_guessing() -> None:
     assert r.level is None and "broken image" in r.message
     meter.value = 40.0
     assert pc.process(*fields, 0.0).level is None  # no stamp
+
+
+def test_an_episode_opens_on_its_empty_container_without_a_pause() -> None:
+    # The robot resets after a pour; the first image of the emptied container reaches the
+    # perception before the robot's report of the reset (another topic). That image is
+    # not a pause (a WARN, no level); once the report is in, the empty container reads 0 %.
+    clock = Clock()
+    meter = FakeMeter()
+    pc = PerceptionCore(meter)
+    robot = RobotCore((1.5, 2.25), (0.1, 1.5), 5.0, clock)
+    robot.accept(2.0, 0.5, clock.tick(0.1))
+    robot.finish(SUCCEEDED, "poured")
+    pc.on_report(robot.report())
+    meter.value = 40.0
+    assert pc.process(*FIELDS, clock.tick(0.1)).level == 40.0
+    robot.reset()
+    reset_report = robot.report()  # still on its way
+    meter.value = NoLiquidFound("nothing")
+    first = pc.process(*FIELDS, clock.tick(0.05))
+    assert first.level is None and first.diag_level == WARN, first
+    assert "waiting for the robot's report" in first.message
+    assert pc.overdue(clock.t + 0.1) is None
+    pc.on_report(reset_report)
+    r = pc.process(*FIELDS, clock.tick(0.2))
+    assert (r.level, r.diag_level) == (0.0, OK) and "0 %" in r.message
+    # and nothing pauses later on that first image
+    assert pc.overdue(clock.t + 10.0) is None
+
+
+def test_no_liquid_after_a_pour_pauses_even_without_another_image() -> None:
+    clock = Clock()
+    meter = FakeMeter()
+    pc = PerceptionCore(meter, no_liquid_grace=1.0)
+    robot = RobotCore((1.5, 2.25), (0.1, 1.5), 5.0, clock)
+    robot.accept(2.0, 0.5, clock.tick(0.1))
+    robot.finish(SUCCEEDED, "poured")
+    pc.on_report(robot.report())
+    meter.value = NoLiquidFound("nothing")
+    stamp = clock.tick(0.1)
+    assert pc.process(*FIELDS, stamp).diag_level == WARN
+    assert pc.overdue(stamp + 0.5) is None
+    late = pc.overdue(stamp + 1.0)  # the node's loop asks: no report explained it
+    assert late is not None and late.level is None and late.diag_level == ERROR
+    assert "no liquid found" in late.message
+    assert pc.overdue(stamp + 2.0) is None  # said once
+    meter.value = 30.0
+    assert pc.process(*FIELDS, stamp + 2.5).level == 30.0
+
+
+FIELDS = images.bgr_to_image_fields(np.zeros((8, 8, 3), dtype=np.uint8))
 
 
 def test_perception_with_the_real_meter_and_camera() -> None:
@@ -607,6 +662,10 @@ def test_perception_with_the_real_meter_and_camera() -> None:
     assert r.level is not None and abs(r.level - 40.0) < 3.0
     r = pc.process(*images.bgr_to_image_fields(sim.render(0.0)), 5.0)
     assert r.level is None and "no liquid found" in r.message
+    # right after the reset the same empty container reads 0 %
+    pc.on_report(RobotCore((1.5, 2.25), (0.1, 1.5), 5.0, Clock(6.0)).report())
+    r = pc.process(*images.bgr_to_image_fields(sim.render(0.0)), 7.0)
+    assert (r.level, r.diag_level) == (0.0, OK)
 
 
 # -- ROS is optional ---------------------------------------------------------------------------
@@ -857,3 +916,83 @@ def test_episode_progress_prints_a_pour_after_the_end_of_the_one_before(capsys):
     assert capsys.readouterr().out == ""
     progress.flush(seen([cmd1, cmd2, cmd3], [active1, done1], plans))
     assert capsys.readouterr().out.startswith("  pour 3: from level 44.00 %")
+
+
+# roslaunch's output as it prints it (colour codes included) when the planner node cannot
+# load its model
+FATAL_LAUNCH_OUTPUT = [
+    "\x1b[1mprocess[uamcts/planner-4]: started with pid [8401]\x1b[0m",
+    "[FATAL] [1797635061.250252]: cannot load the model: model_file 'x.json' cannot be read",
+    "\x1b[31m[uamcts/planner-4] process has died [pid 8401, exit code 2, cmd python "
+    "planner_node __name:=planner].",
+    "log file: /tmp/log/uamcts-planner-4*.log\x1b[0m",
+]
+
+
+def test_a_launched_nodes_fatal_error_is_one_line_at_once() -> None:
+    from uamcts.ros.launcher import FATAL_GRACE_S, LaunchWatch
+
+    clock = Clock()
+    watch = LaunchWatch(clock=clock)
+    watch.feed(FATAL_LAUNCH_OUTPUT[0])
+    assert watch.failure() is None
+    watch.feed(FATAL_LAUNCH_OUTPUT[1])
+    assert watch.failure() is None  # a moment for the line that names the node
+    for line in FATAL_LAUNCH_OUTPUT[2:]:
+        watch.feed(line)
+    assert watch.failure() == (
+        "the node /uamcts/planner stopped (exit code 2): cannot load the model: "
+        "model_file 'x.json' cannot be read"
+    )
+    # a fatal line alone is a failure too, a moment later
+    alone = LaunchWatch(clock=clock)
+    alone.feed(FATAL_LAUNCH_OUTPUT[1])
+    clock.tick(FATAL_GRACE_S)
+    assert alone.failure() == (
+        "a launched node stopped: cannot load the model: model_file 'x.json' cannot be read"
+    )
+
+
+def test_a_node_that_dies_is_a_failure_unless_it_respawns() -> None:
+    from uamcts.ros.launcher import LaunchWatch
+
+    died = "[uamcts/sim_robot-2] process has died [pid 7, exit code -9, cmd python x]."
+    watch = LaunchWatch()
+    watch.feed(died)
+    assert watch.failure() == "the node /uamcts/sim_robot stopped (exit code -9)"
+    respawned = LaunchWatch(respawn=True)
+    respawned.feed(died)
+    assert respawned.failure() is None
+    clean = LaunchWatch()
+    clean.feed("[uamcts/sim_robot-2] process has died [pid 7, exit code 0, cmd python x].")
+    assert clean.failure() is None
+    gone = LaunchWatch()
+    gone.feed("RLException: unused args [nope] for include of [sim_loop.launch]")
+    gone.exited(1)
+    assert gone.failure() == (
+        "roslaunch stopped (exit code 1): RLException: unused args [nope] for include of "
+        "[sim_loop.launch]"
+    )
+
+
+def test_launch_refuses_a_missing_model_file_before_starting(tmp_path, monkeypatch, capsys) -> None:
+    import argparse
+
+    from uamcts.cli import build_parser, main
+    from uamcts.cli.ros_episode import _check
+
+    missing = tmp_path / "nope.json"
+    assert main(["ros-episode", "--launch", "--model-file", str(missing)]) == 2
+    err = capsys.readouterr().err
+    assert err == f"uamcts: error: --model-file {str(missing)!r} does not exist\n"
+    # a relative model file goes to the launched nodes (started in ROS_HOME) absolute
+    (tmp_path / "gp.json").write_text("{}")
+    monkeypatch.chdir(tmp_path)
+    args = build_parser().parse_args(["ros-episode", "--launch", "--model-file", "gp.json"])
+    assert isinstance(args, argparse.Namespace)
+    _check(args)
+    assert args.model_file == str(tmp_path / "gp.json")
+    for name in ("oracle",):  # a model name, not a file: as it is
+        args = build_parser().parse_args(["ros-episode", "--launch", "--model-file", name])
+        _check(args)
+        assert args.model_file == name

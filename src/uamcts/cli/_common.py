@@ -152,7 +152,8 @@ def plugin_hint(folder: str | None) -> str:
         if modules
         else "load the plugin module that registers them with --plugin MODULE"
     )
-    return f"{folder!r} was made with {' and '.join(missing)}, which no loaded module registers: {load}"
+    made = " and ".join(missing)
+    return f"{folder!r} was made with {made}, which no loaded module registers: {load}"
 
 
 #: ``--backend`` choices: this machine's processes, or Ray tasks.

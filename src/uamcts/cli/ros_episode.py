@@ -13,10 +13,12 @@ import json
 import os
 import sys
 import time
+from collections.abc import Callable
 from typing import Any
 
+from uamcts.cli._common import check_input_file, print_error
 from uamcts.engine.registry import planner_names
-from uamcts.ros.launcher import LaunchedLoop, launch_args, print_env
+from uamcts.ros.launcher import LaunchedLoop, LaunchFailed, launch_args, print_env
 from uamcts.ros.local_episode import local_episode
 from uamcts.ros.node_episode import node_episode
 from uamcts.ros.outcome import EXIT_CODES, record, summary
@@ -28,22 +30,38 @@ __all__ = ["EXIT_CODES", "add_parser", "run"]
 
 
 def _check(args: argparse.Namespace) -> None:
-    """Refuse a bad command line (:class:`ValueError` or :class:`TypeError`)."""
+    """Refuse a bad command line (:class:`ValueError` or :class:`TypeError`). With
+    ``--launch`` the nodes run here: a ``--model-file`` must exist, and goes to them as an
+    absolute path (roslaunch starts its nodes in ``ROS_HOME``)."""
     PlannerSettings.from_values(planner_overrides(args))
     if not 0.0 < float(args.target) < 100.0:
         raise ValueError(f"target must be in (0, 100) %, got {args.target!r}")
     for name in ("timeout", "pause_timeout", "startup_timeout"):
         if not getattr(args, name) > 0:
             raise ValueError(f"--{name.replace('_', '-')} must be > 0")
+    source = (getattr(args, "model_file", None) or "").strip()
+    if args.launch and source and source not in _data_free_models():
+        check_input_file(source, "--model-file")
+        args.model_file = os.path.abspath(source)
 
 
-def _master_up(timeout: float) -> bool:
+def _data_free_models() -> tuple[str, ...]:
+    """The model names ``~model_file`` takes instead of a file (``oracle``)."""
+    from uamcts.models import get_model_spec, model_names
+
+    return tuple(n for n in model_names() if get_model_spec(n).make is not None)
+
+
+def _master_up(timeout: float, failed: Callable[[], str | None]) -> bool:
     import rosgraph
 
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         if rosgraph.is_master_online():
             return True
+        why = failed()
+        if why:
+            raise LaunchFailed(why)
         time.sleep(0.2)
     return False
 
@@ -56,7 +74,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         _check(args)
     except (TypeError, ValueError) as exc:
-        print(f"uamcts: error: {exc}", file=sys.stderr)
+        print_error(str(exc))
         return EXIT_CODES["usage"]
     launched: LaunchedLoop | None = None
     t0 = time.monotonic()
@@ -68,7 +86,8 @@ def run(args: argparse.Namespace) -> int:
                 if k in env:
                     os.environ[k] = env[k]
             launched = LaunchedLoop(launch_args(args), env, args.launch_log)
-        if not _master_up(args.startup_timeout if args.launch else 5.0):
+        failed = launched.failure if launched is not None else _no_failure
+        if not _master_up(args.startup_timeout if args.launch else 5.0, failed):
             print(
                 f"uamcts: no ROS master at {os.environ.get('ROS_MASTER_URI', '(unset)')}: "
                 "start one (roscore) or use --launch",
@@ -78,12 +97,17 @@ def run(args: argparse.Namespace) -> int:
         ros.rospy.init_node("uamcts_episode", anonymous=True, disable_signals=True)
         counts_watcher = LoopWatcher(ros, args.ns, images=True)
         try:
-            out = (local_episode if args.local else node_episode)(ros, args, t0)
+            episode = local_episode if args.local else node_episode
+            out = episode(ros, args, t0, failed=failed)
         finally:
             seen = counts_watcher.snapshot()
             counts_watcher.close()
     except RosUnavailableError as exc:
         print(f"uamcts: {exc}", file=sys.stderr)
+        return EXIT_CODES["usage"]
+    except LaunchFailed as exc:  # the loop never came up: say why, at once
+        where = f" (roslaunch's output: {args.launch_log})" if args.launch_log else ""
+        print_error(f"--launch: {exc}{where}")
         return EXIT_CODES["usage"]
     finally:
         if launched is not None:
@@ -103,6 +127,11 @@ def run(args: argparse.Namespace) -> int:
             + f"; nodes: {', '.join(nodes)}"
         )
     return EXIT_CODES.get(out.outcome, 3)
+
+
+def _no_failure() -> str | None:
+    """No launched loop to watch: nothing fails."""
+    return None
 
 
 def _add_planner_options(parser: argparse.ArgumentParser) -> None:

@@ -26,8 +26,8 @@ from uamcts.experiments.paired import paired_difference, paired_successes
 from uamcts.experiments.reproduce import run_reproduction
 from uamcts.experiments.settings import ReproduceSettings, check_sizes
 from uamcts.experiments.store import check_study_folder, folder_lock
-from uamcts.pouring.plants import DEFAULT_PLANT, get_plant
 from uamcts.plugins import record_plugins
+from uamcts.pouring.plants import DEFAULT_PLANT, get_plant
 
 __all__ = ["TuneSettings", "run_tune", "tunable_planners"]
 

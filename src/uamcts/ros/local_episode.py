@@ -9,9 +9,12 @@ planner that the planner node would build (:mod:`uamcts.ros.planning`). See
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from typing import Any
 
+from uamcts.ros.launcher import LaunchFailed
 from uamcts.ros.outcome import Outcome, say, verdict
+from uamcts.ros.protocol import RobotReport
 from uamcts.ros.runtime import RosModules
 from uamcts.ros.settings import PlannerSettings, planner_overrides
 from uamcts.ros.watcher import LoopWatcher, wait_for
@@ -19,8 +22,16 @@ from uamcts.ros.watcher import LoopWatcher, wait_for
 __all__ = ["local_episode"]
 
 
-def local_episode(ros: RosModules, args: Any, t0: float) -> Outcome:
-    """One episode planned here against the robot node in ``args.ns``."""
+def _no_failure() -> str | None:
+    return None
+
+
+def local_episode(
+    ros: RosModules, args: Any, t0: float, *, failed: Callable[[], str | None] = _no_failure
+) -> Outcome:
+    """One episode planned here against the robot node in ``args.ns``; ``failed``: what
+    stopped a launched loop before the robot answered
+    (:class:`~uamcts.ros.launcher.LaunchFailed`)."""
     from uamcts.experiments.episode import run_episode
     from uamcts.pouring.robot import RobotFault
     from uamcts.ros.client import RosRobot
@@ -37,7 +48,14 @@ def local_episode(ros: RosModules, args: Any, t0: float) -> Outcome:
     )
     watcher = LoopWatcher(ros, args.ns, images=False)
     try:
-        first = wait_for(watcher.report, args.startup_timeout, ros)
+
+        def robot_up() -> RobotReport | None:
+            why = failed()
+            if why:
+                raise LaunchFailed(why)
+            return watcher.report()
+
+        first = wait_for(robot_up, args.startup_timeout, ros)
         if first is None:
             return Outcome("timeout", "no robot report: is the robot node running?", None)
         episode = first.episode + 1

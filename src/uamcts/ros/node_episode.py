@@ -11,12 +11,14 @@ from __future__ import annotations
 import json
 import math
 import time
+from collections.abc import Callable
 from dataclasses import replace
 from typing import Any
 
 from uamcts.experiments.episode import EpisodeResult, StepRecord
 from uamcts.ros._node import finite_or_nan
 from uamcts.ros.client import join_name
+from uamcts.ros.launcher import LaunchFailed
 from uamcts.ros.outcome import Outcome, say, verdict
 from uamcts.ros.protocol import (
     ERROR,
@@ -56,8 +58,16 @@ def _set_planner_params(ros: RosModules, args: Any) -> None:
         args.max_actions = int(rospy.get_param(name("max_actions"), defaults.max_actions))
 
 
-def node_episode(ros: RosModules, args: Any, t0: float) -> Outcome:
-    """One episode through the running loop in ``args.ns``."""
+def _no_failure() -> str | None:
+    return None
+
+
+def node_episode(
+    ros: RosModules, args: Any, t0: float, *, failed: Callable[[], str | None] = _no_failure
+) -> Outcome:
+    """One episode through the running loop in ``args.ns``. ``failed``: what stopped the
+    loop, if anything (a launched node's fatal error): before the loop is up it raises
+    :class:`~uamcts.ros.launcher.LaunchFailed`, during the episode it ends it as a fault."""
     rospy = ros.rospy
     ns = args.ns
     watcher = LoopWatcher(ros, ns)
@@ -66,6 +76,9 @@ def node_episode(ros: RosModules, args: Any, t0: float) -> Outcome:
     )
 
     def loop_up() -> bool:
+        why = failed()
+        if why:
+            raise LaunchFailed(why)
         nodes = watcher.snapshot().nodes
         return (
             any(n.endswith("/planner") for n in nodes)
@@ -107,14 +120,22 @@ def node_episode(ros: RosModules, args: Any, t0: float) -> Outcome:
         msg.point.z = float(args.target)
         target_pub.publish(msg)
         say(args, f"episode {episode}: target {args.target:.2f} % (tolerance {args.tolerance:g})")
-        return follow(ros, args, watcher, episode, t0)
+        return follow(ros, args, watcher, episode, t0, failed)
     finally:
         watcher.close()
         target_pub.unregister()
 
 
-def follow(ros: RosModules, args: Any, watcher: LoopWatcher, episode: int, t0: float) -> Outcome:
-    """Print the episode's progress until it ends; then :func:`collect` its record."""
+def follow(
+    ros: RosModules,
+    args: Any,
+    watcher: LoopWatcher,
+    episode: int,
+    t0: float,
+    failed: Callable[[], str | None] = _no_failure,
+) -> Outcome:
+    """Print the episode's progress until it ends (``failed()`` ends it as a fault); then
+    :func:`collect` its record."""
     deadline = time.monotonic() + args.timeout
     progress = Progress(args, episode)
     paused_since: float | None = None
@@ -128,6 +149,10 @@ def follow(ros: RosModules, args: Any, watcher: LoopWatcher, episode: int, t0: f
         if report is not None and report.episode == episode and report.faulted:
             cur = report.current
             ending = ("fault", f"robot fault in pour {cur.pour}: {cur.text}")
+            break
+        why = failed()
+        if why:
+            ending = ("fault", why)
             break
         mine = seen.planner.get("episode") == str(episode)
         state = seen.planner.get("state", "")

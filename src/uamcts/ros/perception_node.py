@@ -22,7 +22,7 @@ from uamcts.ros._node import (
     stamp_of,
     start_node,
 )
-from uamcts.ros.perception_core import PerceptionCore
+from uamcts.ros.perception_core import NO_LIQUID_GRACE_S, PerceptionCore
 from uamcts.ros.protocol import (
     ERROR,
     IMAGE_TOPIC,
@@ -73,6 +73,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             meter,
             level_max=float(get("level_max", LEVEL_MAX)),
             empty_after_reset=bool(get("empty_after_reset", True)),
+            no_liquid_grace=float(get("no_liquid_grace", NO_LIQUID_GRACE_S)),
         )
     except (ImportError, TypeError, ValueError) as exc:
         rospy.logfatal(f"cannot set up the level meter: {exc}")
@@ -112,22 +113,21 @@ def main(argv: Sequence[str] | None = None) -> int:
         with lock:
             core.on_report(report)
 
-    def on_image(msg: Any) -> None:
-        with lock:
-            result = core.process(
-                msg.height, msg.width, msg.encoding, msg.step, msg.data, stamp_of(msg)
-            )
-            state["count"] = int(state["count"]) + 1
+    def show(result: Any, header: Any = None) -> None:
+        """Publish ``result`` (a level, or why there is none) and its status; with the
+        lock held, so that the status published last is the latest."""
         changed = (result.diag_level, result.level is None) != (
             state["level"],
             state.get("paused", False),
         ) or (result.level is None and result.message != state["message"])
         if result.level is None:
             state["failures"] = int(state["failures"]) + 1
-            log(Event(ERROR, f"loop paused, no level published: {result.message}"))
+            paused = result.diag_level >= ERROR
+            what = "loop paused, no level published" if paused else "no level yet"
+            log(Event(int(result.diag_level), f"{what}: {result.message}"))
         else:
             out = gm.PointStamped()
-            out.header = msg.header
+            out.header = header
             out.point.x, out.point.y, out.point.z = 0.0, 0.0, result.level
             level_pub.publish(out)
             state["last_level"] = f"{result.level:.4f}"
@@ -138,12 +138,24 @@ def main(argv: Sequence[str] | None = None) -> int:
         if changed or time.monotonic() - float(state["at"]) >= 1.0:
             publish_diag()
 
+    def on_image(msg: Any) -> None:
+        with lock:
+            result = core.process(
+                msg.height, msg.width, msg.encoding, msg.step, msg.data, stamp_of(msg)
+            )
+            state["count"] = int(state["count"]) + 1
+            show(result, msg.header)
+
     rospy.Subscriber(STATUS_TOPIC, ros.actionlib_msgs.GoalStatusArray, on_status, queue_size=10)
     rospy.Subscriber(IMAGE_TOPIC, ros.sensor_msgs.Image, on_image, queue_size=1, buff_size=1 << 24)
     publish_diag()
     while not rospy.is_shutdown():
-        if time.monotonic() - float(state["at"]) >= 1.0:
-            publish_diag()
+        with lock:
+            late = core.overdue(rospy.get_time())
+            if late is not None:
+                show(late)
+            elif time.monotonic() - float(state["at"]) >= 1.0:
+                publish_diag()
         time.sleep(0.1)
     return 0
 
