@@ -228,13 +228,22 @@ def robot(ns: str) -> dict[str, Any]:
     truth_name = join_name(ns, "sim_robot/ground_truth")
     rospy.wait_for_service(truth_name, timeout=10.0)
     truth = rospy.ServiceProxy(truth_name, ros.std_srvs.Trigger)
-    before = json.loads(truth().message)
+    # A reset just now, so that a command planned 0.5 s before it is older than the
+    # robot's last report but not stale (however long the tests before took).
+    reset_name = join_name(ns, "sim_robot/reset")
+    rospy.wait_for_service(reset_name, timeout=10.0)
+    n_reports = len(rec.reports)
+    if not rospy.ServiceProxy(reset_name, ros.std_srvs.Trigger)().success:
+        return {"error": "reset refused"}
+    if not wait(lambda: len(rec.reports) > n_reports, 10.0):
+        return {"error": "no report of the reset"}
     last = rec.reports[-1]
+    before = json.loads(truth().message)
     cases = [
+        ("older than the last report", 2.0, 0.5, last.stamp - 0.5),
         ("alpha outside the limits", 3.0, 0.5, rospy.get_time()),
         ("d outside the limits", 2.0, 9.0, rospy.get_time()),
         ("alpha NaN", math.nan, 0.5, rospy.get_time()),
-        ("older than the last report", 2.0, 0.5, last.stamp - 0.5),
         ("stale", 2.0, 0.5, rospy.get_time() - 30.0),
     ]
     out = []
