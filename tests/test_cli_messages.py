@@ -70,6 +70,14 @@ def test_messages_print_plain_numbers():
     with pytest.raises(ValueError) as err:
         planner.plan([np.float64("nan")])
     assert "found nan at flat index 0" in str(err.value) and "np." not in str(err.value)
+    from uamcts._validation import plain
+    from uamcts.pouring.plant import PouringPlant
+
+    assert [plain(v) for v in (np.float64("nan"), np.int64(3), 0.5, "a")] == [
+        "nan", "3", "0.5", "'a'"
+    ]  # fmt: skip
+    with pytest.raises(ValueError, match=r"seed must be a non-negative integer, got -1$"):
+        PouringPlant(seed=np.int64(-1))
 
 
 def test_a_nan_reward_says_nan_and_its_rows():

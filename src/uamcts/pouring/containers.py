@@ -34,7 +34,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import brentq
 
-from uamcts._validation import check_int, check_real
+from uamcts._validation import check_int, check_real, plain
 
 __all__ = [
     "GRAVITY_MM_S2",
@@ -97,7 +97,7 @@ class Container:
         if len(r) != len(z):
             raise ValueError(f"r_mm must have as many entries as z_mm ({len(z)}), got {len(r)}")
         if z[0] != 0.0:
-            raise ValueError(f"z_mm[0] must be 0 (the inner bottom), got {z[0]!r}")
+            raise ValueError(f"z_mm[0] must be 0 (the inner bottom), got {plain(z[0])}")
         if any(b <= a for a, b in itertools.pairwise(z)):
             raise ValueError(f"z_mm must be strictly increasing, got {z!r}")
         object.__setattr__(self, "z_mm", z)

@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from uamcts._validation import check_real
+from uamcts._validation import check_real, plain
 from uamcts.pouring.containers import (
     Container,
     ReceivingContainer,
@@ -65,10 +65,10 @@ def make_rng(seed: SeedLike) -> np.random.Generator:
         if isinstance(seed, bool) or not isinstance(seed, int | np.integer):
             raise TypeError(
                 f"seed must be None, an int, a numpy SeedSequence or a numpy Generator, "
-                f"got {seed!r}"
+                f"got {plain(seed)}"
             )
         if seed < 0:
-            raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+            raise ValueError(f"seed must be a non-negative integer, got {plain(seed)}")
     return np.random.default_rng(seed)
 
 

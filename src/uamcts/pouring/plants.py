@@ -22,6 +22,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 
+from uamcts._validation import plain
 from uamcts.pouring.plant_config import PlantConfig
 
 __all__ = [
@@ -110,7 +111,7 @@ def with_variability(config: PlantConfig, scale: float) -> PlantConfig:
     """``config`` with every pour-to-pour spread (:data:`VARIABILITY_FIELDS`) multiplied by
     ``scale`` in ``[0, 1]``; the measurement noise is left as it is."""
     if not 0.0 <= scale <= 1.0:
-        raise ValueError(f"scale must be in [0, 1], got {scale!r}")
+        raise ValueError(f"scale must be in [0, 1], got {plain(scale)}")
     return replace(config, **{f: scale * getattr(config, f) for f in VARIABILITY_FIELDS})
 
 

@@ -37,7 +37,7 @@ from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from typing import Any
 
-from uamcts._validation import check_real
+from uamcts._validation import check_real, plain
 from uamcts.pouring.plant import PouringPlant, SeedLike
 
 __all__ = [
@@ -300,7 +300,7 @@ class SimulatedRobot(Robot):
         try:
             n = doc["n_pours"]
             if isinstance(n, bool) or not isinstance(n, int) or n < 0:
-                raise ValueError(f"n_pours must be a non-negative integer, got {n!r}")
+                raise ValueError(f"n_pours must be a non-negative integer, got {plain(n)}")
             history = [PourCompletion(**h) for h in doc.get("history", [])]
             rng_state = doc["rng_state"]
             self._plant.restore(doc["bottle_ml"], doc["received_ml"], doc["spilled_ml"])

@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from uamcts._validation import check_real
+from uamcts._validation import check_real, plain
 from uamcts.pouring.perception.checks import (
     HUE_MAX,
     SV_MAX,
@@ -145,7 +145,7 @@ class LevelMeter:
         v = check_real("ar_full", value, low=0.0, low_open=True)
         if v <= self._ar_empty:
             raise ValueError(
-                f"ar_full must be > ar_empty ({self._ar_empty:g}), got {v!r}: the full "
+                f"ar_full must be > ar_empty ({self._ar_empty:g}), got {plain(v)}: the full "
                 "container's box must be taller relative to its width than an empty one's"
             )
         return v
