@@ -43,23 +43,36 @@ def _version() -> str:
     return __version__
 
 
-#: What a refused plugin planner or model needs (set by :func:`main` for the folder of
-#: ``--out``; :func:`~uamcts.cli._common.plugin_hint`).
-_PLUGIN_HINT = ["", "a planner or model of a plugin needs --plugin MODULE"]
-_NAMED_BY_PLUGINS = ("argument --planners: invalid choice", "argument --model: invalid choice")
+#: What a refused planner or model name may need, unless the folder of ``--out`` says more
+#: (:func:`~uamcts.cli._common.plugin_hint`).
+PLUGIN_HINT = "a planner or model of a plugin needs --plugin MODULE"
+_NAMED_BY_PLUGINS = tuple(
+    f"argument --{flag}: invalid choice" for flag in ("planners", "planner", "model")
+)
 
 
 class _OneLineParser(argparse.ArgumentParser):
     """An argument parser whose usage errors are one line (the flag, what is allowed and
     where the help is), exit status 2, instead of the usage text and then the error; the
-    line has the style of every other refusal (:func:`~uamcts.cli._common.error_line`)."""
+    line has the style of every other refusal (:func:`~uamcts.cli._common.error_line`).
+    A refused planner or model name adds :attr:`plugin_hint`."""
+
+    #: Set by :func:`main` for the folder the command line names.
+    plugin_hint = PLUGIN_HINT
 
     def error(self, message: str) -> NoReturn:
         from uamcts.cli._common import error_line
 
-        if message.startswith(_NAMED_BY_PLUGINS) or "argument --planner: invalid" in message:
-            message = f"{message}; {_PLUGIN_HINT[0]}"
+        if message.startswith(_NAMED_BY_PLUGINS):
+            message = f"{message}; {self.plugin_hint}"
         self.exit(2, f"{error_line(message)} (see {self.prog} --help)\n")
+
+
+class _QuietParser(argparse.ArgumentParser):
+    """A parser that raises :class:`ValueError` instead of printing its errors."""
+
+    def error(self, message: str) -> NoReturn:
+        raise ValueError(message)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -100,12 +113,12 @@ def _plugins_in(argv: Sequence[str]) -> list[str]:
 
 def _pre_parse(argv: Sequence[str]) -> argparse.Namespace:
     """``--plugin`` and ``--out`` wherever they stand, without the full parser."""
-    pre = argparse.ArgumentParser(add_help=False)
+    pre = _QuietParser(add_help=False)
     pre.add_argument("--plugin", action="append", default=[])
     pre.add_argument("--out", default=None)
     try:
         known, _ = pre.parse_known_args(list(argv))
-    except SystemExit:  # a malformed line: the full parser says what is wrong
+    except ValueError:  # a malformed line: the full parser says what is wrong
         return argparse.Namespace(plugin=[], out=None)
     return known
 
@@ -176,7 +189,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ValueError as exc:
         print_error(str(exc))
         return 2
-    _PLUGIN_HINT[0] = plugin_hint(pre.out) or _PLUGIN_HINT[-1]
+    _OneLineParser.plugin_hint = plugin_hint(pre.out) or PLUGIN_HINT
     if plugins:  # child processes (experiment workers, launched ROS nodes) load them too
         import os
 
