@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import re
 import sys
 import warnings
 from collections.abc import Sequence
@@ -140,36 +139,6 @@ def _as_typed(message: str, parser: argparse.ArgumentParser, args: argparse.Name
     return message
 
 
-#: A value that starts like a negative number but is not one to argparse (``-5,0,10,10``,
-#: ``-1e3``): argparse would take it for an option and say "expected one argument".
-_NEGATIVE_LIKE = re.compile(r"^-\.?\d")
-_PLAIN_NEGATIVE = re.compile(r"^-\d+$|^-\d*\.\d+$")
-
-
-def _attach_negative_values(argv: Sequence[str]) -> list[str]:
-    """``argv`` with ``--flag -5,0,10,10`` written ``--flag=-5,0,10,10``, so that the value
-    reaches the option's check (which names the allowed range) instead of being taken for
-    an unknown option. Plain negative numbers (``-5``, ``-0.5``) argparse reads itself."""
-    out: list[str] = []
-    args = list(argv)
-    i = 0
-    while i < len(args):
-        flag = args[i]
-        value = args[i + 1] if i + 1 < len(args) else ""
-        if (
-            flag.startswith("--")
-            and "=" not in flag
-            and _NEGATIVE_LIKE.match(value)
-            and not _PLAIN_NEGATIVE.match(value)
-        ):
-            out.append(f"{flag}={value}")
-            i += 2
-        else:
-            out.append(flag)
-            i += 1
-    return out
-
-
 def _one_line_warning(
     message: Warning | str, category: type[Warning], *args: object, **kwargs: object
 ) -> str:
@@ -179,10 +148,10 @@ def _one_line_warning(
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``uamcts`` console script. A bad value ends with one line on
     stderr and exit status 2."""
-    from uamcts.cli._common import plugin_hint, print_error
+    from uamcts.cli._common import attach_negative_values, plugin_hint, print_error
     from uamcts.plugins import load_plugins
 
-    args_in = _attach_negative_values(sys.argv[1:] if argv is None else argv)
+    args_in = attach_negative_values(sys.argv[1:] if argv is None else argv)
     pre = _pre_parse(args_in)
     try:
         plugins = load_plugins(pre.plugin)

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import argparse
 import re
+from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
 from uamcts.engine.registry import planner_names
@@ -20,6 +21,7 @@ __all__ = [
     "add_command",
     "add_planners_option",
     "add_plant_option",
+    "attach_negative_values",
     "backend_from_args",
     "check_input_file",
     "check_output_file",
@@ -96,6 +98,36 @@ def plain_numbers(message: str) -> str:
     """``message`` with numpy's scalar reprs written as plain values (``np.float64(nan)``
     becomes ``nan``)."""
     return _NUMPY_SCALAR.sub(r"\1", message)
+
+
+#: A value that starts like a negative number but is not one to argparse (``-5,0,10,10``,
+#: ``-1e3``): argparse would take it for an option and say "expected one argument".
+_NEGATIVE_LIKE = re.compile(r"^-\.?\d")
+_PLAIN_NEGATIVE = re.compile(r"^-\d+$|^-\d*\.\d+$")
+
+
+def attach_negative_values(argv: Sequence[str]) -> list[str]:
+    """``argv`` with ``--flag -5,0,10,10`` written ``--flag=-5,0,10,10``, so that the value
+    reaches the option's check (which names the allowed range) instead of being taken for
+    an unknown option. Plain negative numbers (``-5``, ``-0.5``) argparse reads itself."""
+    out: list[str] = []
+    args = list(argv)
+    i = 0
+    while i < len(args):
+        flag = args[i]
+        value = args[i + 1] if i + 1 < len(args) else ""
+        if (
+            flag.startswith("--")
+            and "=" not in flag
+            and _NEGATIVE_LIKE.match(value)
+            and not _PLAIN_NEGATIVE.match(value)
+        ):
+            out.append(f"{flag}={value}")
+            i += 2
+        else:
+            out.append(flag)
+            i += 1
+    return out
 
 
 def error_line(message: str) -> str:
