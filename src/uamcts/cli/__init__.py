@@ -58,12 +58,36 @@ def _print_version(verbose: bool) -> int:
     return 0
 
 
+#: What a refused planner or model name may need, unless the folder of ``--out`` says more
+#: (:func:`~uamcts.cli._common.plugin_hint`).
+PLUGIN_HINT = "a planner or model of a plugin needs --plugin MODULE"
+_NAMED_BY_PLUGINS = tuple(
+    f"argument --{flag}: invalid choice" for flag in ("planners", "planner", "model")
+)
+
+
 class _OneLineParser(argparse.ArgumentParser):
     """An argument parser whose usage errors are one line (the flag, what is allowed and
-    where the help is), exit status 2, instead of the usage text and then the error."""
+    where the help is), exit status 2, instead of the usage text and then the error; the
+    line has the style of every other refusal (:func:`~uamcts.cli._common.error_line`).
+    A refused planner or model name adds :attr:`plugin_hint`."""
+
+    #: Set by :func:`main` for the folder the command line names.
+    plugin_hint = PLUGIN_HINT
 
     def error(self, message: str) -> NoReturn:
-        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+        from uamcts.cli._common import error_line
+
+        if message.startswith(_NAMED_BY_PLUGINS):
+            message = f"{message}; {self.plugin_hint}"
+        self.exit(2, f"{error_line(message)} (see {self.prog} --help)\n")
+
+
+class _QuietParser(argparse.ArgumentParser):
+    """A parser that raises :class:`ValueError` instead of printing its errors."""
+
+    def error(self, message: str) -> NoReturn:
+        raise ValueError(message)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -89,15 +113,35 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name in COMMANDS:
         importlib.import_module(f"uamcts.cli.{name}").add_parser(sub)
+    for command in sub.choices.values():  # main loads them from either place
+        command.add_argument(
+            "--plugin",
+            action="append",
+            dest="plugin_after_command",
+            default=argparse.SUPPRESS,
+            metavar="MODULE",
+            help="import MODULE first, to register its planners or models (repeatable; "
+            "the same as uamcts --plugin MODULE before the command)",
+        )
     return parser
 
 
 def _plugins_in(argv: Sequence[str]) -> list[str]:
-    """The ``--plugin`` values before the command (parsed before the full parser exists)."""
-    pre = argparse.ArgumentParser(add_help=False)
+    """The ``--plugin`` values, before or after the command (parsed before the full
+    parser exists, so that its option lists have the plugins' planners and models)."""
+    return list(_pre_parse(argv).plugin)
+
+
+def _pre_parse(argv: Sequence[str]) -> argparse.Namespace:
+    """``--plugin`` and ``--out`` wherever they stand, without the full parser."""
+    pre = _QuietParser(add_help=False)
     pre.add_argument("--plugin", action="append", default=[])
-    known, _ = pre.parse_known_args(list(argv))
-    return list(known.plugin)
+    pre.add_argument("--out", default=None)
+    try:
+        known, _ = pre.parse_known_args(list(argv))
+    except ValueError:  # a malformed line: the full parser says what is wrong
+        return argparse.Namespace(plugin=[], out=None)
+    return known
 
 
 def _as_typed(message: str, parser: argparse.ArgumentParser, args: argparse.Namespace) -> str:
@@ -126,16 +170,19 @@ def _one_line_warning(
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``uamcts`` console script. A bad value ends with one line on
     stderr and exit status 2."""
+    from uamcts.cli._common import attach_negative_values, plugin_hint, print_error
     from uamcts.plugins import load_plugins
 
-    args_in = list(sys.argv[1:] if argv is None else argv)
+    args_in = attach_negative_values(sys.argv[1:] if argv is None else argv)
     if "--version" in args_in and set(args_in) <= {"--version", "--verbose"}:
         return _print_version(verbose="--verbose" in args_in)
+    pre = _pre_parse(args_in)
     try:
-        plugins = load_plugins(_plugins_in(args_in))
+        plugins = load_plugins(pre.plugin)
     except ValueError as exc:
-        print(f"uamcts: error: {exc}", file=sys.stderr)
+        print_error(str(exc))
         return 2
+    _OneLineParser.plugin_hint = plugin_hint(pre.out) or PLUGIN_HINT
     if plugins:  # child processes (experiment workers, launched ROS nodes) load them too
         import os
 
@@ -154,11 +201,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 1
     except (ValueError, TypeError) as exc:
-        print(f"uamcts: error: {_as_typed(str(exc), parser, args)}", file=sys.stderr)
+        hint = plugin_hint(getattr(args, "out", None))
+        print_error(_as_typed(str(exc), parser, args) + (f"; {hint}" if hint else ""))
         return 2
     except OSError as exc:  # a file or folder problem no option check caught
         where = f": {exc.filename!r}" if exc.filename else ""
-        print(f"uamcts: error: {exc.strerror or exc}{where}", file=sys.stderr)
+        print_error(f"{exc.strerror or exc}{where}")
         return 2
     except KeyboardInterrupt:
         print("uamcts: interrupted", file=sys.stderr)

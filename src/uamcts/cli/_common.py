@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import argparse
 import re
+from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
 from uamcts.engine.registry import planner_names
@@ -20,10 +21,15 @@ __all__ = [
     "add_command",
     "add_planners_option",
     "add_plant_option",
+    "attach_negative_values",
     "backend_from_args",
     "check_input_file",
     "check_output_file",
     "check_output_folder",
+    "error_line",
+    "plain_numbers",
+    "plugin_hint",
+    "print_error",
 ]
 
 
@@ -83,6 +89,103 @@ def add_plant_option(p: argparse.ArgumentParser) -> None:
 
 class UsageError(ValueError):
     """A bad command-line value; the message names the option the user typed."""
+
+
+_NUMPY_SCALAR = re.compile(r"\bnp\.(?:float|int|uint|bool|complex|str|bytes)\w*\(([^()]*)\)")
+
+
+def plain_numbers(message: str) -> str:
+    """``message`` with numpy's scalar reprs written as plain values (``np.float64(nan)``
+    becomes ``nan``)."""
+    return _NUMPY_SCALAR.sub(r"\1", message)
+
+
+#: A value that starts like a negative number but is not one to argparse (``-5,0,10,10``,
+#: ``-1e3``): argparse would take it for an option and say "expected one argument".
+_NEGATIVE_LIKE = re.compile(r"^-\.?\d")
+_PLAIN_NEGATIVE = re.compile(r"^-\d+$|^-\d*\.\d+$")
+
+
+def attach_negative_values(argv: Sequence[str]) -> list[str]:
+    """``argv`` with ``--flag -5,0,10,10`` written ``--flag=-5,0,10,10``, so that the value
+    reaches the option's check (which names the allowed range) instead of being taken for
+    an unknown option. Plain negative numbers (``-5``, ``-0.5``) argparse reads itself."""
+    out: list[str] = []
+    args = list(argv)
+    i = 0
+    while i < len(args):
+        flag = args[i]
+        value = args[i + 1] if i + 1 < len(args) else ""
+        if (
+            flag.startswith("--")
+            and "=" not in flag
+            and _NEGATIVE_LIKE.match(value)
+            and not _PLAIN_NEGATIVE.match(value)
+        ):
+            out.append(f"{flag}={value}")
+            i += 2
+        else:
+            out.append(flag)
+            i += 1
+    return out
+
+
+def error_line(message: str) -> str:
+    """The one line every refusal of the command line prints, whichever part refused
+    (the option parser or a command): ``uamcts: error: MESSAGE``, the message on one
+    line with plain numbers."""
+    text = " ".join(plain_numbers(str(message)).split())
+    return f"uamcts: error: {text}"
+
+
+def print_error(message: str) -> None:
+    """Print :func:`error_line` of ``message`` on stderr."""
+    import sys
+
+    print(error_line(message), file=sys.stderr, flush=True)
+
+
+def plugin_hint(folder: str | None) -> str:
+    """What resuming ``folder`` needs if its settings name planners or a model that no
+    loaded module registers: the plugin modules its run recorded
+    (:func:`uamcts.plugins.recorded_plugins`), or ``--plugin MODULE``; ``""`` if the
+    folder names none such (or has no settings)."""
+    import json
+    import os
+
+    from uamcts.models import model_names
+    from uamcts.plugins import recorded_plugins
+
+    if not folder or not os.path.isdir(folder):
+        return ""
+    missing: list[str] = []
+    for name in ("settings.json", "tune.json"):
+        try:
+            with open(os.path.join(folder, name), encoding="utf-8") as fh:
+                doc = json.load(fh)
+        except (OSError, ValueError):
+            continue
+        if not isinstance(doc, dict):
+            continue
+        planners = doc.get("planners")
+        for p in planners if isinstance(planners, list) else ():
+            if isinstance(p, str) and p not in planner_names():
+                missing.append(f"planner {p!r}")
+        model = doc.get("model")
+        is_name = isinstance(model, str) and not re.search(r"[/\\]|\.json$", model)
+        if is_name and model not in model_names(task=None):
+            missing.append(f"model {model!r}")
+    if not missing:
+        return ""
+    missing = list(dict.fromkeys(missing))
+    modules = recorded_plugins(folder)
+    load = (
+        "resume with " + " ".join(f"--plugin {m}" for m in modules)
+        if modules
+        else "load the plugin module that registers them with --plugin MODULE"
+    )
+    made = " and ".join(missing)
+    return f"{folder!r} was made with {made}, which no loaded module registers: {load}"
 
 
 #: ``--backend`` choices: this machine's processes, or Ray tasks.

@@ -39,3 +39,6 @@ class ReproductionOutcome:
     messages: list[str] = field(default_factory=list)
     records: list[dict[str, Any]] = field(default_factory=list)
     beyond: int = 0
+    workers: str = ""
+    """What ran the episodes at once, in words (``"2 worker processes"``, ``"4 Ray tasks at
+    a time on a local Ray on this machine's 4 cores"``)."""

@@ -27,6 +27,7 @@ from uamcts.experiments.paired import paired_difference, paired_successes
 from uamcts.experiments.reproduce import run_reproduction
 from uamcts.experiments.settings import ReproduceSettings, check_sizes
 from uamcts.experiments.store import check_study_folder, folder_lock
+from uamcts.plugins import record_plugins
 from uamcts.pouring.plants import DEFAULT_PLANT, get_plant
 
 __all__ = ["TuneSettings", "run_tune", "tunable_planners"]
@@ -74,7 +75,8 @@ class TuneSettings:
         for p in self.planners:
             if not get_planner_spec(p, what="planners").search_space:
                 raise ValueError(
-                    f"planners: {p!r} has no search space to tune; tunable: "
+                    f"planners {p!r} has no search space to tune (a planner declares one "
+                    "with PlannerSpec(search_space=...)); tunable: "
                     f"{', '.join(tunable_planners())}"
                 )
         check_sizes(self.sizes)
@@ -156,6 +158,7 @@ def run_tune(
     make_folder(out, "tune")
     with folder_lock(out):
         (out / SETTINGS).write_text(json.dumps(settings.to_dict(), indent=2) + "\n")
+        record_plugins(out, plugins)
         storage = JournalStorage(JournalFileBackend(str(out / JOURNAL)))
         common: dict[str, Any] = dict(
             jobs=jobs, backend=backend, plugins=plugins, progress=False, report=False
