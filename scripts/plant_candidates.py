@@ -1,4 +1,4 @@
-"""The candidate search behind the `paper-evidence` plant (docs/plant.md, "Named plants").
+"""The candidate search behind the named plants (docs/plant.md, "Named plants").
 
 Registers each candidate of a small grid over the plausible parameters that the paper's
 evidence constrains (pour-to-pour variability, glug-limited flow, wrist speed), measures

@@ -182,7 +182,7 @@ class UncertaintyAwareSelection(Selection):
 
 @dataclass(frozen=True)
 class UA0Selection(Selection):
-    """UA-MCTS-0 selection (``ua-mcts-0.md``): the first unvisited child at once;
+    """UA-MCTS-0 selection (``docs/planners.md``): the first unvisited child at once;
     otherwise min-max normalised ``Vbar_i + r_i`` plus the UCT bonus, times
     ``1 - softmax(u/tau)_i`` (computed once per child block, :meth:`Tree.fill_factor`)."""
 

@@ -1,4 +1,4 @@
-"""The mixing task (issue #13): two bottles, water and a dye concentrate, one receiver;
+"""The mixing task: two bottles, water and a dye concentrate, one receiver;
 state level and concentration (``docs/mixing.md``). Imports engine, models and pouring's
 physics only.
 

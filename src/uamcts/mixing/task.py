@@ -1,4 +1,4 @@
-"""The mixing task (issue #13) as a problem for the search engine (``docs/mixing.md``).
+"""The mixing task as a problem for the search engine (``docs/mixing.md``).
 
 State: ``(level %, concentration g/l)`` of the receiver. Action: ``(bottle, alpha, d)``,
 bottle 0 (water) or 1 (dye concentrate) times the pouring grid (2 x 60 = 120 actions).

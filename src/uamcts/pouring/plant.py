@@ -162,7 +162,7 @@ def _flow_tables(bottle: Container) -> _FlowTables:
 
 
 class PouringPlant:
-    """The simulated pouring plant (spec ``pouring-plant.md``).
+    """The simulated pouring plant (``docs/plant.md``).
 
     The hidden state is the volume left in the bottle, the volume received and the volume
     spilled; a planner only sees the measured level (``reset``, ``pour(...).
