@@ -61,6 +61,7 @@ def test_every_reproduction_record_and_report_states_its_environment(tmp_path: P
     assert main([*args, "--sizes", "5", "--out", str(out), "--quiet"]) == 0
     records = [json.loads(line) for line in (out / "results.jsonl").read_text().splitlines()]
     assert records and all(r["environment"] == environment() for r in records)
+    assert json.loads((out / "summary.json").read_text())["environment"] == environment()
     report = (out / "report.md").read_text()
     assert f"This report: {format_environment()}." in report
     assert "Every record was made in this environment." in report

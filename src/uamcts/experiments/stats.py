@@ -151,11 +151,15 @@ def summarize(
 
 
 def write_summary(outcome: ReproductionOutcome) -> None:
-    """``summary.json`` and ``summary.csv`` in the output folder."""
+    """``summary.json`` (with the environment that wrote it) and ``summary.csv`` in the
+    output folder."""
+    from uamcts.environment import environment
+
     summary = {
         "settings": outcome.settings.to_dict(),
         "table1": [r.to_dict() for r in outcome.table1],
         "table2": outcome.table2,
+        "environment": environment(),
     }
     (outcome.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     with (outcome.out / "summary.csv").open("w", newline="") as fh:
