@@ -195,29 +195,28 @@ def _check_sweep(folder: Path, check: FolderCheck) -> None:
     _check_inner(folder, check)
 
 
+def _check_study(folder: Path, check: FolderCheck, settings_file: str, cls: Any) -> None:
+    """A study folder: its settings file builds a ``cls``, and its runs check out."""
+    doc = _object(folder / settings_file, check)
+    if doc is not None:
+        kw: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v for k, v in doc.items()}
+        problem = _settings_problem(lambda: cls(**kw))
+        if problem:
+            check.problems.append(f"{folder / settings_file}: {problem}")
+    _check_inner(folder, check)
+
+
 def _check_tune(folder: Path, check: FolderCheck) -> None:
     from uamcts.experiments.tune import SETTINGS, TuneSettings
 
-    doc = _object(folder / SETTINGS, check)
-    if doc is not None:
-        kw: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v for k, v in doc.items()}
-        problem = _settings_problem(lambda: TuneSettings(**kw))
-        if problem:
-            check.problems.append(f"{folder / SETTINGS}: {problem}")
-    _check_inner(folder, check)
+    _check_study(folder, check, SETTINGS, TuneSettings)
 
 
 def _check_knob(folder: Path, check: FolderCheck) -> None:
     from uamcts.experiments.knob import KnobSettings
     from uamcts.experiments.store import SETTINGS
 
-    doc = _object(folder / SETTINGS, check)
-    if doc is not None:
-        kw: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v for k, v in doc.items()}
-        problem = _settings_problem(lambda: KnobSettings(**kw))
-        if problem:
-            check.problems.append(f"{folder / SETTINGS}: {problem}")
-    _check_inner(folder, check)
+    _check_study(folder, check, SETTINGS, KnobSettings)
 
 
 def _check_table1(folder: Path, check: FolderCheck) -> None:
