@@ -110,11 +110,9 @@ def test_the_literal_list_finder_finds_one():
 
 
 @pytest.mark.parametrize("path", _modules(), ids=lambda p: str(p.relative_to(SRC)))
-def test_modules_are_small_or_say_their_one_concern(path):
+def test_modules_are_small(path):
     lines = path.read_text(encoding="utf-8").count("\n")
-    if lines > 500:
-        doc = ast.get_docstring(ast.parse(path.read_text(encoding="utf-8"))) or ""
-        assert "one concern" in doc, f"{path.name}: {lines} lines and no 'one concern' note"
+    assert lines <= 500, f"{path.name}: {lines} lines; split it by concern"
 
 
 def _project_files() -> list[Path]:
@@ -132,9 +130,13 @@ def _project_files() -> list[Path]:
     return [*out, ROOT / "README.md", ROOT / "pyproject.toml", ROOT / "Makefile"]
 
 
+#: Markdown files the package writes into output folders (not documents of the repository).
+OUTPUT_MARKDOWN = {"report.md", "tune.md", "knob.md"}
+
+
 def test_the_project_stands_alone():
-    # No file points at notes outside the repository.
-    pattern = re.compile(r"shared/(specs|paper)|/work/|\.\./shared")
+    # No file points at notes outside the repository or at an issue tracker.
+    pattern = re.compile(r"shared/(specs|paper)|/work/|\.\./shared|issue #?\d+|\(#\d+\)", re.I)
     me = Path(__file__).resolve()
     bad = [
         str(p.relative_to(ROOT))
@@ -142,3 +144,14 @@ def test_the_project_stands_alone():
         if p.resolve() != me and pattern.search(p.read_text(encoding="utf-8", errors="replace"))
     ]
     assert not bad, bad
+
+
+def test_every_cited_markdown_file_is_in_the_repository():
+    here = {p.name for p in _project_files() if p.suffix == ".md"} | OUTPUT_MARKDOWN
+    cited = {
+        (m.group(0).rsplit("/", 1)[-1], str(p.relative_to(ROOT)))
+        for p in _project_files()
+        for m in re.finditer(r"[\w.-]+\.md\b", p.read_text(encoding="utf-8", errors="replace"))
+    }
+    missing = sorted((name, where) for name, where in cited if name not in here)
+    assert not missing, missing

@@ -1,4 +1,4 @@
-"""Geometry of the containers (spec pouring-plant.md, "Geometry" and "Physics")."""
+"""Geometry of the containers (docs/plant.md)."""
 
 from __future__ import annotations
 

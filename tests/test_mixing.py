@@ -1,4 +1,4 @@
-"""The mixing task (issue #13): plant, targets, problem, MDE rules, inflation."""
+"""The mixing task: plant, targets, problem, MDE rules, inflation."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The mixing task's data sets and its 2-output model (issue #13)."""
+"""The mixing task's data sets and its 2-output model."""
 
 from __future__ import annotations
 

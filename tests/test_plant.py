@@ -1,4 +1,4 @@
-"""The simulated pouring plant (spec pouring-plant.md, "What the plant must satisfy")."""
+"""The simulated pouring plant (docs/plant.md)."""
 
 from __future__ import annotations
 

@@ -27,6 +27,7 @@ from uamcts.pouring.data import PourDataset, collect_pours, make_paper_datasets
 from uamcts.pouring.oracle import NominalPlantModel
 from uamcts.pouring.plant import PlantConfig, PlantState, PouringPlant
 from uamcts.pouring.plants import DEFAULT_PLANT, get_plant, plant_config
+from uamcts.pouring.task import TOLERANCE
 
 __all__ = [
     "EVAL_SPAWN_KEY",
@@ -76,7 +77,7 @@ class CalibrateSettings:
     sizes: tuple[int, ...] = DATASET_SIZES
     data_seed: int = 0
     n_eval: int = 500
-    tolerance: float = 2.5
+    tolerance: float = TOLERANCE
     seed: int = 0
     data: str | None = None
     plant: str = DEFAULT_PLANT

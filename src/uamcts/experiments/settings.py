@@ -28,7 +28,7 @@ from uamcts.mixing.plant import MixingPlantConfig
 from uamcts.mixing.task import MixingTaskConfig, check_inflation_signs
 from uamcts.models import get_model_spec, model_names
 from uamcts.pouring.plants import DEFAULT_PLANT, get_plant
-from uamcts.pouring.task import REWARDS, PouringTaskConfig
+from uamcts.pouring.task import REWARDS, X_REF_RANGE, PouringTaskConfig
 
 __all__ = [
     "ADDED",
@@ -128,8 +128,8 @@ class ReproduceSettings:
     c_uct: float = _PLANNER.c_uct
     tolerance: float = PouringTaskConfig.tolerance
     n_max: int = PouringTaskConfig.n_max
-    x_ref_low: float = 20.0
-    x_ref_high: float = 80.0
+    x_ref_low: float = X_REF_RANGE[0]
+    x_ref_high: float = X_REF_RANGE[1]
     max_actions: int = 10
     mde: str = None  # type: ignore[assignment]  # the task's default, set on creation
     reward: str = PouringTaskConfig.reward

@@ -23,6 +23,7 @@ from gymnasium import spaces
 from uamcts._validation import check_int, check_real
 from uamcts.mixing.plant import BOTTLES, MixingPlant, MixingPlantConfig
 from uamcts.mixing.task import MixingTaskConfig, reachable_concentrations, reachable_levels
+from uamcts.pouring.task import TOLERANCE, X_REF_RANGE
 
 __all__ = ["MIXING_ENV_ID", "MixingEnv", "register_mixing_env"]
 
@@ -45,8 +46,8 @@ class MixingEnv(gym.Env[np.ndarray, Any]):
     def __init__(
         self,
         plant_config: MixingPlantConfig | None = None,
-        x_ref_range: tuple[float, float] = (20.0, 80.0),
-        tolerance: float = 2.5,
+        x_ref_range: tuple[float, float] = X_REF_RANGE,
+        tolerance: float = TOLERANCE,
         tolerance_y: float = 0.25,
         max_actions: int = 10,
     ) -> None:

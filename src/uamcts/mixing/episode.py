@@ -21,6 +21,7 @@ from uamcts.engine.planner import Planner
 from uamcts.mixing.plant import EmptyBottleError, MixingPlant, MixingPlantConfig
 from uamcts.mixing.task import MixingTask, reachable_concentrations, reachable_levels
 from uamcts.pouring.plant import SeedLike, make_rng
+from uamcts.pouring.task import X_REF_RANGE
 
 __all__ = [
     "MixingEpisodeResult",
@@ -33,7 +34,7 @@ __all__ = [
 def draw_mixing_targets(
     rng: SeedLike,
     plant: MixingPlantConfig,
-    x_ref_range: tuple[float, float] = (20.0, 80.0),
+    x_ref_range: tuple[float, float] = X_REF_RANGE,
 ) -> tuple[float, float]:
     """``(x_ref, y_ref)``: ``x_ref`` uniform on ``x_ref_range`` (within what the bottles
     reach), then ``y_ref`` uniform on the concentrations reachable at ``x_ref``."""

@@ -26,7 +26,7 @@ from uamcts.engine.problem import Problem
 from uamcts.mixing.plant import MixingPlantConfig
 from uamcts.pouring.containers import retention_table
 from uamcts.pouring.plant import DEFAULT_ALPHA_GRID, DEFAULT_D_GRID
-from uamcts.pouring.task import REWARDS, action_grid
+from uamcts.pouring.task import REWARDS, TOLERANCE, action_grid
 
 __all__ = [
     "MIXING_MDE_KINDS",
@@ -135,7 +135,7 @@ class MixingTaskConfig:
 
     x_ref: float
     y_ref: float
-    tolerance: float = 2.5
+    tolerance: float = TOLERANCE
     tolerance_y: float = 0.25
     plant: MixingPlantConfig = field(default_factory=MixingPlantConfig)
     n_max: int = 8

@@ -31,6 +31,7 @@ from gymnasium import spaces
 
 from uamcts._validation import check_int, check_real
 from uamcts.pouring.plant import PlantConfig, PouringPlant
+from uamcts.pouring.task import TOLERANCE, X_REF_RANGE
 
 __all__ = ["ENV_ID", "PouringEnv", "register_envs"]
 
@@ -65,8 +66,8 @@ class PouringEnv(gym.Env[np.ndarray, np.ndarray]):
     def __init__(
         self,
         plant_config: PlantConfig | None = None,
-        x_ref_range: tuple[float, float] = (20.0, 80.0),
-        tolerance: float = 2.5,
+        x_ref_range: tuple[float, float] = X_REF_RANGE,
+        tolerance: float = TOLERANCE,
         max_actions: int = 10,
         render_mode: str | None = None,
     ) -> None:

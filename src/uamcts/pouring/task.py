@@ -33,12 +33,18 @@ __all__ = [
     "ACTION_KINDS",
     "MDE_KINDS",
     "REWARDS",
+    "TOLERANCE",
+    "X_REF_RANGE",
     "PouringTask",
     "PouringTaskConfig",
     "action_grid",
 ]
 
 REWARDS = ("paper", "goal-only")
+#: The default tolerance ``c`` of the goal band, in % level (the paper's 2.5 %).
+TOLERANCE = 2.5
+#: The default range of the targets ``x_ref`` that experiments draw, in % level.
+X_REF_RANGE = (20.0, 80.0)
 #: The action spaces of the task: the paper's grid, or the continuous box.
 ACTION_KINDS = ("grid", "continuous")
 
@@ -80,7 +86,7 @@ class PouringTaskConfig:
     """
 
     x_ref: float
-    tolerance: float = 2.5
+    tolerance: float = TOLERANCE
     n_max: int = 8
     alphas: tuple[float, ...] = DEFAULT_ALPHA_GRID
     durations: tuple[float, ...] = DEFAULT_D_GRID
