@@ -11,13 +11,11 @@ from uamcts.cli._common import (
     UsageError,
     add_backend_options,
     add_command,
-    add_planners_option,
-    add_plant_option,
     backend_from_args,
     check_output_folder,
 )
 
-__all__ = ["add_parser", "run"]
+__all__ = ["add_parser", "run", "settings_from_args"]
 
 
 def _model_choice(names: Sequence[str]) -> Callable[[str], str]:
@@ -37,160 +35,48 @@ def _model_choice(names: Sequence[str]) -> Callable[[str], str]:
 
 
 def add_parser(sub: Any) -> argparse.ArgumentParser:
-    from uamcts.experiments.reproduce import MEASURES, ReproduceSettings
-    from uamcts.experiments.settings import BUILTIN_POURS
-    from uamcts.experiments.tasks import DEFAULT_TASK, get_task, task_names
-    from uamcts.models import get_model_spec, model_names
-    from uamcts.pouring.task import ACTION_KINDS, REWARDS
+    """``reproduce``: one option per field of ``ReproduceSettings`` (declared there, with
+    its help and range; :mod:`uamcts.experiments.options`), the run's options between."""
+    from uamcts.experiments.options import add_options
+    from uamcts.experiments.reproduce import ReproduceSettings
+    from uamcts.models import model_names
 
-    d = ReproduceSettings()
     p = add_command(
         sub, "reproduce", "the paper's experiment: planners x models x trials (Tables I, II)"
     )
-    tasks = [get_task(n) for n in task_names()]
-    p.add_argument(
-        "--task",
-        choices=task_names(),
-        default=DEFAULT_TASK,
-        help="the task: " + "; ".join(f"{t.name}: {t.help}" for t in tasks),
-    )
-    p.add_argument("--trials", type=int, default=d.trials, help="trials per planner and model")
-    p.add_argument(
-        "--seconds",
-        type=float,
-        default=None,
-        help=f"planning time per decision (the paper's {d.seconds:g} s unless --iterations "
-        "is given alone)",
-    )
-    p.add_argument(
-        "--iterations",
-        type=int,
-        default=None,
-        help="iterations per decision (alone: a machine-independent budget; with --seconds: "
-        "whichever ends first)",
-    )
-    p.add_argument("--seed", type=int, default=d.seed, help="seed of targets, plant, planners")
-    p.add_argument("--data-seed", type=int, default=d.data_seed, help="seed of the GP data")
+    first = ("task", "trials", "seconds", "iterations", "seed", "data_seed")
+    add_options(p, ReproduceSettings, first)
     add_backend_options(p)
     p.add_argument("--out", default="runs/reproduce", help="output folder (resumable)")
-    add_planners_option(p)
-    p.add_argument(
-        "--sizes",
-        nargs="+",
-        type=int,
-        default=None,
-        metavar="N",
-        help=f"training-set sizes: any of 2 to {BUILTIN_POURS} (nested subsets of the built-in "
-        f"data's {BUILTIN_POURS} pours; default {' '.join(map(str, d.sizes))}); with --data, "
-        "sizes of the folder's train_<n>.csv (default all); with --model FILE, the one size "
-        "its runs are labelled with (default the pours it was fitted on); with a model that "
-        "needs no data (oracle), the label of its one run (default 0)",
-    )
-    p.add_argument(
-        "--data",
-        metavar="DIR",
-        default=None,
-        help="fit the models on your own pours: a folder with train_<n>.csv (n pours each) "
-        "and test.csv, the CSV format of uamcts table1 --data; the episodes run on the "
-        "simulated plant (--task pouring)",
-    )
-    p.add_argument("--h", type=float, default=d.h, help="sigmoid steepness of Alg. 3")
-    p.add_argument("--tau", type=float, default=d.tau, help="softmax temperature (eq. 4)")
-    p.add_argument("--w", type=float, default=d.w, help="MCTS-inflated's inflation factor")
-    mdes = list(dict.fromkeys(k for t in tasks for k in t.mde_kinds))
-    p.add_argument(
-        "--mde",
-        choices=mdes,
-        default=None,
-        help="what the MDE reports; default the task's first: "
-        + "; ".join(f"{t.name}: {', '.join(t.mde_kinds)}" for t in tasks),
-    )
-    p.add_argument("--reward", choices=REWARDS, default=d.reward, help="reward of eq. 8")
-    p.add_argument(
-        "--measure",
-        choices=MEASURES,
-        default=d.measure,
-        help="camera: the pouring task's level, the mixing task's concentration from a "
-        "simulated camera image (needs OpenCV); direct: a noisy direct reading",
-    )
-    p.add_argument(
-        "--model",
-        type=_model_choice(model_names(task=None)),
-        default=None,
-        metavar="NAME|FILE",
-        help="the planners' model: a saved model file (as uamcts table1 --out writes them), "
-        "or one of the task's; default "
-        + ", ".join(f"{t.default_model} ({t.name})" for t in tasks)
-        + ": "
-        + "; ".join(
-            f"{n}: {get_model_spec(n).help} ({get_model_spec(n).task})"
-            for n in model_names(task=None)
-        ),
-    )
-    add_plant_option(p)
-    p.add_argument(
-        "--actions",
-        choices=ACTION_KINDS,
-        default=d.actions,
-        help="the planners' actions: the paper's grid, or any action of the plant's limits "
-        "by progressive widening (docs/planners.md)",
-    )
-    p.add_argument(
-        "--k-action",
-        type=float,
-        default=None,
-        help="with --actions continuous: a node visited N times has at most "
-        f"ceil(k N^alpha) actions; k > 0 (default {d.k_action:g})",
-    )
-    p.add_argument(
-        "--alpha-action",
-        type=float,
-        default=None,
-        help=f"with --actions continuous: the widening exponent alpha, in (0, 1) (default "
-        f"{d.alpha_action:g})",
-    )
-    p.add_argument(
-        "--mde-rho",
-        type=float,
-        default=None,
-        metavar="RHO",
-        help="replace the model's MDE by one whose rank correlation with the mean's true "
-        "error is RHO in [0, 1] (the MDE-quality knob, docs/model.md)",
-    )
-    p.add_argument(
-        "--inflation-signs",
-        nargs=2,
-        type=int,
-        default=None,
-        metavar=("S_LEVEL", "S_CONC"),
-        help="--task mixing: the direction MCTS-inflated pushes the level and the "
-        "concentration, each -1, 0 or 1 (docs/mixing.md); required with mcts-inflated",
-    )
-    p.add_argument(
-        "--tolerance-y",
-        type=float,
-        default=d.tolerance_y,
-        help="--task mixing: half width of the concentration's goal, g/l",
-    )
+    model_type = {"type": _model_choice(model_names(task=None))}
+    add_options(p, ReproduceSettings, skip=first, overrides={"model": model_type})
     p.add_argument("--quiet", action="store_true", help="no progress line")
     p.set_defaults(func=run)
     return p
 
 
-def run(args: argparse.Namespace) -> int:
-    import logging
+def settings_from_args(args: argparse.Namespace) -> tuple[Any, list[str]]:
+    """The settings of a ``reproduce`` command line and what to tell the user about
+    where its models come from (:func:`_sources`)."""
+    from uamcts.experiments.reproduce import ReproduceSettings
 
-    from uamcts.experiments.reproduce import ReproduceSettings, format_table2, run_reproduction
-    from uamcts.experiments.tasks import get_task
-
-    logging.getLogger("uamcts").setLevel(logging.ERROR)  # fit warnings go to the report
-    check_output_folder(args.out, "--out", "reproduction")
     # --iterations alone is a pure iteration budget; with neither, the paper's budget.
     seconds = args.seconds
     if seconds is None and args.iterations is None:
         seconds = ReproduceSettings().seconds
     overrides, notes = _sources(args)
-    settings = ReproduceSettings.from_args(args, seconds=seconds, **overrides)
+    return ReproduceSettings.from_args(args, seconds=seconds, **overrides), notes
+
+
+def run(args: argparse.Namespace) -> int:
+    import logging
+
+    from uamcts.experiments.reproduce import format_table2, run_reproduction
+    from uamcts.experiments.tasks import get_task
+
+    logging.getLogger("uamcts").setLevel(logging.ERROR)  # fit warnings go to the report
+    check_output_folder(args.out, "--out", "reproduction")
+    settings, notes = settings_from_args(args)
     outcome = run_reproduction(
         settings,
         args.out,
@@ -234,7 +120,7 @@ def _sources(args: argparse.Namespace) -> tuple[dict[str, Any], list[str]]:
     task = get_task(args.task)
     name = task.default_model if args.model is None else args.model
     if name not in model_names(task=None):
-        if args.data is not None:
+        if args.data_dir is not None:
             raise UsageError(
                 "--data and --model FILE exclude each other: a model file is fitted already"
             )
@@ -262,19 +148,19 @@ def _sources(args: argparse.Namespace) -> tuple[dict[str, Any], list[str]]:
         ]
     spec = get_model_spec(name)
     data_free = spec.fit is None and spec.make is not None
-    if args.data is not None:
+    if args.data_dir is not None:
         if data_free:
             raise UsageError(f"--data does not apply to --model {name}: it needs no data")
         if task.name != "pouring":
             raise UsageError("--data holds pours of the pouring task; it is not for --task mixing")
         try:
-            user = load_user_datasets(args.data, args.sizes, what="--data")
+            user = load_user_datasets(args.data_dir, args.sizes, what="--data")
         except ValueError as exc:
             raise UsageError(str(exc)) from exc
         sizes = list(user.train)
-        out.update(data_sha256=user.digest, data_dir=args.data, sizes=sizes)
+        out.update(data_sha256=user.digest, data_dir=args.data_dir, sizes=sizes)
         return out, [
-            f"data: your pours in {args.data} (sizes {', '.join(map(str, sizes))}; "
+            f"data: your pours in {args.data_dir} (sizes {', '.join(map(str, sizes))}; "
             f"{len(user.test)} test pours; digest {user.digest[:12]}...); the episodes run on "
             f"the simulated plant {args.plant!r}"
         ]

@@ -5,7 +5,6 @@ pouring the paper's Figs. 3 and 4). How to read them: ``docs/results.md``.
 
 from __future__ import annotations
 
-import shlex
 from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -15,8 +14,9 @@ from uamcts.engine.planners import WIDEN
 from uamcts.engine.registry import get_planner_spec, planner_names
 from uamcts.environment import report_lines
 from uamcts.experiments.analysis import format_paired
+from uamcts.experiments.options import command_words
 from uamcts.experiments.settings import ReproduceSettings
-from uamcts.experiments.tasks import DEFAULT_TASK, get_task, task_names
+from uamcts.experiments.tasks import get_task, task_names
 
 if TYPE_CHECKING:
     from uamcts.experiments.outcome import ReproductionOutcome
@@ -24,52 +24,12 @@ if TYPE_CHECKING:
 __all__ = ["applicable_settings", "command_line", "format_settings", "write_report"]
 
 
-#: Settings with a command-line option of their own, given when not the default.
-_OPTIONS = (
-    "h",
-    "tau",
-    "w",
-    "mde",
-    "reward",
-    "measure",
-    "model",
-    "plant",
-    "mde_rho",
-    "actions",
-    "k_action",
-    "alpha_action",
-    "inflation_signs",
-)
-
-
 def command_line(settings: ReproduceSettings) -> str:
-    """The ``uamcts reproduce`` command that produces these settings."""
-    s = settings
-    default = ReproduceSettings(task=s.task, planners=("mcts",))
-    parts = ["uamcts reproduce"]
-    if s.task != DEFAULT_TASK:
-        parts.append(f"--task {s.task}")
-    parts.append(f"--trials {s.trials}")
-    if s.seconds is not None:
-        parts.append(f"--seconds {s.seconds:g}")
-    if s.iterations is not None:
-        parts.append(f"--iterations {s.iterations}")
-    parts += [f"--seed {s.seed}", f"--data-seed {s.data_seed}"]
-    parts.append("--planners " + " ".join(s.planners))
-    parts.append("--sizes " + " ".join(str(x) for x in s.sizes))
-    skip = {"model"} if s.model_sha256 is not None else set()
-    if s.actions == "grid":  # the widening parameters are for continuous actions only
-        skip |= {"k_action", "alpha_action"}
-    for name in _OPTIONS:
-        value = getattr(s, name)
-        if value != getattr(default, name) and name not in skip:
-            text = " ".join(map(str, value)) if isinstance(value, tuple) else str(value)
-            parts.append(f"--{name.replace('_', '-')} {text}")
-    if s.model_sha256 is not None:
-        parts.append(f"--model {shlex.quote(s.model_file or 'FILE')}")
-    if s.data_sha256 is not None:
-        parts.append(f"--data {shlex.quote(s.data_dir or 'DIR')}")
-    return " ".join(parts)
+    """The ``uamcts reproduce`` command that produces these settings: the option of every
+    field that is not its task's default (:func:`~uamcts.experiments.options.command_words`,
+    from the fields' declarations), the task first."""
+    default = ReproduceSettings(task=settings.task, planners=("mcts",))
+    return " ".join(["uamcts reproduce", *command_words(settings, default, first=("task",))])
 
 
 def applicable_settings(settings: ReproduceSettings) -> dict[str, Any]:

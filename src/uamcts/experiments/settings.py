@@ -1,4 +1,4 @@
-"""The settings of a reproduction and the seeds of its episodes.
+"""The settings of a reproduction (the seeds of its episodes: :mod:`.seeds`).
 
 :class:`ReproduceSettings` holds everything that determines a reproduction's results;
 its :meth:`~ReproduceSettings.identity_hash` is the ``settings_id`` of every episode
@@ -13,22 +13,28 @@ import argparse
 import hashlib
 import json
 from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, fields
 from typing import Any
 
-import numpy as np
-
 from uamcts._validation import check_int, check_real
-from uamcts.engine.config import MAX_K_ACTION, PlannerConfig, check_budget
-from uamcts.engine.planner import Planner, make_planner
-from uamcts.engine.registry import get_planner_spec, planner_names, planner_seed_key
+from uamcts.engine.config import (
+    MAX_ITERATIONS,
+    MAX_K_ACTION,
+    MAX_SECONDS,
+    PlannerConfig,
+    check_budget,
+)
+from uamcts.engine.registry import get_planner_spec, planner_names
+from uamcts.experiments.options import check_ranges, setting
 from uamcts.experiments.paper import DATASET_SIZES
-from uamcts.experiments.tasks import DEFAULT_TASK, get_task, task_names
+from uamcts.experiments.seeds import episode_planner, planner_seed, trial_plant_seed, trial_x_ref
+from uamcts.experiments.sources import BUILTIN_POURS, NO_DATA_SIZE, check_sources
+from uamcts.experiments.tasks import DEFAULT_TASK, TaskSpec, get_task, task_names
 from uamcts.mixing.plant import MixingPlantConfig
 from uamcts.mixing.task import MixingTaskConfig, check_inflation_signs
 from uamcts.models import get_model_spec, model_names
-from uamcts.pouring.plants import DEFAULT_PLANT, get_plant
-from uamcts.pouring.task import REWARDS, X_REF_RANGE, PouringTaskConfig
+from uamcts.pouring.plants import DEFAULT_PLANT, get_plant, plant_names
+from uamcts.pouring.task import ACTION_KINDS, REWARDS, X_REF_RANGE, PouringTaskConfig
 
 __all__ = [
     "ADDED",
@@ -69,19 +75,18 @@ ADDED: dict[str, Any] = {
     "inflation_signs": None,
     "data_sha256": None,
     "model_sha256": None,
+    "max_depth": _PLANNER.max_depth,
+    "n_rollouts": _PLANNER.n_rollouts,
+    "gamma": _PLANNER.gamma,
 }
 
 #: Fields that say where the data or the model file lies: read by the run, never part
 #: of the settings' identity or of ``settings.json`` (the content hashes are).
 LOCATIONS = ("data_dir", "model_file")
 
-#: The pours of the built-in data's largest training set: every size from 2 up to it is
-#: a nested random subset of it (:func:`~uamcts.pouring.data.make_paper_datasets`).
-BUILTIN_POURS = max(DATASET_SIZES)
 
-#: The ``dataset_size`` of the one run of a model that needs no data (the oracle) unless
-#: the run names another.
-NO_DATA_SIZE = 0
+def _tasks() -> list[TaskSpec]:
+    return [get_task(n) for n in task_names()]
 
 
 class SettingsMismatchError(ValueError):
@@ -115,38 +120,216 @@ class ReproduceSettings:
     the paths are not (a moved folder resumes, a changed file does not).
     """
 
-    trials: int = 30
-    seconds: float | None = _PLANNER.seconds
-    iterations: int | None = None
-    seed: int = 0
-    data_seed: int = 0
-    planners: tuple[str, ...] = field(default_factory=lambda: planner_names(paper=True))
-    sizes: tuple[int, ...] = DATASET_SIZES
-    h: float = _PLANNER.h
-    tau: float = _PLANNER.tau
-    w: float = _PLANNER.w
-    c_uct: float = _PLANNER.c_uct
-    tolerance: float = PouringTaskConfig.tolerance
-    n_max: int = PouringTaskConfig.n_max
-    x_ref_low: float = X_REF_RANGE[0]
-    x_ref_high: float = X_REF_RANGE[1]
-    max_actions: int = 10
-    mde: str = None  # type: ignore[assignment]  # the task's default, set on creation
-    reward: str = PouringTaskConfig.reward
-    measure: str = "direct"
-    model: str = None  # type: ignore[assignment]  # the task's default, set on creation
-    plant: str = DEFAULT_PLANT
-    mde_rho: float | None = None
-    actions: str = PouringTaskConfig.actions
-    k_action: float = _PLANNER.k_action
-    alpha_action: float = _PLANNER.alpha_action
-    task: str = DEFAULT_TASK
-    tolerance_y: float = MixingTaskConfig.tolerance_y
-    inflation_signs: tuple[int, int] | None = None
-    data_sha256: str | None = None
-    model_sha256: str | None = None
-    data_dir: str | None = field(default=None, compare=False)
-    model_file: str | None = field(default=None, compare=False)
+    trials: int = setting(
+        30, help="trials per planner and model", integer=True, low=1, high=MAX_TRIALS, always=True
+    )
+    seconds: float | None = setting(
+        _PLANNER.seconds,
+        help=f"planning time per decision (the paper's {_PLANNER.seconds:g} s unless "
+        "--iterations is given alone)",
+        low=0.0,
+        high=MAX_SECONDS,
+        low_open=True,
+        cli_default=False,
+        always=True,
+    )
+    iterations: int | None = setting(
+        None,
+        help="iterations per decision (alone: a machine-independent budget; with --seconds: "
+        "whichever ends first)",
+        integer=True,
+        low=1,
+        high=MAX_ITERATIONS,
+    )
+    seed: int = setting(
+        0, help="seed of targets, plant, planners", integer=True, low=0, always=True
+    )
+    data_seed: int = setting(0, help="seed of the GP data", integer=True, low=0, always=True)
+    planners: tuple[str, ...] = setting(
+        factory=lambda: planner_names(paper=True),
+        help=lambda: f"planners to run: any of {', '.join(planner_names())}",
+        nargs="+",
+        choices=planner_names,
+        metavar="NAME",
+        always=True,
+    )
+    sizes: tuple[int, ...] = setting(
+        DATASET_SIZES,
+        help=f"training-set sizes: any of 2 to {BUILTIN_POURS} (nested subsets of the built-in "
+        f"data's {BUILTIN_POURS} pours; default {' '.join(map(str, DATASET_SIZES))}); with "
+        "--data, sizes of the folder's train_<n>.csv (default all); with --model FILE, the "
+        "one size its runs are labelled with (default the pours it was fitted on); with a "
+        "model that needs no data (oracle), the label of its one run (default 0)",
+        kind=int,
+        nargs="+",
+        metavar="N",
+        cli_default=False,
+        always=True,
+    )
+    h: float = setting(_PLANNER.h, help="sigmoid steepness of Alg. 3", low=0.0)
+    tau: float = setting(_PLANNER.tau, help="softmax temperature (eq. 4)", low=0.0, low_open=True)
+    w: float = setting(_PLANNER.w, help="MCTS-inflated's inflation factor", low=0.0)
+    c_uct: float = setting(
+        _PLANNER.c_uct, help="UCT exploration constant c of eq. 3, > 0", low=0.0, low_open=True
+    )
+    tolerance: float = setting(
+        PouringTaskConfig.tolerance,
+        help="the goal tolerance c of eq. 8-9: half width of the level's goal, %% level",
+        low=0.0,
+        high=50.0,
+        low_open=True,
+    )
+    n_max: int = setting(
+        PouringTaskConfig.n_max,
+        help="N_max of eq. 9: the depth after which every transition is terminal",
+        integer=True,
+        low=0,
+    )
+    x_ref_low: float = setting(
+        X_REF_RANGE[0],
+        help="the lowest target level, %% (targets are uniform in [low, high))",
+        low=0.0,
+        high=100.0,
+        low_open=True,
+    )
+    x_ref_high: float = setting(
+        X_REF_RANGE[1], help="the highest target level, %% (above --x-ref-low, below 100)"
+    )
+    max_actions: int = setting(
+        10,
+        help="actions per episode at most; an episode that needs more fails",
+        integer=True,
+        low=1,
+    )
+    mde: str = setting(
+        None,  # the task's default, set on creation
+        help=lambda: (
+            "what the MDE reports; default the task's first: "
+            + "; ".join(f"{t.name}: {', '.join(t.mde_kinds)}" for t in _tasks())
+        ),
+        choices=lambda: dict.fromkeys(k for t in _tasks() for k in t.mde_kinds),
+    )
+    reward: str = setting(PouringTaskConfig.reward, help="reward of eq. 8", choices=lambda: REWARDS)
+    measure: str = setting(
+        "direct",
+        help="camera: the pouring task's level, the mixing task's concentration from a "
+        "simulated camera image (needs OpenCV); direct: a noisy direct reading",
+        choices=lambda: MEASURES,
+    )
+    model: str = setting(
+        None,  # the task's default, set on creation
+        help=lambda: (
+            "the planners' model: a saved model file (as uamcts table1 --out writes "
+            "them), or one of the task's; default "
+            + ", ".join(f"{t.default_model} ({t.name})" for t in _tasks())
+            + ": "
+            + "; ".join(
+                f"{n}: {get_model_spec(n).help} ({get_model_spec(n).task})"
+                for n in model_names(task=None)
+            )
+        ),
+        metavar="NAME|FILE",
+        omit=lambda s: s.model_sha256 is not None,  # --model FILE (model_file) names it
+    )
+    plant: str = setting(
+        DEFAULT_PLANT,
+        help=lambda: (
+            "the simulated plant: "
+            + "; ".join(f"{n}: {get_plant(n).help}" for n in plant_names()).replace("%", "%%")
+        ),
+        choices=plant_names,
+        metavar="NAME",
+    )
+    mde_rho: float | None = setting(
+        None,
+        help="replace the model's MDE by one whose rank correlation with the mean's true "
+        "error is RHO in [0, 1] (the MDE-quality knob, docs/model.md)",
+        kind=float,
+        low=0.0,
+        high=1.0,
+        metavar="RHO",
+    )
+    actions: str = setting(
+        PouringTaskConfig.actions,
+        help="the planners' actions: the paper's grid, or any action of the plant's limits "
+        "by progressive widening (docs/planners.md)",
+        choices=lambda: ACTION_KINDS,
+    )
+    k_action: float = setting(
+        _PLANNER.k_action,
+        help="with --actions continuous: a node visited N times has at most "
+        f"ceil(k N^alpha) actions; k > 0 (default {_PLANNER.k_action:g})",
+        low=0.0,
+        high=MAX_K_ACTION,
+        low_open=True,
+        cli_default=False,
+        omit=lambda s: s.actions != "continuous",  # the grid's actions are fixed
+    )
+    alpha_action: float = setting(
+        _PLANNER.alpha_action,
+        help="with --actions continuous: the widening exponent alpha, in (0, 1) (default "
+        f"{_PLANNER.alpha_action:g})",
+        low=0.0,
+        high=1.0,
+        low_open=True,
+        high_open=True,
+        cli_default=False,
+        omit=lambda s: s.actions != "continuous",
+    )
+    task: str = setting(
+        DEFAULT_TASK,
+        help=lambda: "the task: " + "; ".join(f"{t.name}: {t.help}" for t in _tasks()),
+        choices=task_names,
+        always=True,  # the other defaults are the task's: written unless the default task
+        omit=lambda s: s.task == DEFAULT_TASK,
+    )
+    tolerance_y: float = setting(
+        MixingTaskConfig.tolerance_y,
+        help="--task mixing: half width of the concentration's goal, g/l",
+    )
+    inflation_signs: tuple[int, int] | None = setting(
+        None,
+        help="--task mixing: the direction MCTS-inflated pushes the level and the "
+        "concentration, each -1, 0 or 1 (docs/mixing.md); required with mcts-inflated",
+        kind=int,
+        nargs=2,
+        metavar=("S_LEVEL", "S_CONC"),
+    )
+    max_depth: int = setting(
+        _PLANNER.max_depth,
+        help="depth limit of the tree and the rollouts, >= 1",
+        integer=True,
+        low=1,
+    )
+    n_rollouts: int = setting(
+        _PLANNER.n_rollouts, help="UA-MCTS-0's rollouts per simulation, >= 1", integer=True, low=1
+    )
+    gamma: float = setting(
+        _PLANNER.gamma,
+        help="UA-MCTS-0's discount of the rollout uncertainty and of the backup, in (0, 1]",
+        low=0.0,
+        high=1.0,
+        low_open=True,
+    )
+    data_sha256: str | None = setting(None, flag=None)  # the digest of --data's files
+    model_sha256: str | None = setting(None, flag=None)  # the digest of --model's file
+    data_dir: str | None = setting(
+        None,
+        compare=False,
+        flag="--data",
+        help="fit the models on your own pours: a folder with train_<n>.csv (n pours each) "
+        "and test.csv, the CSV format of uamcts table1 --data; the episodes run on the "
+        "simulated plant (--task pouring)",
+        metavar="DIR",
+        shown=lambda s: s.data_dir or ("DIR" if s.data_sha256 is not None else None),
+    )
+    model_file: str | None = setting(
+        None,
+        compare=False,
+        flag="--model",
+        add=False,  # the option of ``model``
+        shown=lambda s: s.model_file or ("FILE" if s.model_sha256 is not None else None),
+    )
 
     def __post_init__(self) -> None:
         task = get_task(self.task, "task")
@@ -154,10 +337,8 @@ class ReproduceSettings:
             object.__setattr__(self, "model", task.default_model)
         if self.mde is None:
             object.__setattr__(self, "mde", task.mde_kinds[0])
-        check_int("trials", self.trials, low=1, high=MAX_TRIALS)
         check_budget(self.iterations, self.seconds)
-        check_int("seed", self.seed, low=0)
-        check_int("data_seed", self.data_seed, low=0)
+        check_ranges(self)
         if not self.planners:
             raise ValueError(f"planners must name at least one of {', '.join(planner_names())}")
         for p in self.planners:
@@ -166,7 +347,7 @@ class ReproduceSettings:
             raise ValueError(f"planners must not repeat a name, got {list(self.planners)}")
         models = model_names(task=self.task)
         spec = get_model_spec(self.model) if self.model in models else None
-        self._check_sources(spec)
+        check_sources(self, spec)
         if spec is not None and spec.fit is not None and self.model_sha256 is None:
             small = [s for s in self.sizes if s < spec.min_rows]
             if small:
@@ -174,18 +355,9 @@ class ReproduceSettings:
                     f"model {self.model!r} needs at least {spec.min_rows} rows of data; "
                     f"sizes {', '.join(map(str, small))} are too small for it"
                 )
-        check_real("h", self.h, low=0.0)
-        check_real("tau", self.tau, low=0.0, low_open=True)
-        check_real("w", self.w, low=0.0)
-        check_real("c_uct", self.c_uct, low=0.0, low_open=True)
-        check_real("tolerance", self.tolerance, low=0.0, high=50.0, low_open=True)
-        check_int("n_max", self.n_max, low=0)
-        check_real("x_ref_low", self.x_ref_low, low=0.0, high=100.0, low_open=True)
         check_real("x_ref_high", self.x_ref_high, low=self.x_ref_low, high=100.0, high_open=True)
-        check_int("max_actions", self.max_actions, low=1)
         get_plant(self.plant, "plant")
         if self.mde_rho is not None:
-            check_real("mde_rho", self.mde_rho, low=0.0, high=1.0)
             if not task.knob:
                 raise ValueError(
                     f"mde_rho (the MDE-quality knob) is not defined for task {task.name!r}"
@@ -207,10 +379,6 @@ class ReproduceSettings:
             if value not in allowed:
                 raise ValueError(f"{name} must be one of {', '.join(allowed)}{of}; got {value!r}")
         self._check_task_fields(task.name, task.settings)
-        check_real("k_action", self.k_action, low=0.0, high=MAX_K_ACTION, low_open=True)
-        check_real(
-            "alpha_action", self.alpha_action, low=0.0, high=1.0, low_open=True, high_open=True
-        )
         if self.actions == "continuous":
             if spec is not None and getattr(spec.make, "grid_only", False):
                 raise ValueError(
@@ -237,60 +405,6 @@ class ReproduceSettings:
         Table I; the oracle, which needs no data, has neither."""
         spec = get_model_spec(self.model)
         return self.model_sha256 is not None or spec.make is None or spec.fit is not None
-
-    def _check_sources(self, spec: Any) -> None:
-        """Check ``sizes`` against where the models come from: the built-in data (any
-        size from 2 to :data:`BUILTIN_POURS`), the user's data (``data_sha256``), a
-        model file (``model_sha256``, one size) or no data at all (the oracle: one size,
-        by default :data:`NO_DATA_SIZE`, or the paper's sizes of a folder from before)."""
-        for name in ("data_sha256", "model_sha256"):
-            value = getattr(self, name)
-            if value is not None and not _is_sha256(value):
-                raise ValueError(f"{name} must be 64 lowercase hex digits, got {value!r}")
-        for where, digest in (("data_dir", "data_sha256"), ("model_file", "model_sha256")):
-            if getattr(self, where) is not None and getattr(self, digest) is None:
-                raise ValueError(f"{where} needs {digest}, the digest of its content")
-        if self.data_sha256 is not None and self.model_sha256 is not None:
-            raise ValueError(
-                "data_sha256 and model_sha256 exclude each other: a model file is fitted "
-                "already, on its own data"
-            )
-        if not self.sizes:
-            raise ValueError("sizes must name at least one data-set size")
-        for s in self.sizes:
-            check_int("sizes", s, low=0)
-        if len(set(self.sizes)) != len(self.sizes):
-            raise ValueError(f"sizes must not repeat a size, got {list(self.sizes)}")
-        if self.model_sha256 is not None:
-            if spec is not None and spec.from_dict is None:
-                raise ValueError(f"model {self.model!r} has no file format to read")
-            if len(self.sizes) != 1:
-                raise ValueError(
-                    f"sizes must be one size with a model file (its label), got {list(self.sizes)}"
-                )
-            return
-        if spec is not None and spec.make is not None and spec.fit is None:
-            if self.data_sha256 is not None:
-                raise ValueError(f"data_sha256: model {self.model!r} needs no data")
-            # one size, the label of its one run; or the paper's sizes, one run each, of
-            # a folder written before
-            if len(self.sizes) > 1 and not set(self.sizes) <= set(DATASET_SIZES):
-                raise ValueError(
-                    f"sizes must be one size with model {self.model!r} (it needs no data and "
-                    f"runs once, labelled with it; {NO_DATA_SIZE} by default); "
-                    f"got {list(self.sizes)}"
-                )
-            return
-        if self.data_sha256 is not None:
-            for s in self.sizes:
-                check_int("sizes", s, low=1)
-            return
-        for s in self.sizes:
-            if not 2 <= s <= BUILTIN_POURS:
-                raise ValueError(
-                    f"sizes must be in [2, {BUILTIN_POURS}] (nested subsets of the built-in "
-                    f"data's {BUILTIN_POURS} training pours), got {s}"
-                )
 
     def _check_task_fields(self, task: str, own: Sequence[str]) -> None:
         """Refuse a setting of another task away from its default; check the task's own."""
@@ -367,12 +481,6 @@ class ReproduceSettings:
         return d
 
 
-def _is_sha256(value: Any) -> bool:
-    return (
-        isinstance(value, str) and len(value) == 64 and all(c in "0123456789abcdef" for c in value)
-    )
-
-
 def check_sizes(sizes: Sequence[int]) -> None:
     """Refuse a data-set size the paper's data sets do not have (the studies that run
     the paper's sizes only: bench, tune, knob)."""
@@ -383,31 +491,3 @@ def check_sizes(sizes: Sequence[int]) -> None:
                 f"sizes must be among the paper's data sets, "
                 f"{', '.join(str(n) for n in DATASET_SIZES)}; got {s}"
             )
-
-
-# ------------------------------------------------------------------ seeds
-def trial_x_ref(settings: ReproduceSettings, trial: int) -> float:
-    """The target of a trial, the same for every planner and model."""
-    rng = np.random.default_rng(np.random.SeedSequence([settings.seed, trial, 1]))
-    return float(rng.uniform(settings.x_ref_low, settings.x_ref_high))
-
-
-def trial_plant_seed(settings: ReproduceSettings, trial: int) -> np.random.SeedSequence:
-    """The plant's noise stream of a trial, the same for every planner and model."""
-    return np.random.SeedSequence([settings.seed, trial, 2])
-
-
-def planner_seed(
-    settings: ReproduceSettings, trial: int, size: int, planner: str
-) -> np.random.SeedSequence:
-    """The planner's generator of one episode."""
-    return np.random.SeedSequence([settings.seed, trial, 3, size, planner_seed_key(planner)])
-
-
-def episode_planner(
-    settings: ReproduceSettings, problem: Any, planner: str, trial: int, size: int
-) -> Planner:
-    """The planner ``planner`` of one episode on ``problem``: the settings' planner
-    parameters, its generator seeded by :func:`planner_seed`."""
-    rng = np.random.default_rng(planner_seed(settings, trial, size, planner))
-    return make_planner(planner, problem, rng=rng, **PlannerConfig.params_of(settings))
