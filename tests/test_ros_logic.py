@@ -996,3 +996,23 @@ def test_launch_refuses_a_missing_model_file_before_starting(tmp_path, monkeypat
         args = build_parser().parse_args(["ros-episode", "--launch", "--model-file", name])
         _check(args)
         assert args.model_file == name
+
+
+def test_the_node_sets_every_planner_parameter() -> None:
+    """Every parameter of ``PlannerConfig`` but the tree's keeping is a node parameter,
+    checked with the planner's range and passed to the planner."""
+    from uamcts.engine.config import PlannerConfig
+    from uamcts.ros.planning import build_planner, build_task
+
+    assert set(PlannerConfig.parameter_names()) - {"keep_tree"} <= set(PlannerSettings.names())
+    s = PlannerSettings.from_values({"max_depth": 7, "n_rollouts": 3, "gamma": 0.5})
+    planner = build_planner(s, build_task(s, 50.0, model=LinearModel()), 0)
+    cfg = planner.config
+    assert (cfg.max_depth, cfg.n_rollouts, cfg.gamma) == (7, 3, 0.5)
+    for name, value, words in (
+        ("gamma", 0, "gamma must be in (0, 1]"),
+        ("n_rollouts", 0, "n_rollouts must be an integer >= 1"),
+        ("max_depth", 0, "max_depth must be an integer >= 1"),
+    ):
+        with pytest.raises(ValueError, match=words.replace("(", r"\(").replace("]", r"\]")):
+            PlannerSettings.from_values({name: value})

@@ -60,6 +60,9 @@ class PlannerSettings:
     tau: float = PlannerConfig.tau
     w: float = PlannerConfig.w
     c_uct: float = PlannerConfig.c_uct
+    max_depth: int = PlannerConfig.max_depth
+    n_rollouts: int = PlannerConfig.n_rollouts
+    gamma: float = PlannerConfig.gamma
     model_file: str = ""
     data_seed: int = 0
     train_size: int = 40
@@ -102,6 +105,9 @@ class PlannerSettings:
         put("tau", check_real("tau", self.tau, low=0.0, low_open=True))
         put("w", check_real("w", self.w, low=0.0))
         put("c_uct", check_real("c_uct", self.c_uct, low=0.0, low_open=True))
+        put("max_depth", check_int("max_depth", self.max_depth, low=1))
+        put("n_rollouts", check_int("n_rollouts", self.n_rollouts, low=1))
+        put("gamma", check_real("gamma", self.gamma, low=0.0, high=1.0, low_open=True))
         if not isinstance(self.model_file, str):
             raise TypeError(f"model_file must be a string, got {self.model_file!r}")
         put("data_seed", check_int("data_seed", self.data_seed, low=0))
