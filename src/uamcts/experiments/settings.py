@@ -118,6 +118,10 @@ class ReproduceSettings:
     ``model_file``, its path; ``model`` is then the registered name of the file's format
     and ``sizes`` the one size it is labelled with. The digests are part of the identity,
     the paths are not (a moved folder resumes, a changed file does not).
+
+    Each field is declared with its help, ``uamcts reproduce`` flag and range
+    (:func:`~uamcts.experiments.options.setting`): the command's options, the range
+    checks and the report's ``command_line`` are made from them.
     """
 
     trials: int = setting(
