@@ -3,12 +3,15 @@
     OPENBLAS_CORETYPE=Haswell     .venv/bin/python scripts/blas_sensitivity.py fit a.json
     OPENBLAS_CORETYPE=Sandybridge .venv/bin/python scripts/blas_sensitivity.py fit b.json
     .venv/bin/python scripts/blas_sensitivity.py compare a.json b.json
+    .venv/bin/python scripts/blas_sensitivity.py episodes runs/quick runs/quick-sandybridge
 
 ``fit`` fits the reproduction's GPs (40, 20, 10, 5 points) for data seeds 0 to
 ``--data-seeds - 1`` and writes their hyperparameters and their predictions (mean and
 variance) on a grid of levels and actions. ``compare`` prints, per hyperparameter and
 for the predictions, the largest relative difference between the two files and how many
-models differ at all (``docs/reproducibility.md``).
+models differ at all. ``episodes`` compares two reproduction folders of the same
+settings made under different kernels: per planner, the paired episodes whose pours
+differ and those whose verdict differs (``docs/reproducibility.md``).
 """
 
 from __future__ import annotations
@@ -65,6 +68,30 @@ def compare(a_path: Path, b_path: Path) -> None:
               f"largest relative difference {worst[what]:.2g}")  # fmt: skip
 
 
+def episodes(a_dir: Path, b_dir: Path) -> None:
+    def load(folder: Path) -> dict[tuple[str, int, int], dict]:
+        out = {}
+        for line in (folder / "results.jsonl").read_text().splitlines():
+            r = json.loads(line)
+            out[(r["planner"], r["dataset_size"], r["trial"])] = r
+        return out
+
+    a, b = load(a_dir), load(b_dir)
+    pours: dict[str, int] = {}
+    verdicts: dict[str, int] = {}
+    paired: dict[str, int] = {}
+    for key in sorted(a.keys() & b.keys()):
+        ra, rb = a[key], b[key]
+        planner = key[0]
+        paired[planner] = paired.get(planner, 0) + 1
+        steps = [[(s["alpha"], s["d"]) for s in r["steps"]] for r in (ra, rb)]
+        pours[planner] = pours.get(planner, 0) + int(steps[0] != steps[1])
+        verdicts[planner] = verdicts.get(planner, 0) + int(ra["success"] != rb["success"])
+    for planner, n in paired.items():
+        print(f"{planner:14s} {n:4d} paired episodes: other pours in {pours[planner]:3d}, "
+              f"another verdict in {verdicts[planner]:3d}")  # fmt: skip
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="cmd", required=True)
@@ -74,11 +101,16 @@ def main() -> None:
     c = sub.add_parser("compare")
     c.add_argument("a", type=Path)
     c.add_argument("b", type=Path)
+    e = sub.add_parser("episodes")
+    e.add_argument("a", type=Path)
+    e.add_argument("b", type=Path)
     args = p.parse_args()
     if args.cmd == "fit":
         fit(args.out, args.data_seeds)
-    else:
+    elif args.cmd == "compare":
         compare(args.a, args.b)
+    else:
+        episodes(args.a, args.b)
 
 
 if __name__ == "__main__":
