@@ -36,6 +36,8 @@ def test_version_and_version_verbose(capsys: pytest.CaptureFixture[str]) -> None
     out = capsys.readouterr().out
     lines = dict(line.split(None, 1) for line in out.splitlines())
     assert lines == environment()
+    assert main(["--version", "demo"]) == 0  # the version, not the demo
+    assert capsys.readouterr().out == f"uamcts {uamcts.__version__}\n"
 
 
 def _record(env: dict[str, str] | None) -> dict[str, object]:

@@ -191,6 +191,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         os.environ[ENV_VAR] = ",".join(plugins)
     parser = build_parser()
     args = parser.parse_args(args_in)
+    if args.version:  # given beside a command: the version, not the command
+        return _print_version(verbose=args.verbose)
     args.plugins = plugins
     warnings.formatwarning = _one_line_warning
     try:
