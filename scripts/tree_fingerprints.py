@@ -8,8 +8,10 @@ For the benchmark's 5- and 40-point GPs, every planner, three seeds, four start 
 and targets and two MDE kinds (192 configurations), it plans two successive decisions
 at a fixed iteration budget and hashes every tree array (parents, actions, depths,
 visit counts, value sums, MDEs, rewards, terminal flags, UA-MCTS-0 sums, random keys,
-states), the decisions and the model call and row counts. ``--numpy`` runs without the
-compiled kernels (the hashes must be the same).
+states), the decisions and the model call and row counts. The same for every planner on
+the continuous actions (progressive widening, 5- and 40-point GPs, 48 configurations) and
+on the mixing task (``mixing-gp`` of 10 points, 24 configurations). ``--numpy`` runs
+without the compiled kernels (the hashes must be the same).
 """
 
 from __future__ import annotations
@@ -29,15 +31,63 @@ _FIELDS = (
 _STARTS = ((47.0, 0.0), (47.0, 22.2), (79.2, 0.0), (30.0, 10.0))
 
 
+def _digest(planner, level) -> str:
+    h = hashlib.sha256()
+    for _ in range(2):
+        action, info = planner.plan(np.array(level, dtype=float))
+        tree = info.tree
+        for f in _FIELDS:
+            if not hasattr(tree, f):
+                continue
+            arr = np.ascontiguousarray(getattr(tree, f)[: tree.size])
+            h.update(arr.tobytes())
+        h.update(np.asarray(action).tobytes())
+        h.update(repr((info.model_calls, info.model_rows, info.iterations)).encode())
+    return h.hexdigest()
+
+
 def fingerprints(compiled: bool) -> dict[str, str]:
     import uamcts
     from uamcts.engine import _kernels
     from uamcts.experiments.bench import BenchSettings, fit_bench_models
+    from uamcts.experiments.bench.tasks import (
+        MIXING_INFLATION_SIGNS,
+        fit_mixing_models,
+        mixing_decisions,
+    )
+    from uamcts.mixing.task import MixingTask, MixingTaskConfig
     from uamcts.pouring.task import PouringTask, PouringTaskConfig
 
     _kernels.set_enabled(compiled)
     out = {}
-    for size, model in fit_bench_models(BenchSettings()).items():
+    models = fit_bench_models(BenchSettings())
+    for size, model in models.items():
+        for name in uamcts.planner_names(paper=True):
+            for seed in range(3):
+                for x_ref, level in _STARTS:
+                    task = PouringTask(model, PouringTaskConfig(x_ref=x_ref, actions="continuous"))
+                    planner = uamcts.make_planner(
+                        name, task, rng=seed, seconds=None, keep_tree=True,
+                        iterations=200 if name == "ua-mcts-0" else 1000,
+                    )  # fmt: skip
+                    out[f"continuous/{size}/{name}/seed {seed}/{x_ref}/{level}"] = _digest(
+                        planner, [level]
+                    )
+    for size, model in fit_mixing_models(0, (10,)).items():
+        for name in uamcts.planner_names(paper=True):
+            for seed in range(2):
+                for x_ref, y_ref, level, conc in mixing_decisions(seed, 3):
+                    cfg = MixingTaskConfig(
+                        x_ref=x_ref, y_ref=y_ref, inflation_signs=MIXING_INFLATION_SIGNS
+                    )
+                    planner = uamcts.make_planner(
+                        name, MixingTask(model, cfg), rng=seed, seconds=None, keep_tree=True,
+                        iterations=200 if name == "ua-mcts-0" else 1000,
+                    )  # fmt: skip
+                    out[f"mixing/{size}/{name}/seed {seed}/{x_ref:.3f}/{y_ref:.3f}/{level}"] = _digest(
+                        planner, [level, conc]
+                    )
+    for size, model in models.items():
         for name in uamcts.planner_names(paper=True):
             for seed in range(3):
                 for x_ref, level in _STARTS:
