@@ -23,7 +23,7 @@ ALLOWED = {
     "ros": {"engine", "models", "pouring", "mixing", "experiments"},
     "cli": {"engine", "models", "pouring", "mixing", "experiments", "ros"},
 }
-SHARED = {"_validation", "plugins", "environment"}
+SHARED = {"_validation", "_registry", "plugins", "environment"}
 
 
 def _modules() -> list[Path]:
@@ -88,10 +88,9 @@ def test_no_literal_list_of_planner_names(path):
 
 
 def _model_name_groups(text: str) -> list[str]:
-    import uamcts.pouring  # noqa: F401  (registers the oracle)
     from uamcts.models import model_names
 
-    names = [f'"{n}"' for n in model_names()]
+    names = [f'"{n}"' for n in model_names(task=None)]
     return [
         m.group(0)
         for m in re.finditer(r"[\[({][^\[\](){}]*[\])}]", text, flags=re.S)
@@ -99,9 +98,14 @@ def _model_name_groups(text: str) -> list[str]:
     ]
 
 
-@pytest.mark.parametrize("path", _modules(), ids=lambda p: str(p.relative_to(SRC)))
+@pytest.mark.parametrize(
+    "path",
+    [p for p in _modules() if p.relative_to(SRC).as_posix() != "models/registry.py"],
+    ids=lambda p: str(p.relative_to(SRC)),
+)
 def test_no_literal_list_of_model_names(path):
-    # Every list of model names derives from the registry (uamcts.models.model_names()).
+    # Every list of model names derives from the registry (uamcts.models.model_names()),
+    # which declares the built-in models.
     assert not _model_name_groups(path.read_text(encoding="utf-8")), path
 
 

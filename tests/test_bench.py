@@ -129,7 +129,7 @@ def test_planner_without_naive_reference(model, monkeypatch, iteration_budget):
 
     from uamcts.engine import registry
 
-    monkeypatch.setattr(registry, "_REGISTRY", dict(registry._REGISTRY))
+    monkeypatch.setattr(registry.PLANNERS, "_entries", dict(registry.PLANNERS._entries))
     registry.register_planner(
         replace(registry.get_planner_spec("mcts"), name="plugin-uct", label="x", paper=False)
     )

@@ -416,7 +416,7 @@ def test_workers_load_the_plugins(tmp_path, monkeypatch):
     name = f"uamcts_test_plugin_{os.getpid()}"
     (tmp_path / f"{name}.py").write_text(PLUGIN)
     monkeypatch.syspath_prepend(str(tmp_path))
-    monkeypatch.setattr(registry, "_REGISTRY", dict(registry._REGISTRY))
+    monkeypatch.setattr(registry.PLANNERS, "_entries", dict(registry.PLANNERS._entries))
     monkeypatch.setattr(plugins, "_LOADED", [])
     get_reusable_executor().shutdown(wait=True)  # new workers: this sys.path, no plugin yet
     plugins.load_plugins([name])

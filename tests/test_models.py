@@ -376,7 +376,7 @@ def test_fit_model_gp_is_the_callers_gp() -> None:
 def test_registry_errors() -> None:
     spec = get_model_spec("gp")
     assert register_model(spec) is spec  # the same spec again: nothing happens
-    with pytest.raises(ValueError, match="a model named 'gp' is registered already"):
+    with pytest.raises(ValueError, match="a different model named 'gp' is registered already"):
         register_model(ModelSpec(name="gp", help="another", make=list))
     with pytest.raises(
         ValueError, match=r"format 'uamcts\.models\.gp\.GPModel' is registered already"
@@ -385,7 +385,7 @@ def test_registry_errors() -> None:
             ModelSpec(name="gp2", help="x", from_dict=GPModel.from_dict, format=spec.format)
         )
     assert "gp2" not in model_names()
-    with pytest.raises(ValueError, match=r"unknown model 'rbf'; registered models: 'gp', "):
+    with pytest.raises(ValueError, match=r"model must be one of gp, gp-paper, .*; got 'rbf'"):
         get_model_spec("rbf")
     with pytest.raises(
         ValueError, match=r"model 'oracle' is not fitted from data; models that are: 'gp'"
@@ -414,7 +414,7 @@ def test_load_model_by_name_makes_the_oracle(monkeypatch: pytest.MonkeyPatch) ->
     made: list[Any] = []
     spec = get_model_spec("oracle")
     monkeypatch.setitem(
-        uamcts.models.registry._SPECS,
+        uamcts.models.registry.MODELS._entries,
         "oracle",
         ModelSpec(name="oracle", help=spec.help, make=lambda: made.append(1) or "made"),
     )

@@ -266,7 +266,7 @@ def test_a_planner_without_widening_is_refused_on_a_continuous_problem():
         with pytest.raises(ValueError, match="'no-widening-test' has no widening strategy"):
             uamcts.make_planner("no-widening-test", _trap(), iterations=5, seconds=None)
     finally:
-        registry._REGISTRY.pop("no-widening-test")
+        registry.unregister_planner("no-widening-test")
 
 
 def test_widen_table_is_the_ceiling_of_k_n_alpha():

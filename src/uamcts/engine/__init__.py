@@ -18,6 +18,7 @@ from uamcts.engine.registry import (
     get_planner_spec,
     planner_names,
     register_planner,
+    unregister_planner,
 )
 from uamcts.engine.tree import ROOT, Tree
 
@@ -42,4 +43,5 @@ __all__ = [
     "planner_names",
     "register_planner",
     "scores",
+    "unregister_planner",
 ]

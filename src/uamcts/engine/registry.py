@@ -16,6 +16,8 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
+from uamcts._registry import Registry
+
 if TYPE_CHECKING:
     from uamcts.engine.config import PlannerConfig
     from uamcts.engine.strategies import (
@@ -29,12 +31,14 @@ if TYPE_CHECKING:
 
 __all__ = [
     "KERNELS",
+    "PLANNERS",
     "Phases",
     "PlannerSpec",
     "get_planner_spec",
     "planner_names",
     "planner_seed_key",
     "register_planner",
+    "unregister_planner",
 ]
 
 #: Compiled kernels (``uamcts.engine._kernels``) and the strategy pairs they reproduce.
@@ -84,22 +88,11 @@ class PlannerSpec:
     search_space: Mapping[str, tuple[float, float]] = field(default_factory=dict)
 
 
-_REGISTRY: dict[str, PlannerSpec] = {}
-_PAPER_ORDER: dict[str, int] = {}
-_WARNED: set[str] = set()
-
-
-def register_planner(spec: PlannerSpec, *, replace: bool = False) -> PlannerSpec:
-    """Add ``spec`` to the registry and return it; a second planner of the same name is
-    refused unless ``replace`` is true."""
+def _check(spec: PlannerSpec) -> None:
     from uamcts.engine.config import PlannerConfig
 
-    if not isinstance(spec, PlannerSpec):
-        raise TypeError(f"register_planner takes a PlannerSpec, got {type(spec).__name__}")
     if not spec.name or not isinstance(spec.name, str) or spec.name != spec.name.strip():
         raise ValueError(f"a planner name must be a non-empty word, got {spec.name!r}")
-    if spec.name in _REGISTRY and not replace:
-        raise ValueError(f"a planner named {spec.name!r} is already registered")
     if spec.kernel is not None and spec.kernel not in KERNELS:
         raise ValueError(
             f"kernel of planner {spec.name!r} must be one of {', '.join(KERNELS)} or None, "
@@ -118,28 +111,35 @@ def register_planner(spec: PlannerSpec, *, replace: bool = False) -> PlannerSpec
                 f"search_space of planner {spec.name!r}: {key!r} must be a field it reads with "
                 f"bounds 0 < low < high, got {bounds!r}"
             )
-    _REGISTRY[spec.name] = spec
-    if spec.paper and spec.name not in _PAPER_ORDER:
-        _PAPER_ORDER[spec.name] = len(_PAPER_ORDER)
-    return spec
+
+
+#: The planners by name; the paper's four are registered by :mod:`uamcts.engine.planners`.
+PLANNERS: Registry[PlannerSpec] = Registry(
+    "planner",
+    PlannerSpec,
+    check=_check,
+    hint=(
+        " (a planner from a plugin module needs that module imported first, e.g. --plugin MODULE)"
+    ),
+)
+_WARNED: set[str] = set()
+
+#: Add a planner (``replace=True``: in place of a different one of the same name).
+register_planner = PLANNERS.register
+#: Remove a planner and return its spec.
+unregister_planner = PLANNERS.unregister
 
 
 def get_planner_spec(name: str, *, what: str = "planner") -> PlannerSpec:
     """The registered planner ``name``; an unknown name raises :class:`ValueError` that
     calls the value ``what`` and lists the registered names."""
-    spec = _REGISTRY.get(name) if isinstance(name, str) else None
-    if spec is None:
-        raise ValueError(
-            f"{what} must be one of {', '.join(_REGISTRY)}; got {name!r} (a planner from a "
-            "plugin module needs that module imported first, e.g. --plugin MODULE)"
-        )
-    return spec
+    return PLANNERS.get(name, what)
 
 
 def planner_names(*, paper: bool = False) -> tuple[str, ...]:
     """The registered planner names in registration order (``paper=True``: only the
     paper's four, in the paper's order)."""
-    return tuple(n for n, s in _REGISTRY.items() if s.paper or not paper)
+    return tuple(s.name for s in PLANNERS.specs() if s.paper or not paper)
 
 
 def planner_seed_key(name: str) -> int:
@@ -147,8 +147,9 @@ def planner_seed_key(name: str) -> int:
     the paper's planners count 0-3 in the paper's order; any other planner takes a
     checksum of its name (registration order may differ between processes)."""
     get_planner_spec(name)
-    if name in _PAPER_ORDER:
-        return _PAPER_ORDER[name]
+    paper = planner_names(paper=True)
+    if name in paper:
+        return paper.index(name)
     return 16 + zlib.crc32(name.encode("utf-8"))
 
 

@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Protocol
 
+from uamcts._registry import Registry
 from uamcts.mixing.task import MIXING_MDE_KINDS
 from uamcts.pouring.task import ACTION_KINDS, MDE_KINDS
 
@@ -31,11 +32,13 @@ if TYPE_CHECKING:
 
 __all__ = [
     "DEFAULT_TASK",
+    "TASKS",
     "StudyTask",
     "TaskSpec",
     "get_task",
     "register_task",
     "task_names",
+    "unregister_task",
 ]
 
 DEFAULT_TASK = "pouring"
@@ -141,32 +144,16 @@ class TaskSpec:
         return study
 
 
-_TASKS: dict[str, TaskSpec] = {}
-
-
-def register_task(spec: TaskSpec) -> TaskSpec:
-    """Add ``spec`` under its name and return it; a different task of the same name is
-    refused (registering the same spec again does nothing)."""
-    if not isinstance(spec, TaskSpec):
-        raise TypeError(f"register_task takes a TaskSpec, got {spec!r}")
-    old = _TASKS.get(spec.name)
-    if old is not None and old != spec:
-        raise ValueError(f"a different task named {spec.name!r} is already registered")
-    _TASKS[spec.name] = spec
-    return spec
-
-
-def task_names() -> tuple[str, ...]:
-    """The registered tasks, in registration order."""
-    return tuple(_TASKS)
-
-
-def get_task(name: str, what: str = "task") -> TaskSpec:
-    """The task ``name``; an unknown name raises :class:`ValueError` naming ``what`` and
-    the registered tasks."""
-    if name not in _TASKS:
-        raise ValueError(f"{what} must be one of {', '.join(_TASKS)}; got {name!r}")
-    return _TASKS[name]
+#: The tasks; the built-in ones are registered below.
+TASKS: Registry[TaskSpec] = Registry("task", TaskSpec)
+#: Add a task (registering the same spec again does nothing).
+register_task = TASKS.register
+#: Remove a task and return its spec.
+unregister_task = TASKS.unregister
+#: The task names: the built-in ones, then the others in registration order.
+task_names = TASKS.names
+#: The task ``name``; an unknown name raises :class:`ValueError` naming ``what``.
+get_task = TASKS.get
 
 
 register_task(

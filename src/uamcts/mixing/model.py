@@ -26,7 +26,7 @@ from uamcts.models.fileformat import (
     write_document,
 )
 from uamcts.models.gp import shared_input_predictor
-from uamcts.models.registry import ModelSpec, register_model
+from uamcts.models.registry import ModelSpec
 
 __all__ = ["FORMAT_NAME", "FORMAT_VERSION", "MIXING_GP_NAME", "PerOutputGP"]
 
@@ -113,13 +113,12 @@ class PerOutputGP:
         return cls.from_dict(read_document(path), os.fspath(path))
 
 
-register_model(
-    ModelSpec(
-        name=MIXING_GP_NAME,
-        help="mixing task: one GP per output (level, concentration), independent",
-        fit=PerOutputGP.fit,
-        from_dict=PerOutputGP.from_dict,
-        format=FORMAT_NAME,
-        task="mixing",
-    )
+#: The registry entry (declared in :data:`uamcts.models.registry.MODELS`).
+MODEL_SPEC = ModelSpec(
+    name=MIXING_GP_NAME,
+    help="mixing task: one GP per output (level, concentration), independent",
+    fit=PerOutputGP.fit,
+    from_dict=PerOutputGP.from_dict,
+    format=FORMAT_NAME,
+    task="mixing",
 )

@@ -19,7 +19,7 @@ import numpy as np
 
 from uamcts._validation import check_array
 from uamcts.mixing.plant import MixingPlantConfig
-from uamcts.models.registry import ModelSpec, register_model
+from uamcts.models.registry import ModelSpec
 from uamcts.pouring.oracle import NominalPlantModel
 from uamcts.pouring.plant import DEFAULT_ALPHA_GRID, DEFAULT_D_GRID
 
@@ -93,11 +93,10 @@ class MixingPlantModel:
         return np.column_stack([level, conc]), np.zeros((Z.shape[0], 2))
 
 
-register_model(
-    ModelSpec(
-        name=MIXING_ORACLE_NAME,
-        help="mixing task: the noise-free simulated plant, variance 0 (the ceiling)",
-        make=MixingPlantModel,
-        task="mixing",
-    )
+#: The registry entry (declared in :data:`uamcts.models.registry.MODELS`).
+MODEL_SPEC = ModelSpec(
+    name=MIXING_ORACLE_NAME,
+    help="mixing task: the noise-free simulated plant, variance 0 (the ceiling)",
+    make=MixingPlantModel,
+    task="mixing",
 )

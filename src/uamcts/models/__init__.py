@@ -11,7 +11,6 @@
   registered as ``"gp-ensemble"``, ``"gbr-ensemble"``, ``"gp-error"``, ``"gp-hetero"``.
 """
 
-# Importing a model's module registers it; the GP comes first (the others import it).
 from uamcts.models.ensemble import GPEnsemble
 from uamcts.models.error_model import GPErrorModel
 from uamcts.models.fileformat import ModelFileError

@@ -30,7 +30,6 @@ from uamcts.models._support import (
 from uamcts.models.fileformat import Fail
 from uamcts.models.gp import GPModel
 from uamcts.models.gp.predictor import _sqdist
-from uamcts.models.registry import register_model
 
 __all__ = ["GPEnsemble", "GPMeans"]
 
@@ -156,9 +155,8 @@ class GPEnsemble(DocumentModel):
         return cls(members, tv)
 
 
-register_model(
-    GPEnsemble.model_spec(
-        "gp-ensemble",
-        f"{MEMBERS} GPs on bootstrap resamples; MDE: the variance of their means",
-    )
+#: The registry entry (declared in :data:`uamcts.models.registry.MODELS`).
+MODEL_SPEC = GPEnsemble.model_spec(
+    "gp-ensemble",
+    f"{MEMBERS} GPs on bootstrap resamples; MDE: the variance of their means",
 )

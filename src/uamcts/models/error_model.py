@@ -23,7 +23,6 @@ from uamcts.models._support import (
 from uamcts.models.ensemble import GPMeans
 from uamcts.models.fileformat import Fail
 from uamcts.models.gp import GPModel
-from uamcts.models.registry import register_model
 
 __all__ = ["GPErrorModel"]
 
@@ -88,10 +87,9 @@ class GPErrorModel(DocumentModel):
         return cls(mean_model, error_model)
 
 
-register_model(
-    GPErrorModel.model_spec(
-        "gp-error",
-        "the GP's mean; MDE: a second GP's prediction of its absolute error, learned "
-        "from 5-fold residuals",
-    )
+#: The registry entry (declared in :data:`uamcts.models.registry.MODELS`).
+MODEL_SPEC = GPErrorModel.model_spec(
+    "gp-error",
+    "the GP's mean; MDE: a second GP's prediction of its absolute error, learned "
+    "from 5-fold residuals",
 )

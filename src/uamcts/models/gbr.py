@@ -26,7 +26,6 @@ from uamcts.models._support import (
     target_variance,
 )
 from uamcts.models.fileformat import Fail, expect_keys, json_array, json_real
-from uamcts.models.registry import register_model
 
 __all__ = ["GBREnsemble", "Tree"]
 
@@ -257,10 +256,9 @@ class GBREnsemble(DocumentModel):
         return cls(d, lr, tv, inits, trees)
 
 
-register_model(
-    GBREnsemble.model_spec(
-        "gbr-ensemble",
-        f"{MEMBERS} gradient-boosted tree regressors on bootstrap resamples; MDE: the "
-        "variance of their predictions",
-    )
+#: The registry entry (declared in :data:`uamcts.models.registry.MODELS`).
+MODEL_SPEC = GBREnsemble.model_spec(
+    "gbr-ensemble",
+    f"{MEMBERS} gradient-boosted tree regressors on bootstrap resamples; MDE: the "
+    "variance of their predictions",
 )

@@ -24,7 +24,6 @@ from uamcts.models._support import (
 )
 from uamcts.models.fileformat import Fail, json_array
 from uamcts.models.gp import GPModel
-from uamcts.models.registry import register_model
 
 __all__ = ["HeteroscedasticGP"]
 
@@ -116,10 +115,9 @@ class HeteroscedasticGP(DocumentModel):
         return cls(gp, c, column)
 
 
-register_model(
-    HeteroscedasticGP.model_spec(
-        "gp-hetero",
-        "the GP; MDE: its latent variance plus a noise variance that grows with the "
-        "predicted step (first feature to target), fitted on 5-fold residuals",
-    )
+#: The registry entry (declared in :data:`uamcts.models.registry.MODELS`).
+MODEL_SPEC = HeteroscedasticGP.model_spec(
+    "gp-hetero",
+    "the GP; MDE: its latent variance plus a noise variance that grows with the "
+    "predicted step (first feature to target), fitted on 5-fold residuals",
 )

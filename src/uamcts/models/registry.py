@@ -17,9 +17,11 @@ from typing import Any
 
 import numpy as np
 
+from uamcts._registry import Registry
 from uamcts.models.fileformat import ModelFileError, read_document
 
 __all__ = [
+    "MODELS",
     "ModelSpec",
     "fit_model",
     "get_model_spec",
@@ -86,63 +88,64 @@ class ModelSpec:
             raise ValueError(f"model {self.name!r}: task must be a non-empty string")
 
 
-_SPECS: dict[str, ModelSpec] = {}
-
-
 def _quoted(names: Any) -> str:
     return ", ".join(repr(n) for n in names) or "none"
 
 
-def register_model(spec: ModelSpec) -> ModelSpec:
-    """Add ``spec`` to the registry and return it.
-
-    Raises :class:`ValueError` if its name or its format is registered already
-    (registering the same spec again is allowed and does nothing).
-    """
-    if not isinstance(spec, ModelSpec):
-        raise TypeError(f"register_model takes a ModelSpec, got {type(spec).__name__}")
-    old = _SPECS.get(spec.name)
-    if old == spec:
-        return spec
-    if old is not None:
-        raise ValueError(f"a model named {spec.name!r} is registered already ({old.help})")
-    if spec.format is not None:
-        for other in _SPECS.values():
-            if other.format == spec.format:
-                raise ValueError(
-                    f"model {spec.name!r}: format {spec.format!r} is registered already "
-                    f"by model {other.name!r}"
-                )
-    _SPECS[spec.name] = spec
-    return spec
+def _check(spec: ModelSpec) -> None:
+    for other in MODELS.specs():
+        if spec.format is not None and other.format == spec.format and other.name != spec.name:
+            raise ValueError(
+                f"model {spec.name!r}: format {spec.format!r} is registered already "
+                f"by model {other.name!r}"
+            )
 
 
-def unregister_model(name: str) -> ModelSpec:
-    """Remove the model called ``name`` from the registry and return its spec."""
-    spec = get_model_spec(name)
-    del _SPECS[name]
-    return spec
+#: The models by name. The built-in ones are declared here, each by the module and
+#: attribute of its spec (imported on first use), so that every list of models is whole
+#: whichever modules were imported; a plugin's are added by :func:`register_model`.
+MODELS: Registry[ModelSpec] = Registry(
+    "model",
+    ModelSpec,
+    builtin={
+        "gp": "uamcts.models.gp:MODEL_SPEC",
+        "gp-paper": "uamcts.models.gp:PAPER_MODEL_SPEC",
+        "gp-ensemble": "uamcts.models.ensemble:MODEL_SPEC",
+        "gp-error": "uamcts.models.error_model:MODEL_SPEC",
+        "gbr-ensemble": "uamcts.models.gbr:MODEL_SPEC",
+        "gp-hetero": "uamcts.models.heteroscedastic:MODEL_SPEC",
+        "oracle": "uamcts.pouring.oracle:MODEL_SPEC",
+        "mixing-gp": "uamcts.mixing.model:MODEL_SPEC",
+        "mixing-oracle": "uamcts.mixing.oracle:MODEL_SPEC",
+    },
+    check=_check,
+)
+#: Add a model: :class:`ValueError` if a different model of its name or another model of
+#: its format is registered (registering the same spec again does nothing).
+register_model = MODELS.register
+#: Remove the model called ``name`` from the registry and return its spec.
+unregister_model = MODELS.unregister
+
+
+def get_model_spec(name: str, what: str = "model") -> ModelSpec:
+    """The spec of the model called ``name``; :class:`ValueError` naming ``what`` and
+    listing the names if none."""
+    return MODELS.get(name, what)
 
 
 def model_names(task: str | None = "pouring") -> tuple[str, ...]:
-    """The registered model names of ``task`` (``None``: of every task), in registration
-    order."""
-    return tuple(n for n, s in _SPECS.items() if task is None or s.task == task)
-
-
-def get_model_spec(name: str) -> ModelSpec:
-    """The spec of the model called ``name``; :class:`ValueError` listing the names if none."""
-    spec = _SPECS.get(name) if isinstance(name, str) else None
-    if spec is None:
-        raise ValueError(f"unknown model {name!r}; registered models: {_quoted(_SPECS)}")
-    return spec
+    """The registered model names of ``task`` (``None``: of every task, without importing
+    any model), in the registry's order."""
+    if task is None:
+        return MODELS.names()
+    return tuple(s.name for s in MODELS.specs() if s.task == task)
 
 
 def fit_model(name: str, X: Any, y: Any, *, seed: int = 0) -> Any:
     """The model called ``name`` fitted on ``(X, y)`` with randomness seed ``seed``."""
     spec = get_model_spec(name)
     if spec.fit is None:
-        can = [s.name for s in _SPECS.values() if s.fit is not None]
+        can = [s.name for s in MODELS.specs() if s.fit is not None]
         raise ValueError(f"model {name!r} is not fitted from data; models that are: {_quoted(can)}")
     return spec.fit(X, y, seed)
 
@@ -156,10 +159,10 @@ def model_from_dict(doc: Any, source: str = "<dict>") -> Any:
     fmt = doc.get("format") if isinstance(doc, dict) else None
     if not isinstance(fmt, str):
         raise ModelFileError(source, 'not a model document: no "format" string at the top level')
-    for spec in _SPECS.values():
+    for spec in MODELS.specs():
         if spec.format == fmt and spec.from_dict is not None:
             return spec.from_dict(doc, source)
-    known = [s.format for s in _SPECS.values() if s.format is not None]
+    known = [s.format for s in MODELS.specs() if s.format is not None]
     raise ModelFileError(source, f"unknown format {fmt!r}; known formats: {_quoted(known)}")
 
 
@@ -171,15 +174,13 @@ def load_model(source: str | os.PathLike[str], **context: Any) -> Any:
     not exist, is a folder, cannot be read or is not a valid model file of a
     registered format.
     """
-    if isinstance(source, str) and source in _SPECS:
-        make = _SPECS[source].make
-        if make is not None:
-            return make(**context)
+    spec = MODELS.get(source) if isinstance(source, str) and source in MODELS else None
+    if spec is not None and spec.make is not None:
+        return spec.make(**context)
     path = Path(source)
     if not path.exists():
-        names = [s.name for s in _SPECS.values() if s.make is not None]
+        names = [s.name for s in MODELS.specs() if s.make is not None]
         hint = f"load_model takes a model file or one of {_quoted(names)}"
-        spec = _SPECS.get(source) if isinstance(source, str) else None
         if spec is not None:
             needs = "data (fit_model)" if spec.fit is not None else "a saved file"
             hint += f"; model {source!r} needs {needs}"

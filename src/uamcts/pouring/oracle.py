@@ -20,7 +20,7 @@ import numpy as np
 
 from uamcts._validation import check_array, check_real
 from uamcts.models.mde import MDE_KINDS, check_mde_name
-from uamcts.models.registry import ModelSpec, register_model
+from uamcts.models.registry import ModelSpec
 from uamcts.pouring.plant import (
     DEFAULT_ALPHA_GRID,
     DEFAULT_D_GRID,
@@ -113,10 +113,9 @@ class NominalPlantModel:
         return self.predict_mean_var(Z, check_input=check_input)
 
 
-register_model(
-    ModelSpec(
-        name="oracle",
-        help="the noise-free simulated plant, MDE 0 (the best a model could do)",
-        make=NominalPlantModel,
-    )
+#: The registry entry (declared in :data:`uamcts.models.registry.MODELS`).
+MODEL_SPEC = ModelSpec(
+    name="oracle",
+    help="the noise-free simulated plant, MDE 0 (the best a model could do)",
+    make=NominalPlantModel,
 )

@@ -22,16 +22,19 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 
+from uamcts._registry import Registry
 from uamcts._validation import plain
 from uamcts.pouring.plant_config import PlantConfig
 
 __all__ = [
     "DEFAULT_PLANT",
+    "PLANTS",
     "PlantSpec",
     "get_plant",
     "plant_config",
     "plant_names",
     "register_plant",
+    "unregister_plant",
     "with_variability",
 ]
 
@@ -73,33 +76,16 @@ class PlantSpec:
             raise TypeError(f"plant {self.name!r}: config must be a PlantConfig")
 
 
-_PLANTS: dict[str, PlantSpec] = {}
-
-
-def register_plant(spec: PlantSpec) -> PlantSpec:
-    """Add ``spec`` under its name and return it; a different plant of the same name is
-    refused (registering the same spec again does nothing)."""
-    if not isinstance(spec, PlantSpec):
-        raise TypeError(f"register_plant takes a PlantSpec, got {type(spec).__name__}")
-    old = _PLANTS.get(spec.name)
-    if old is not None and old != spec:
-        raise ValueError(f"a plant named {spec.name!r} is registered already ({old.help})")
-    _PLANTS[spec.name] = spec
-    return spec
-
-
-def plant_names() -> tuple[str, ...]:
-    """The registered plant names, in registration order."""
-    return tuple(_PLANTS)
-
-
-def get_plant(name: str, what: str = "plant") -> PlantSpec:
-    """The plant called ``name``; :class:`ValueError` naming ``what`` (the parameter or
-    flag) and the registered names if there is none."""
-    spec = _PLANTS.get(name) if isinstance(name, str) else None
-    if spec is None:
-        raise ValueError(f"{what} must be one of {', '.join(_PLANTS)}; got {name!r}")
-    return spec
+#: The named plants; the built-in ones are registered below.
+PLANTS: Registry[PlantSpec] = Registry("plant", PlantSpec)
+#: Add a plant (registering the same spec again does nothing).
+register_plant = PLANTS.register
+#: Remove a plant and return its spec.
+unregister_plant = PLANTS.unregister
+#: The plant names: the built-in ones, then the others in registration order.
+plant_names = PLANTS.names
+#: The plant called ``name``; an unknown name raises :class:`ValueError` naming ``what``.
+get_plant = PLANTS.get
 
 
 def plant_config(name: str = DEFAULT_PLANT, what: str = "plant") -> PlantConfig:

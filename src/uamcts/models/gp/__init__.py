@@ -17,7 +17,7 @@ from uamcts.models.fileformat import ModelFileError
 from uamcts.models.gp.estimator import GPModel, shared_input_predictor
 from uamcts.models.gp.io import FORMAT_NAME, FORMAT_VERSION
 from uamcts.models.gp.settings import JITTER, KERNELS, NOISE_MODES, GPHyperparameters
-from uamcts.models.registry import ModelSpec, register_model
+from uamcts.models.registry import ModelSpec
 
 __all__ = [
     "FORMAT_NAME",
@@ -56,21 +56,18 @@ def _fit_gp_paper(X: Any, y: Any, seed: int) -> GPModel:
     ).fit(X, y)
 
 
-register_model(
-    ModelSpec(
-        name=GP_NAME,
-        help="Gaussian process, DotProduct + RationalQuadratic kernel (the paper's model)",
-        fit=_fit_gp,
-        from_dict=GPModel.from_dict,
-        format=FORMAT_NAME,
-    )
+#: The registry entry (declared in :data:`uamcts.models.registry.MODELS`).
+MODEL_SPEC = ModelSpec(
+    name=GP_NAME,
+    help="Gaussian process, DotProduct + RationalQuadratic kernel (the paper's model)",
+    fit=_fit_gp,
+    from_dict=GPModel.from_dict,
+    format=FORMAT_NAME,
 )
 # Saved as a GP document (its settings are in it), read back by the "gp" spec.
-register_model(
-    ModelSpec(
-        name=PAPER_GP_NAME,
-        help="the paper's GP read literally: raw features and target, no noise term, "
-        "scikit-learn's defaults",
-        fit=_fit_gp_paper,
-    )
+PAPER_MODEL_SPEC = ModelSpec(
+    name=PAPER_GP_NAME,
+    help="the paper's GP read literally: raw features and target, no noise term, "
+    "scikit-learn's defaults",
+    fit=_fit_gp_paper,
 )
