@@ -128,12 +128,8 @@ _WARNED: set[str] = set()
 register_planner = PLANNERS.register
 #: Remove a planner and return its spec.
 unregister_planner = PLANNERS.unregister
-
-
-def get_planner_spec(name: str, *, what: str = "planner") -> PlannerSpec:
-    """The registered planner ``name``; an unknown name raises :class:`ValueError` that
-    calls the value ``what`` and lists the registered names."""
-    return PLANNERS.get(name, what)
+#: The planner ``name``; an unknown one raises :class:`ValueError` calling it ``what``.
+get_planner_spec = PLANNERS.get
 
 
 def planner_names(*, paper: bool = False) -> tuple[str, ...]:

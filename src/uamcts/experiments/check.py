@@ -256,8 +256,6 @@ _CHECKS: dict[str, Callable[[Path, FolderCheck], None]] = {
 def check_folder_tree(folder: str | Path) -> FolderCheck:
     """Verify ``folder`` (see the module docstring); reads only. A path that does not
     exist or is a file raises :class:`ValueError`."""
-    import uamcts.mixing  # noqa: F401  (registers the mixing task's model files)
-
     folder = Path(folder)
     if not folder.exists():
         raise ValueError(f"folder {str(folder)!r} does not exist")

@@ -7,13 +7,11 @@ physics only.
   on demand as the pouring environment is).
 - :mod:`uamcts.mixing.model`: ``PerOutputGP``, registered as ``"mixing-gp"``, and
   :mod:`uamcts.mixing.oracle`: ``MixingPlantModel``, the noise-free plant, registered as
-  ``"mixing-oracle"``, both on import of this package.
+  ``"mixing-oracle"`` (both declared in the model registry, imported on first use).
 - :mod:`uamcts.mixing.camera`: ``camera_concentration_sensor`` (Beer-Lambert; imported on
   demand, it needs OpenCV).
 """
 
-from uamcts.mixing import model as _model  # registers the "mixing-gp" model
-from uamcts.mixing import oracle as _oracle  # registers the "mixing-oracle" model
 from uamcts.mixing.plant import (
     BOTTLES,
     EmptyBottleError,
@@ -22,8 +20,6 @@ from uamcts.mixing.plant import (
     MixingPourResult,
 )
 from uamcts.mixing.task import MIXING_MDE_KINDS, MixingTask, MixingTaskConfig
-
-del _model, _oracle
 
 __all__ = [
     "BOTTLES",

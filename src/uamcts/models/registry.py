@@ -125,12 +125,8 @@ MODELS: Registry[ModelSpec] = Registry(
 register_model = MODELS.register
 #: Remove the model called ``name`` from the registry and return its spec.
 unregister_model = MODELS.unregister
-
-
-def get_model_spec(name: str, what: str = "model") -> ModelSpec:
-    """The spec of the model called ``name``; :class:`ValueError` naming ``what`` and
-    listing the names if none."""
-    return MODELS.get(name, what)
+#: The spec of the model ``name``; an unknown one raises :class:`ValueError` calling it ``what``.
+get_model_spec = MODELS.get
 
 
 def model_names(task: str | None = "pouring") -> tuple[str, ...]:

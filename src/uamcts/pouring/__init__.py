@@ -4,10 +4,9 @@
 - :mod:`uamcts.pouring.task`: the pouring task as a problem for the engine.
 - :mod:`uamcts.pouring.data`: random pours and the paper's data sets.
 - :mod:`uamcts.pouring.env`: a Gymnasium environment, id ``uamcts/Pouring-v0``.
-- :mod:`uamcts.pouring.oracle`: the noise-free plant as a model, registered as ``"oracle"``.
+- :mod:`uamcts.pouring.oracle`: the noise-free plant as a model (``"oracle"`` in the registry).
 """
 
-from uamcts.pouring import oracle as _oracle  # registers the "oracle" model
 from uamcts.pouring.plant import (
     PlantConfig,
     PouringPlant,
@@ -17,8 +16,6 @@ from uamcts.pouring.plant import (
     default_d_grid,
 )
 from uamcts.pouring.task import PouringTask, PouringTaskConfig, action_grid
-
-del _oracle
 
 __all__ = [
     "PlantConfig",

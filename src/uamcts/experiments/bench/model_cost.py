@@ -64,8 +64,6 @@ _N_LEVELS = 16
 def bench_model_names() -> tuple[str, ...]:
     """The registered models the benchmark can time: those fitted from data and those
     made from nothing, in registration order."""
-    import uamcts.pouring  # noqa: F401  (registers the oracle)
-
     specs = [get_model_spec(n) for n in model_names()]
     return tuple(s.name for s in specs if s.fit is not None or s.make is not None)
 
