@@ -212,14 +212,19 @@ def test_targets_beyond_what_the_bottles_reach_are_refused_before_anything_is_wr
     tmp_path: Path,
 ) -> None:
     from uamcts.pouring.plant import PlantConfig
-    from uamcts.pouring.plants import PlantSpec, register_plant
+    from uamcts.pouring.plants import PlantSpec, register_plant, unregister_plant
 
     register_plant(
         PlantSpec("test-small-bottles", "two 200 ml bottles", PlantConfig(initial_volume_ml=200.0))
     )
-    s = ReproduceSettings(**{**SMALL, "plant": "test-small-bottles", "planners": ("mcts",)})
-    with pytest.raises(ValueError, match=r"x_ref_high must be at most [\d.]+ % on task 'mixing'"):
-        run_reproduction(s, tmp_path / "r", jobs=1, progress=False)
+    try:
+        s = ReproduceSettings(**{**SMALL, "plant": "test-small-bottles", "planners": ("mcts",)})
+        with pytest.raises(
+            ValueError, match=r"x_ref_high must be at most [\d.]+ % on task 'mixing'"
+        ):
+            run_reproduction(s, tmp_path / "r", jobs=1, progress=False)
+    finally:  # later tests draw random settings from every plant
+        unregister_plant("test-small-bottles")
     assert not (tmp_path / "r").exists()
 
 
