@@ -194,39 +194,33 @@ def repeated_pours(
 # -------------------------------------------------------------- metrics
 
 
-def _ranks(a: np.ndarray) -> np.ndarray:
-    """Ranks from 1, ties sharing their mean rank."""
-    _, inverse, counts = np.unique(a, return_inverse=True, return_counts=True)
-    mean_rank = np.cumsum(counts) - (counts - 1) / 2.0
-    out: np.ndarray = mean_rank[inverse]
-    return out
-
-
 def spearman(mde: Any, abs_error: Any) -> float | None:
-    """Spearman's rank correlation of an MDE with the absolute error (the Pearson
-    correlation of their ranks, ties sharing their mean rank); ``None`` if either is
-    constant (the correlation is undefined)."""
+    """Spearman's rank correlation of an MDE with the absolute error: the Pearson
+    correlation of their ranks (:func:`scipy.stats.rankdata`, ties sharing their mean
+    rank); ``None`` if either is constant (the correlation is undefined)."""
+    from scipy.stats import rankdata
+
     a, b = np.asarray(mde, dtype=float).ravel(), np.asarray(abs_error, dtype=float).ravel()
     if a.size < 2 or np.ptp(a) == 0.0 or np.ptp(b) == 0.0:
         return None
-    ra, rb = _ranks(a), _ranks(b)
-    ra -= ra.mean()
-    rb -= rb.mean()
+    ra, rb = rankdata(a) - (a.size + 1) / 2.0, rankdata(b) - (b.size + 1) / 2.0
     return float(ra @ rb / math.sqrt(float(ra @ ra) * float(rb @ rb)))
 
 
 def auroc(mde: Any, is_large: Any) -> float | None:
     """Area under the ROC curve of the MDE as a score for ``is_large`` (an error above the
     tolerance): the chance that a large-error row has the larger MDE, ties counting one
-    half (a constant MDE gives 0.5; the Mann-Whitney statistic over both counts);
-    ``None`` if all rows are of one class."""
+    half (a constant MDE gives 0.5), i.e. the Mann-Whitney statistic
+    (:func:`scipy.stats.mannwhitneyu`) over both counts; ``None`` if all rows are of one
+    class."""
+    from scipy.stats import mannwhitneyu
+
     labels = np.asarray(is_large, dtype=bool).ravel()
-    n_pos = int(labels.sum())
-    n_neg = labels.size - n_pos
-    if n_pos == 0 or n_neg == 0:
+    if labels.all() or not labels.any():
         return None
-    ranks = _ranks(np.asarray(mde, dtype=float).ravel())
-    return float((ranks[labels].sum() - n_pos * (n_pos + 1) / 2.0) / (n_pos * n_neg))
+    x = np.asarray(mde, dtype=float).ravel()
+    u = mannwhitneyu(x[labels], x[~labels]).statistic
+    return float(u / (labels.sum() * (~labels).sum()))
 
 
 def gaussian_nll(y: Any, mean: Any, var: Any) -> float:
