@@ -50,7 +50,7 @@ def fingerprints(compiled: bool) -> dict[str, str]:
     import uamcts
     from uamcts.engine import _kernels
     from uamcts.experiments.bench import BenchSettings, fit_bench_models
-    from uamcts.experiments.bench.tasks import (
+    from uamcts.experiments.bench.mixing import (
         MIXING_INFLATION_SIGNS,
         fit_mixing_models,
         mixing_decisions,

@@ -5,7 +5,7 @@ Nothing here times anything: speeds are what ``uamcts bench`` prints.
 
 import argparse
 import json
-from dataclasses import asdict
+from dataclasses import asdict, replace
 
 import numpy as np
 import pytest
@@ -20,10 +20,28 @@ from uamcts.pouring.task import PouringTaskConfig
 ROW_KEYS = {
     "planner",
     "dataset_size",
+    "column",
+    "task",
+    "actions",
+    "model",
+    "implementation",
+    "status",
+    "reference",
+    "cost_vs_reference",
+    "growth_cost_vs_reference",
     "iterations_per_s",
     "model_share",
-    "ratio_vs_naive",
-    "ratio_vs_mcts_package",
+    "model_share_growth",
+    "model_calls_per_iteration",
+    "tree_size",
+    "iterations",
+    "seconds",
+    "growth_iterations",
+    "growth_s",
+    "predict_s_per_row_batch",
+    "predict_cost_vs_reference_batch",
+    "predict_s_per_row_single",
+    "predict_cost_vs_reference_single",
 }
 
 
@@ -39,75 +57,102 @@ def model():
     return GPModel(n_restarts_optimizer=0).fit(X, y)
 
 
-@pytest.fixture
-def iteration_budget(monkeypatch):
-    """Our planners and the naive reference on 30 iterations per decision instead of the
-    time budget: every comparison does iterations, however busy the machine."""
-    from uamcts.experiments.bench.timed import timed_search
-
-    def ours(model, name, x_ref, level, seconds, rng):
-        return timed_search(model, name, x_ref, level, rng, iterations=30, seconds=None)[0]
-
-    def naive(model, name, x_ref, level, seconds, rng):
-        planner = NaivePouringPlanner(name, model, PouringTaskConfig(x_ref=x_ref), rng=rng)
-        info = planner.plan(level, iterations=30)
-        return info.iterations, info.elapsed_s, info.model_s, info.model_calls
-
-    monkeypatch.setattr(bench_runner, "_ours", ours)
-    monkeypatch.setattr(bench_runner, "_naive", naive)
+def _rows(result):
+    """The rows by ``(planner, column)``; every row has the one row shape."""
+    for r in result["rows"]:
+        assert set(r) == ROW_KEYS, set(r) ^ ROW_KEYS
+    return {(r["planner"], r["column"]): r for r in result["rows"]}
 
 
-def test_run_bench_rows_and_json(model, iteration_budget):
+def test_run_bench_rows_and_json(model):
     settings = BenchSettings(
-        seconds=0.02, targets=1, sizes=(5,), planners=("mcts", "ua-mcts-0"), mcts_package=False
-    )
+        iterations=30, targets=1, sizes=(5,), planners=("mcts", "ua-mcts-0"),
+        mcts_package=False,
+    )  # fmt: skip
     result = run_bench(settings, models={5: model})
     json.dumps(result, allow_nan=False)  # serialisable, strict JSON
     assert {"seconds", "decisions", "compiled_kernels", "mcts_package"} <= set(result["settings"])
-    assert result["settings"]["mcts_package"] is None
-    assert [r["planner"] for r in result["rows"]] == ["mcts", "ua-mcts-0"]
-    for r in result["rows"]:
-        assert set(r) >= ROW_KEYS
-        assert r["dataset_size"] == 5 and r["iterations"] == 2 * 30
-        assert r["iterations_per_s"] > 0
-        assert 0.0 <= r["model_share"] <= 1.0
+    assert result["settings"]["mcts_package"] is None and result["models_not_fitted"] == []
+    rows = _rows(result)
+    assert list(rows) == [(p, c) for p in ("mcts", "ua-mcts-0") for c in ("uamcts", "naive")]
+    for name in ("mcts", "ua-mcts-0"):
+        mine, naive = rows[(name, "uamcts")], rows[(name, "naive")]
+        for r in (mine, naive):
+            assert r["dataset_size"] == 5 and r["iterations"] == 2 * 30
+            assert r["status"] == "measured" and r["iterations_per_s"] > 0
+            assert 0.0 <= r["model_share"] <= 1.0 and r["tree_size"] > 1
         # The model is called only inside the iterations that grow the tree.
-        assert r["model_share"] <= r["model_share_growth"] <= 1.0
-        assert 0 < r["growth_iterations"] <= r["iterations"]
-        assert r["naive"] == "measured" and r["ratio_vs_naive"] > 0
-        assert r["ratio_vs_mcts_package"] is None and r["mcts_package_status"] == "skipped"
+        assert mine["model_share"] <= mine["model_share_growth"] <= 1.0
+        assert 0 < mine["growth_iterations"] <= mine["iterations"]
+        assert mine["reference"] is None and mine["cost_vs_reference"] is None
+        assert naive["reference"] == f"{name} uamcts" and naive["implementation"] == "naive"
+        assert naive["cost_vs_reference"] == pytest.approx(
+            mine["iterations_per_s"] / naive["iterations_per_s"]
+        )
+        # Both build the same tree from the same seed and iteration budget.
+        assert naive["tree_size"] == mine["tree_size"]
     text = format_bench(result)
-    assert "x naive" in text and "ua-mcts-0" in text
+    assert "x ref" in text and "ua-mcts-0      naive" in text
     # --no-mcts-package skips the package: the heading does not call it missing.
     assert "mcts package skipped" in text.splitlines()[0]
 
 
+def test_mcts_package_row_beside_our_uct(model):
+    pytest.importorskip("mcts")
+    settings = BenchSettings(
+        iterations=20, targets=1, sizes=(5,), planners=("ua-mcts-1", "mcts"), naive=False
+    )
+    rows = _rows(run_bench(settings, models={5: model}))
+    assert list(rows)[-1] == ("mcts", "mcts-package")
+    package = rows[("mcts", "mcts-package")]
+    assert package["iterations"] == 2 * 20 and package["reference"] == "mcts uamcts"
+    assert package["cost_vs_reference"] == pytest.approx(
+        rows[("mcts", "uamcts")]["iterations_per_s"] / package["iterations_per_s"]
+    )
+    # Without our mcts, the package is set beside the first planner.
+    settings = BenchSettings(iterations=20, targets=1, sizes=(5,), planners=("ua-mcts-1",))
+    rows = _rows(run_bench(settings, models={5: model}))
+    assert rows[("mcts", "mcts-package")]["reference"] == "ua-mcts-1 uamcts"
+
+
 def test_a_comparison_without_an_iteration_has_no_ratio(model, monkeypatch):
     # A busy machine: the naive reference and the mcts package finish no iteration in
-    # their budget. Nothing divides by their rate of 0; the row and the table say so.
-    monkeypatch.setattr(bench_runner, "_naive", lambda *a: (0, 0.02, 0.0, 0))
+    # their budget. Nothing divides by their rate of 0; the rows and the table say so.
+    real = NaivePouringPlanner.plan
+
+    def no_iteration(self, level, **budget):
+        return replace(real(self, level, iterations=1), iterations=0)
+
+    monkeypatch.setattr(NaivePouringPlanner, "plan", no_iteration)
     monkeypatch.setattr(bench_runner, "mcts_package_version", lambda: "1.0.4")
-    monkeypatch.setattr(bench_runner, "package_search", lambda *a: (0, 0.02, 0.0, 0))
-    monkeypatch.setattr(bench_runner, "_ours", lambda *a: (0, 0.02, 0.0, 0, 0, 0.0))
-    settings = BenchSettings(seconds=0.02, targets=1, sizes=(5,), planners=("mcts",))
+    monkeypatch.setattr(bench_runner, "package_search", lambda *a, **k: (0, 0.02, 0.0, 0))
+    settings = BenchSettings(iterations=5, targets=1, sizes=(5,), planners=("mcts",))
     result = run_bench(settings, models={5: model})
-    (row,) = result["rows"]
     json.dumps(result, allow_nan=False)  # no NaN: nothing measured is null
-    assert row["naive"] == "no iteration" and row["ratio_vs_naive"] is None
-    assert row["naive_iterations_per_s"] == 0.0
-    assert row["mcts_package_status"] == "no iteration" and row["ratio_vs_mcts_package"] is None
-    assert row["model_share_growth"] is None and row["iterations"] == 0
-    line = next(x for x in format_bench(result).splitlines() if x.lstrip().startswith("5 "))
-    assert line.count("no iteration") == 2, line
+    rows = _rows(result)
+    for column in ("naive", "mcts-package"):
+        r = rows[("mcts", column)]
+        assert r["status"] == "no iteration" and r["iterations"] == 0
+        assert r["cost_vs_reference"] is None and r["iterations_per_s"] is None
+        assert r["model_share_growth"] is None
+    lines = [x for x in format_bench(result).splitlines() if x.lstrip().startswith("5 ")]
+    assert [x.endswith("no iteration") for x in lines] == [False, True, True], lines
+    # And the other way round: a reference without an iteration gives no ratio either.
+    monkeypatch.setattr(bench_runner, "timed_search", lambda *a, **k: (0, 0.02, 0.0, 0))
+    monkeypatch.setattr(NaivePouringPlanner, "plan", real)
+    rows = _rows(run_bench(replace(settings, mcts_package=False), models={5: model}))
+    assert rows[("mcts", "uamcts")]["status"] == "no iteration"
+    assert rows[("mcts", "naive")]["iterations"] > 0
+    assert rows[("mcts", "naive")]["cost_vs_reference"] is None
 
 
-def test_bench_without_naive_has_null_ratio(model):
+def test_bench_without_naive_has_our_rows_only(model):
     settings = BenchSettings(
-        seconds=0.01, targets=1, sizes=(5,), planners=("ua-mcts-1",), naive=False,
+        iterations=10, targets=1, sizes=(5,), planners=("ua-mcts-1",), naive=False,
         mcts_package=False, compiled=False,
     )  # fmt: skip
     result = run_bench(settings, models={5: model})
-    assert result["rows"][0]["ratio_vs_naive"] is None
+    assert list(_rows(result)) == [("ua-mcts-1", "uamcts")]
     assert result["settings"]["compiled_kernels"] is False
 
 
@@ -116,17 +161,16 @@ def test_bench_command_prints_json(model, monkeypatch, capsys):
 
     monkeypatch.setattr(bench_runner, "fit_bench_models", lambda s: {5: model})
     code = main(
-        ["bench", "--seconds", "0.01", "--targets", "1", "--sizes", "5", "--planners", "mcts",
+        ["bench", "--iterations", "10", "--targets", "1", "--sizes", "5", "--planners", "mcts",
          "--no-naive", "--no-mcts-package", "--json", "--quiet"]
     )  # fmt: skip
     assert code == 0
     doc = json.loads(capsys.readouterr().out)
-    assert set(doc) == {"settings", "rows"} and set(doc["rows"][0]) >= ROW_KEYS
+    assert set(doc) == {"settings", "rows", "models_not_fitted"}
+    assert set(doc["rows"][0]) == ROW_KEYS and doc["rows"][0]["iterations"] == 20
 
 
-def test_planner_without_naive_reference(model, monkeypatch, iteration_budget):
-    from dataclasses import replace
-
+def test_planner_without_naive_reference(model, monkeypatch):
     from uamcts.engine import registry
 
     monkeypatch.setattr(registry, "_REGISTRY", dict(registry._REGISTRY))
@@ -134,20 +178,23 @@ def test_planner_without_naive_reference(model, monkeypatch, iteration_budget):
         replace(registry.get_planner_spec("mcts"), name="plugin-uct", label="x", paper=False)
     )
     settings = BenchSettings(
-        seconds=0.01, targets=1, sizes=(5,), planners=("mcts", "plugin-uct"),
+        iterations=20, targets=1, sizes=(5,), planners=("mcts", "plugin-uct"),
         mcts_package=False,
     )  # fmt: skip
     result = run_bench(settings, models={5: model})
-    mine, plugin = result["rows"]
-    assert mine["naive"] == "measured" and mine["ratio_vs_naive"] > 0
-    assert plugin["naive"] == "no naive reference" and plugin["ratio_vs_naive"] is None
-    assert plugin["naive_iterations_per_s"] is None and plugin["iterations_per_s"] > 0
+    rows = _rows(result)
+    mine, plugin = rows[("mcts", "naive")], rows[("plugin-uct", "naive")]
+    assert mine["status"] == "measured" and mine["cost_vs_reference"] > 0
+    assert plugin["status"] == "no naive reference" and plugin["cost_vs_reference"] is None
+    assert plugin["iterations_per_s"] is None and plugin["iterations"] == 0
+    assert rows[("plugin-uct", "uamcts")]["iterations_per_s"] > 0
     # The headline model share (the growing iterations') leads the row and the table.
     assert list(plugin)[2] == "model_share_growth"
     text = format_bench(result)
     head = text.splitlines()[1].split()
-    assert head[:4] == ["size", "planner", "model", "all"]
-    assert "no naive reference" in next(x for x in text.splitlines() if "plugin-uct" in x)
+    assert head[:5] == ["size", "planner", "column", "model", "all"]
+    line = next(x for x in text.splitlines() if "plugin-uct" in x and "naive" in x)
+    assert line.endswith("no naive reference")
 
 
 def test_bench_and_sweep_options_default_to_the_settings():
@@ -179,26 +226,27 @@ def test_bench_continuous_actions_beside_the_grid(model):
     result = run_bench(settings, models={5: model})
     json.dumps(result)
     assert result["settings"]["actions"] == "continuous"
-    assert [r["planner"] for r in result["rows"]] == ["mcts", "ua-mcts-1"]
-    for r in result["rows"]:
+    rows = _rows(result)
+    names = ("mcts", "ua-mcts-1")
+    assert list(rows) == [(p, c) for p in names for c in ("uamcts", "continuous")]
+    for name in names:
+        grid, cont = rows[(name, "uamcts")], rows[(name, "continuous")]
+        assert (grid["actions"], cont["actions"]) == ("grid", "continuous")
         # Both searches of each decision ran the same iteration budget (2 decisions).
-        assert r["grid_iterations"] == r["continuous_iterations"] == 120
-        assert r["slowdown"] == pytest.approx(
-            r["grid_iterations_per_s"] / r["continuous_iterations_per_s"]
+        assert grid["iterations"] == cont["iterations"] == 120
+        assert cont["cost_vs_reference"] == pytest.approx(
+            grid["iterations_per_s"] / cont["iterations_per_s"]
         )
-        assert r["continuous_tree_size"] > 1 and r["grid_tree_size"] > 1
+        assert cont["tree_size"] > 1 and grid["tree_size"] > 1
     text = format_bench(result)
-    assert "slowdown" in text and "60 iterations per decision" in text
-
-
-def test_bench_iterations_need_continuous_actions():
-    with pytest.raises(ValueError, match="an iteration budget is for actions 'continuous'"):
-        BenchSettings(iterations=100)
-    with pytest.raises(ValueError, match="actions must be one of grid, continuous"):
-        BenchSettings(actions="box")
+    assert "continuous" in text and "60 iterations per decision" in text
 
 
 def test_bench_settings_validate():
+    assert BenchSettings(iterations=100).budget() == {"iterations": 100, "seconds": None}
+    assert BenchSettings().budget() == {"iterations": None, "seconds": 0.5}
+    with pytest.raises(ValueError, match="actions must be one of grid, continuous"):
+        BenchSettings(actions="box")
     with pytest.raises(ValueError, match="seconds"):
         BenchSettings(seconds=0.0)
     with pytest.raises(ValueError, match="planners"):
@@ -207,10 +255,11 @@ def test_bench_settings_validate():
 
 def test_mcts_package_search_runs(model):
     pytest.importorskip("mcts")
-    it, elapsed, model_s, calls = bench.package_search(
-        model, 40.0, 0.0, 0.02, np.random.default_rng(0)
+    it, elapsed, model_s, calls, _, _, nodes = bench.package_search(
+        model, 40.0, 0.0, np.random.default_rng(0), seconds=0.02
     )
-    assert it > 0 and elapsed > 0 and calls > 0 and 0 <= model_s <= elapsed
+    assert it > 0 and elapsed > 0 and calls > 0 and 0 <= model_s <= elapsed and nodes > 1
+    assert bench.package_search(model, 40.0, 0.0, np.random.default_rng(0), iterations=7)[0] == 7
 
 
 def test_naive_planner_budget_and_decision(model):
@@ -291,7 +340,6 @@ def test_sweep_checks_every_budget_folder_before_running(tmp_path):
 def test_bench_mixing_task_beside_pouring(model, monkeypatch, capsys):
     from uamcts import planner_names
     from uamcts.cli import main
-    from uamcts.experiments.bench.tasks import BENCH_TASKS
 
     monkeypatch.setattr(bench_runner, "fit_bench_models", lambda s: {5: model})
     names = planner_names()
@@ -299,22 +347,26 @@ def test_bench_mixing_task_beside_pouring(model, monkeypatch, capsys):
             "5", "--quiet", "--planners", *names]  # fmt: skip
     assert main(argv) == 0
     text = capsys.readouterr().out
-    assert "pour it/s" in text and "mix it/s" in text and "inflation_signs (1, 0)" in text
+    assert "inflation_signs (1, 0)" in text
     lines = text.splitlines()
     for name in names:
-        row = next(x for x in lines if f" {name} " in x).split()
-        assert row[0] == "5" and float(row[2]) > 0 and float(row[3]) > 0
+        for column in ("uamcts", "mixing"):
+            row = next(x for x in lines if x.split()[1:3] == [name, column]).split()
+            assert row[0] == "5" and float(row[5]) > 0
     assert main([*argv, "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
     assert doc["settings"]["task"] == "mixing" and doc["settings"]["naive"] is False
     assert len(doc["settings"]["mixing_decisions"]) == len(doc["settings"]["decisions"]) == 2
-    assert [r["planner"] for r in doc["rows"]] == list(names)
-    for r in doc["rows"]:
-        for task in BENCH_TASKS:
-            # both tasks ran the same iteration budget on each of the 2 decisions
-            assert r[f"{task}_iterations"] == 40 and r[f"{task}_tree_size"] > 1
-        assert r["ratio"] == pytest.approx(
-            r["mixing_iterations_per_s"] / r["pouring_iterations_per_s"]
+    rows = _rows(doc)
+    assert list(rows) == [(p, c) for p in names for c in ("uamcts", "mixing")]
+    for name in names:
+        pour, mix = rows[(name, "uamcts")], rows[(name, "mixing")]
+        assert (pour["task"], mix["task"], mix["model"]) == ("pouring", "mixing", "mixing-gp")
+        # both tasks ran the same iteration budget on each of the 2 decisions
+        for r in (pour, mix):
+            assert r["iterations"] == 40 and r["tree_size"] > 1
+        assert mix["cost_vs_reference"] == pytest.approx(
+            pour["iterations_per_s"] / mix["iterations_per_s"]
         )
 
 
@@ -334,7 +386,7 @@ def test_bench_task_settings():
 
 
 def test_mixing_decisions_are_reachable_and_seeded():
-    from uamcts.experiments.bench.tasks import mixing_decisions
+    from uamcts.experiments.bench.mixing import mixing_decisions
     from uamcts.mixing import MixingTaskConfig
 
     rows = mixing_decisions(0, 3)

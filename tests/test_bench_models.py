@@ -14,20 +14,8 @@ from uamcts.experiments.bench import runner as bench_runner
 from uamcts.models import fit_model, get_model_spec, load_model
 from uamcts.models.gp import GPModel
 
-COST_KEYS = (
-    "predict_s_per_row_batch",
-    "gp_predict_s_per_row_batch",
-    "predict_ratio_vs_gp_batch",
-    "predict_s_per_row_single",
-    "gp_predict_s_per_row_single",
-    "predict_ratio_vs_gp_single",
-    "iterations_per_s",
-    "gp_iterations_per_s",
-    "iterations_ratio_vs_gp",
-    "growth_iterations_per_s",
-    "gp_growth_iterations_per_s",
-    "growth_iterations_ratio_vs_gp",
-)
+PREDICT_KEYS = ("predict_s_per_row_batch", "predict_s_per_row_single")
+RATIO_KEYS = ("predict_cost_vs_reference_batch", "predict_cost_vs_reference_single")
 
 
 def _data(n, seed=1):
@@ -51,21 +39,24 @@ def _parser():
     return bench_cmd.add_parser(argparse.ArgumentParser().add_subparsers())
 
 
-def _check_rows(rows, names, size):
-    assert [r["model"] for r in rows] == list(names)
-    for r in rows:
-        assert r["dataset_size"] == size and r["reference_model"] == model_cost.REFERENCE_MODEL
-        assert r["planner"] == model_cost.RATE_PLANNER
-        for k in COST_KEYS:
-            v = r[k]
-            if k.startswith(("predict", "gp_predict")):  # at least one call is timed
-                assert math.isfinite(v) and v > 0, (r["model"], k, v)
-            elif "ratio" in k:  # a ratio of two searches that both did an iteration
-                assert math.isnan(v) or (math.isfinite(v) and v > 0), (r["model"], k, v)
-            else:  # a rate: how many iterations a busy machine allows is not the contract
-                assert math.isnan(v) or (math.isfinite(v) and v >= 0), (r["model"], k, v)
-        # The expansion batch is one row per action of the task's grid.
-        assert r["batch_rows"] == timed_task(load_model("oracle"), 40.0).actions.shape[0]
+def _check_rows(result, names, size, planner="ua-mcts-1"):
+    """The rows of ``planner`` at ``size``: the GP's, then one per compared model."""
+    rows = [r for r in result["rows"] if r["planner"] == planner and r["dataset_size"] == size]
+    assert [r["model"] for r in rows] == ["gp", *names]
+    assert [r["column"] for r in rows] == ["uamcts", *names]
+    gp, *others = rows
+    for r in rows:  # at least one prediction call is timed
+        assert all(math.isfinite(r[k]) and r[k] > 0 for k in PREDICT_KEYS), r
+    assert all(gp[k] is None for k in RATIO_KEYS) and gp["reference"] is None
+    for r in others:
+        assert r["reference"] == f"{planner} uamcts" and all(r[k] > 0 for k in RATIO_KEYS)
+        assert r["iterations"] == gp["iterations"] > 0  # the same iteration budget
+        assert r["cost_vs_reference"] == pytest.approx(
+            gp["iterations_per_s"] / r["iterations_per_s"]
+        )
+    # The expansion batch is one row per action of the task's grid.
+    batch = timed_task(load_model("oracle"), 40.0).actions.shape[0]
+    assert result["settings"]["model_predict_batch_rows"] == batch
 
 
 def test_models_option_parses_and_defaults_to_the_gp():
@@ -79,7 +70,7 @@ def test_models_option_parses_and_defaults_to_the_gp():
     assert _models([model_cost.ALL_MODELS]) == names
     # Every registered model that can be fitted or made is allowed, the oracle too.
     assert "oracle" in names and set(names) >= {n for n in names if get_model_spec(n).fit}
-    help_text = p.format_help()
+    help_text = " ".join(p.format_help().split()).replace("- ", "-")  # unwrapped
     assert "--models" in help_text and all(n in help_text for n in names)
 
 
@@ -108,29 +99,31 @@ def test_two_models_beside_the_gp(gp):
         "oracle": {5: load_model("oracle")},
     }
     settings = BenchSettings(
-        seconds=0.01, targets=1, sizes=(5,), planners=("ua-mcts-1",), naive=False,
+        iterations=20, targets=1, sizes=(5,), planners=("ua-mcts-1", "mcts"), naive=False,
         mcts_package=False, models=("gp", "gp-paper", "oracle"),
     )  # fmt: skip
     result = run_bench(settings, models={5: gp}, compared=compared)
     json.dumps(result)
     assert result["settings"]["models"] == ["gp", "gp-paper", "oracle"]
     assert result["models_not_fitted"] == []
-    _check_rows(result["model_rows"], ["gp-paper", "oracle"], 5)
-    # The planner rows are still there and unchanged in form.
-    assert [r["planner"] for r in result["rows"]] == ["ua-mcts-1"]
+    # Every planner plans with every model: the matrix.
+    for planner in ("ua-mcts-1", "mcts"):
+        _check_rows(result, ["gp-paper", "oracle"], 5, planner)
     text = format_bench(result)
-    assert "models beside the GP" in text
-    assert any(line.split()[:2] == ["5", "oracle"] for line in text.splitlines())
+    assert "us/row@" in text
+    assert any(line.split()[1:3] == ["mcts", "oracle"] for line in text.splitlines())
 
 
 def test_only_the_gp_adds_nothing(gp):
     settings = BenchSettings(
-        seconds=0.01, targets=1, sizes=(5,), planners=("mcts",), naive=False,
+        iterations=10, targets=1, sizes=(5,), planners=("mcts",), naive=False,
         mcts_package=False,
     )  # fmt: skip
     result = run_bench(settings, models={5: gp}, compared={})
-    assert set(result) == {"settings", "rows"}
-    assert "models beside" not in format_bench(result)
+    assert set(result) == {"settings", "rows", "models_not_fitted"}
+    assert [r["column"] for r in result["rows"]] == ["uamcts"]
+    assert all(result["rows"][0][k] is None for k in PREDICT_KEYS)
+    assert "us/row" not in format_bench(result)
 
 
 def test_a_size_too_small_is_noted_not_fitted(gp, monkeypatch, capsys):
@@ -149,7 +142,7 @@ def test_a_size_too_small_is_noted_not_fitted(gp, monkeypatch, capsys):
     assert 5 < need <= 10
     code = main(
         ["bench", "--models", "gp-ensemble", "gp-paper", "--sizes", "5", "10", "--planners",
-         "ua-mcts-1", "--seconds", "0.01", "--targets", "1", "--no-naive", "--no-mcts-package",
+         "ua-mcts-1", "--iterations", "10", "--targets", "1", "--no-naive", "--no-mcts-package",
          "--quiet"]
     )  # fmt: skip
     out = capsys.readouterr().out
@@ -157,7 +150,7 @@ def test_a_size_too_small_is_noted_not_fitted(gp, monkeypatch, capsys):
     assert f"gp-ensemble: not fitted on 5 points (needs {need} rows)" in out
     assert ("gp-ensemble", [10]) in fitted and ("gp-paper", [5, 10]) in fitted
     assert not any(m == "gp-ensemble" and 5 in sizes for m, sizes in fitted)
-    rows = [line.split()[:2] for line in out.splitlines()]
+    rows = [line.split()[:3:2] for line in out.splitlines()]
     assert ["10", "gp-ensemble"] in rows and ["5", "gp-ensemble"] not in rows
     assert ["5", "gp-paper"] in rows and ["10", "gp-paper"] in rows
 
@@ -165,14 +158,14 @@ def test_a_size_too_small_is_noted_not_fitted(gp, monkeypatch, capsys):
 def test_json_has_the_model_rows(gp, monkeypatch, capsys):
     monkeypatch.setattr(bench_runner, "fit_bench_models", lambda s: {5: gp})
     code = main(
-        ["bench", "--models", "oracle", "gp-ensemble", "--sizes", "5", "--planners", "mcts",
-         "--seconds", "0.01", "--targets", "1", "--no-naive", "--no-mcts-package", "--json",
-         "--quiet"]
+        ["bench", "--models", "oracle", "gp-ensemble", "--sizes", "5", "--planners",
+         "ua-mcts-1", "--iterations", "10", "--targets", "1", "--no-naive",
+         "--no-mcts-package", "--json", "--quiet"]
     )  # fmt: skip
     assert code == 0
     doc = json.loads(capsys.readouterr().out)
-    assert set(doc) == {"settings", "rows", "model_rows", "models_not_fitted"}
-    _check_rows(doc["model_rows"], ["oracle"], 5)
+    assert set(doc) == {"settings", "rows", "models_not_fitted"}
+    _check_rows(doc, ["oracle"], 5)
     need = get_model_spec("gp-ensemble").min_rows
     assert doc["models_not_fitted"] == [
         {"model": "gp-ensemble", "dataset_size": 5, "min_rows": need}

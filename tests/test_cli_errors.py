@@ -127,7 +127,6 @@ CASES = [
         ["reproduce", "--actions", "continuous", "--mde-rho", "0.5", "--out", "r"],
         "it cannot run with continuous actions",
     ),
-    (["bench", "--iterations", "100"], "an iteration budget is for actions 'continuous'"),
     (["bench", "--actions", "continuous", "--iterations", "0"], "--iterations must be"),
     (["bench", "--task", "mixing", "--naive"], "--naive is for the pouring task only"),
     (["bench", "--task", "mixing", "--mcts-package"], "--mcts-package is for the pouring task"),

@@ -69,16 +69,16 @@ def test_plugin_planner_and_model_run_through_reproduce(tmp_path):
 
 def test_plugin_planner_runs_through_bench(tmp_path):
     r = _uamcts(
-        "bench", "--planners", "ua-select-only", "mcts", "--seconds", "0.02", "--targets", "1",
+        "bench", "--planners", "ua-select-only", "mcts", "--iterations", "20", "--targets", "1",
         "--sizes", "5", "--no-mcts-package", "--json", "--quiet", cwd=tmp_path,
     )  # fmt: skip
     assert r.returncode == 0, r.stderr
-    rows = {row["planner"]: row for row in json.loads(r.stdout)["rows"]}
-    assert rows["ua-select-only"]["iterations_per_s"] is not None
-    assert rows["ua-select-only"]["ratio_vs_naive"] is None  # no naive reference of it
-    assert rows["ua-select-only"]["naive"] == "no naive reference"
-    # (on a busy machine the naive reference may finish no iteration in 0.02 s)
-    assert rows["mcts"]["naive"] in ("measured", "no iteration")
+    rows = {(row["planner"], row["column"]): row for row in json.loads(r.stdout)["rows"]}
+    assert rows[("ua-select-only", "uamcts")]["iterations"] == 2 * 20
+    naive = rows[("ua-select-only", "naive")]
+    assert naive["cost_vs_reference"] is None  # no naive reference of it
+    assert naive["status"] == "no naive reference"
+    assert rows[("mcts", "naive")]["status"] == "measured"
 
 
 def test_unknown_plugin_is_one_line(tmp_path):

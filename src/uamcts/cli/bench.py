@@ -10,9 +10,9 @@ from typing import Any
 
 from uamcts.cli._common import add_command, check_output_file
 from uamcts.engine.registry import planner_names
-from uamcts.experiments.bench.model_cost import ALL_MODELS, RATE_PLANNER, bench_model_names
-from uamcts.experiments.bench.runner import BenchSettings, format_bench, run_bench
-from uamcts.experiments.bench.tasks import BENCH_TASKS
+from uamcts.experiments.bench.model_cost import ALL_MODELS, bench_model_names
+from uamcts.experiments.bench.runner import BENCH_TASKS, BenchSettings, run_bench
+from uamcts.experiments.bench.table import format_bench
 
 __all__ = ["add_parser", "run"]
 
@@ -31,22 +31,20 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         "--iterations",
         type=int,
         default=None,
-        help="with --actions continuous or --task mixing: an iteration budget per decision "
-        "instead of --seconds",
+        help="an iteration budget per decision instead of --seconds",
     )
     add(
         "--actions",
         choices=ACTION_KINDS,
         default=d.actions,
-        help="continuous: every planner with progressive widening beside the grid, at the "
-        "same budget (iterations per second, their ratio)",
+        help="continuous: every planner also with progressive widening on the continuous "
+        "box, beside the grid at the same budget",
     )
     add(
         "--task",
         choices=BENCH_TASKS,
         default=d.task,
-        help="mixing: every planner on the mixing task beside the pouring task, in one run "
-        "(iterations per second, their ratio)",
+        help="mixing: every planner also on the mixing task, beside the pouring task in one run",
     )
     add("--targets", type=int, default=d.targets, help="targets; two decisions each")
     add("--sizes", nargs="+", type=int, default=list(d.sizes), metavar="N", help="GP sizes")
@@ -59,10 +57,10 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         nargs="+",
         default=list(d.models),
         metavar="NAME",
-        help=f"models to time beside the GP of each size (prediction cost, {RATE_PLANNER} "
-        f"iterations/s): any of {', '.join(bench_model_names())}, or {ALL_MODELS}",
+        help="models every planner also plans with, beside the GP of each size (and their "
+        f"prediction cost): any of {', '.join(bench_model_names())}, or {ALL_MODELS}",
     )
-    pouring_only = "(default: on for the pouring table; pouring only)"
+    pouring_only = "(default: on for the pouring task on the grid alone; pouring only)"
     add("--naive", action=on_off, default=None, help=f"time the naive reference {pouring_only}")
     add("--mcts-package", action=on_off, default=None, help=f"time the mcts package {pouring_only}")
     add("--compiled", action=on_off, default=d.compiled, help="the compiled kernels (numba)")

@@ -1,19 +1,18 @@
-"""``uamcts bench``: the planners' search speed on the pouring task, beside a naive
-reference and the ``mcts`` package (``docs/performance.md``).
+"""``uamcts bench``: the planners' search speed as one matrix of planner x GP size x
+column (task, action space, model, implementation), beside a naive reference and the
+``mcts`` package (``docs/performance.md``).
 
-:mod:`~uamcts.experiments.bench.runner` measures and tabulates,
+:mod:`~uamcts.experiments.bench.runner` measures the matrix, one row shape for every
+cell, and :mod:`~uamcts.experiments.bench.table` prints it;
 :mod:`~uamcts.experiments.bench.naive` is the naive reference of the paper's four
-planners, :mod:`~uamcts.experiments.bench.package` the ``mcts``-package yardstick and
-:mod:`~uamcts.experiments.bench.model_cost` the other models beside the GP; the command
-line is :mod:`uamcts.cli.bench`.
+planners, :mod:`~uamcts.experiments.bench.package` the ``mcts``-package yardstick,
+:mod:`~uamcts.experiments.bench.model_cost` the other models beside the GP,
+:mod:`~uamcts.experiments.bench.mixing` the mixing task's decisions and models and
+:mod:`~uamcts.experiments.bench.timed` the stopwatch on a problem's model call; the
+command line is :mod:`uamcts.cli.bench`.
 """
 
-from uamcts.experiments.bench.model_cost import (
-    bench_model_names,
-    compare_models,
-    fit_compared_models,
-    format_model_rows,
-)
+from uamcts.experiments.bench.model_cost import bench_model_names, fit_compared_models
 from uamcts.experiments.bench.naive import (
     NaiveNode,
     NaivePlanInfo,
@@ -26,9 +25,9 @@ from uamcts.experiments.bench.runner import (
     BenchSettings,
     bench_decisions,
     fit_bench_models,
-    format_bench,
     run_bench,
 )
+from uamcts.experiments.bench.table import format_bench
 from uamcts.experiments.bench.timed import timed_task
 
 __all__ = [
@@ -38,11 +37,9 @@ __all__ = [
     "NaivePouringPlanner",
     "bench_decisions",
     "bench_model_names",
-    "compare_models",
     "fit_bench_models",
     "fit_compared_models",
     "format_bench",
-    "format_model_rows",
     "has_naive_reference",
     "mcts_package_version",
     "naive_tree_arrays",

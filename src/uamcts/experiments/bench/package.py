@@ -36,16 +36,20 @@ def package_search(
     model: GPModel,
     x_ref: float,
     level: float,
-    seconds: float,
     rng: np.random.Generator,
+    *,
+    seconds: float | None = None,
+    iterations: int | None = None,
     c_uct: float = PlannerConfig.c_uct,
-) -> tuple[int, float, float, int]:
-    """Plain UCT from the ``mcts`` package on the pouring task for ``seconds``: the
-    library a user would otherwise pick, driving the same GP (the task's batched
-    ``step``, one transition per call) through the package's state interface, with
-    uniformly random rollouts drawn from ``rng``. Returns ``(iterations, seconds,
-    model seconds, model calls)``. The package breaks ties with Python's ``random``.
-    ``c_uct``: the UCT constant of eq. (3), default the planners'."""
+) -> tuple[int, float, float, int, int, float, int]:
+    """Plain UCT from the ``mcts`` package on the pouring task for ``iterations`` if given,
+    else ``seconds``: the library a user would otherwise pick, driving the same GP (the
+    task's batched ``step``, one transition per call) through the package's state
+    interface, with uniformly random rollouts drawn from ``rng``. Returns the arguments
+    of :meth:`~uamcts.experiments.bench.timed.Tally.add` (iterations, seconds, model
+    seconds, model calls, no growing iterations, the tree size). The package breaks ties
+    with Python's ``random``. ``c_uct``: the UCT constant of eq. (3), default the
+    planners'."""
     import mcts as mcts_pkg
 
     task: Any = timed_task(model, x_ref)
@@ -91,12 +95,19 @@ def package_search(
             super().executeRound()
 
     # The package's UCT term is C sqrt(2 ln N / n): C = c / sqrt(2) is eq. (3) with c.
+    if iterations is None and seconds is None:
+        raise ValueError("a budget is required: iterations or seconds")
+    limit = {"iterationLimit": iterations} if iterations else {"timeLimit": 1e3 * (seconds or 0)}
     searcher = Counting(
-        timeLimit=1000.0 * seconds,
+        **limit,
         explorationConstant=c_uct / math.sqrt(2.0),
         rolloutPolicy=rollout,
     )
     t0 = time.perf_counter()
     searcher.search(initialState=State(level, 0, False, 0.0))
     elapsed = time.perf_counter() - t0
-    return searcher.rounds, elapsed, task.model_s, task.model_calls
+    nodes, stack = 0, [searcher.root]
+    while stack:
+        nodes += 1
+        stack.extend(stack.pop().children.values())
+    return searcher.rounds, elapsed, task.model_s, task.model_calls, 0, 0.0, nodes

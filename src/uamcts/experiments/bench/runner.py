@@ -1,27 +1,28 @@
-"""``uamcts bench``: the planners' search speed on the pouring task, and its table.
+"""``uamcts bench``: the planners' search speed as one matrix of planner x GP size x
+column, a column being a task, an action space, a model and an implementation.
 
-For each planner and GP it plans a few decisions at the paper's budget and reports the
-model's share of the growing iterations (``model_share_growth``, the headline share),
-of the whole search (``model_share``), the iterations per second, and the ratios to the
-naive reference (:mod:`uamcts.experiments.bench.naive`, for the planners it implements)
-and to the ``mcts`` package (:mod:`uamcts.experiments.bench.package`), each measured
-side by side on the same decisions. With other models named (``models``), it adds their
-prediction cost and UA-MCTS-1 rate beside the GP's
-(:mod:`uamcts.experiments.bench.model_cost`). With continuous actions it compares each
-planner with widening to the grid instead (:mod:`uamcts.experiments.bench.widening`);
-with the task ``"mixing"``, each planner on the mixing task beside the pouring task
-(:mod:`uamcts.experiments.bench.tasks`).
-What the fields mean and the numbers measured: ``docs/performance.md``. Nothing here
-asserts a speed.
+Every planner plans every benchmark decision in every column, the columns of a decision
+one right after the other from the same seed (in reverse order on every other decision),
+so that the ratios compare runs made side by side. The first column, our search on the
+pouring task on the grid with the GP, is the reference; the others are the choices of
+the matrix's axes: ``task`` ``"mixing"`` adds the mixing task
+(:mod:`~uamcts.experiments.bench.mixing`), ``actions`` ``"continuous"`` progressive
+widening on the continuous box, ``models`` other models
+(:mod:`~uamcts.experiments.bench.model_cost`, which also gives their prediction cost),
+``naive`` the naive reference of the paper's planners
+(:mod:`~uamcts.experiments.bench.naive`) and ``mcts_package`` plain UCT from the ``mcts``
+package (:mod:`~uamcts.experiments.bench.package`, one per GP and decision, beside our
+``mcts``). Each cell is one row of the one row shape (:func:`bench_row`); the table is
+:func:`~uamcts.experiments.bench.table.format_bench`. What the fields mean and the
+numbers measured: ``docs/performance.md``. Nothing here asserts a speed.
 """
 
 from __future__ import annotations
 
-import math
 import os
 import platform
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -31,24 +32,38 @@ from uamcts.engine import _kernels
 from uamcts.engine.config import check_budget
 from uamcts.engine.registry import get_planner_spec, planner_names
 from uamcts.experiments.bench import model_cost
-from uamcts.experiments.bench.naive import has_naive_reference
+from uamcts.experiments.bench.mixing import MIXING_INFLATION_SIGNS, mixing_task
+from uamcts.experiments.bench.naive import NaivePouringPlanner, has_naive_reference
 from uamcts.experiments.bench.package import mcts_package_version, package_search
-from uamcts.experiments.bench.tasks import BENCH_TASKS, MIXING_INFLATION_SIGNS
-from uamcts.experiments.bench.timed import Tally, timed_search
+from uamcts.experiments.bench.timed import Tally, timed_plan, timed_search, timed_task
 from uamcts.experiments.settings import ReproduceSettings, check_sizes, trial_x_ref
 from uamcts.plugins import load_plugins
-from uamcts.pouring.task import ACTION_KINDS
+from uamcts.pouring.task import ACTION_KINDS, PouringTaskConfig
 
 if TYPE_CHECKING:
     from uamcts.models.gp import GPModel
 
-__all__ = ["BenchSettings", "bench_decisions", "fit_bench_models", "format_bench", "run_bench"]
+__all__ = [
+    "BENCH_TASKS",
+    "BenchSettings",
+    "Column",
+    "bench_columns",
+    "bench_decisions",
+    "bench_row",
+    "fit_bench_models",
+    "run_bench",
+]
 
-#: ``naive`` of a row: the reference ran, was not asked for, or has no such planner.
-NAIVE_MEASURED, NAIVE_SKIPPED, NO_NAIVE = "measured", "skipped", "no naive reference"
-#: ``naive`` or ``mcts_package_status`` of a row whose comparison ran but did not finish
-#: one iteration in its budget (a busy machine): no rate to divide by, so no ratio.
-NO_ITERATION = "no iteration"
+#: The tasks ``uamcts bench --task`` times: the pouring task alone, or the mixing task
+#: beside it.
+BENCH_TASKS = ("pouring", "mixing")
+#: A column's implementation: our engine, the naive reference, the ``mcts`` package.
+OURS, NAIVE, PACKAGE = "uamcts", "naive", "mcts-package"
+#: The planner the ``mcts`` package's plain UCT is: its row's planner and reference.
+PACKAGE_PLANNER = "mcts"
+#: ``status`` of a row: measured; no iteration in the budget (a busy machine: no rate to
+#: divide by, so no ratio); a planner the naive reference does not implement.
+MEASURED, NO_ITERATION, NO_NAIVE = "measured", "no iteration", "no naive reference"
 
 
 @dataclass(frozen=True)
@@ -57,16 +72,15 @@ class BenchSettings:
 
     ``targets`` targets ``x_ref`` are those of the reproduction's first trials (seed
     ``seed``); each gives two decisions, from the empty container and from half-way
-    to the goal. ``seconds``: the budget per decision (the paper's). ``models``: the
-    registered models to compare with the GP (:mod:`~uamcts.experiments.bench.model_cost`;
-    the GP alone adds nothing). ``iterations``: an iteration budget per decision instead
-    of ``seconds``. ``actions``: ``"continuous"`` compares every planner with progressive
-    widening to the grid, side by side (no naive reference, package or other models: they
-    plan on the grid only). ``task``: one of :data:`BENCH_TASKS`; ``"mixing"`` times
-    every planner on the mixing task beside the pouring task, side by side (grid actions
-    and the GP only; an iteration budget is allowed). ``naive`` and ``mcts_package``
-    (both pouring-only): ``None`` (the default) means on for the pouring table and off
-    for the others; ``True`` with the mixing task is refused.
+    to the goal. ``seconds``: the budget per decision (the paper's); ``iterations``: an
+    iteration budget per decision instead. The matrix's axes: ``planners``, ``sizes``
+    (the GPs), ``models``: the registered models to plan with beside the GP
+    (:mod:`~uamcts.experiments.bench.model_cost`; the GP alone adds nothing),
+    ``actions``: ``"continuous"`` adds the continuous action box beside the grid,
+    ``task``: one of :data:`BENCH_TASKS`, ``"mixing"`` adds the mixing task beside the
+    pouring task (grid actions and the GP only). ``naive`` and ``mcts_package`` (both
+    pouring on the grid with the GP): ``None`` (the default) means on for the pouring
+    task on the grid alone and off otherwise; ``True`` with the mixing task is refused.
     """
 
     seconds: float = 0.5
@@ -90,12 +104,6 @@ class BenchSettings:
             raise ValueError(f"task must be one of {', '.join(BENCH_TASKS)}; got {self.task!r}")
         pouring = self.task == BENCH_TASKS[0]
         check_budget(self.iterations, None if self.iterations else self.seconds)
-        if self.iterations is not None and self.actions == "grid" and pouring:
-            raise ValueError(
-                "iterations: an iteration budget is for actions 'continuous' or task "
-                "'mixing' (the grid benchmark's naive reference and mcts package run on "
-                "time budgets)"
-            )
         if self.actions not in ACTION_KINDS:
             raise ValueError(
                 f"actions must be one of {', '.join(ACTION_KINDS)}; got {self.actions!r}"
@@ -125,6 +133,50 @@ class BenchSettings:
                 f"{self.task!r} (it times the GP only); got {', '.join(self.models)}"
             )
 
+    def budget(self) -> dict[str, Any]:
+        """The budget of every decision: ``iterations`` if set, else ``seconds``."""
+        if self.iterations is not None:
+            return {"iterations": self.iterations, "seconds": None}
+        return {"iterations": None, "seconds": self.seconds}
+
+
+@dataclass(frozen=True)
+class Column:
+    """One column of the matrix: how a decision is planned."""
+
+    task: str = BENCH_TASKS[0]
+    actions: str = "grid"
+    model: str = model_cost.REFERENCE_MODEL
+    implementation: str = OURS
+
+    @property
+    def label(self) -> str:
+        """What sets it apart from the reference column (``"uamcts"`` for that one)."""
+        ref = Column(model=self.model)
+        parts = [
+            getattr(self, k) for k in ("task", "actions") if getattr(self, k) != getattr(ref, k)
+        ]
+        parts += (
+            [self.model]
+            if self.model != model_cost.REFERENCE_MODEL and self.task == ref.task
+            else []
+        )
+        parts += [self.implementation] if self.implementation != OURS else []
+        return " ".join(parts) or OURS
+
+
+def bench_columns(settings: BenchSettings) -> list[Column]:
+    """The matrix's columns, the reference first: the action spaces by the models on the
+    pouring task, then the mixing task, the naive reference and the ``mcts`` package."""
+    from uamcts.mixing.model import MIXING_GP_NAME
+
+    spaces = ACTION_KINDS if settings.actions != "grid" else ("grid",)
+    names = (model_cost.REFERENCE_MODEL, *model_cost.compared_names(settings.models))
+    out = [Column(actions=a, model=m) for a in spaces for m in names]
+    out += [Column(task="mixing", model=MIXING_GP_NAME)] if settings.task == "mixing" else []
+    out += [Column(implementation=NAIVE)] if settings.naive else []
+    return out + ([Column(implementation=PACKAGE)] if settings.mcts_package else [])
+
 
 def bench_decisions(settings: BenchSettings) -> list[tuple[float, float]]:
     """The decisions ``(x_ref, level)`` every planner is timed on."""
@@ -147,115 +199,158 @@ def fit_bench_models(settings: BenchSettings) -> dict[int, GPModel]:
     return fit_paper_models(settings.data_seed, settings.sizes)[1]
 
 
-_Tally = Tally
-
-
 def _seed(settings: BenchSettings, *key: int) -> np.random.Generator:
     return np.random.default_rng(np.random.SeedSequence([settings.seed, 7, *key]))
-
-
-def budget(settings: BenchSettings) -> dict[str, Any]:
-    """The budget of every decision: ``iterations`` if set, else ``seconds``."""
-    if settings.iterations is not None:
-        return {"iterations": settings.iterations, "seconds": None}
-    return {"iterations": None, "seconds": settings.seconds}
-
-
-def _ours(model: GPModel, name: str, x_ref: float, level: float, seconds: float, rng: Any) -> tuple:
-    return timed_search(model, name, x_ref, level, rng, seconds=seconds)[0]
-
-
-def _naive(
-    model: GPModel, name: str, x_ref: float, level: float, seconds: float, rng: Any
-) -> tuple:
-    from uamcts.experiments.bench.naive import NaivePouringPlanner
-    from uamcts.pouring.task import PouringTaskConfig
-
-    planner = NaivePouringPlanner(name, model, PouringTaskConfig(x_ref=x_ref), rng=rng)
-    info = planner.plan(level, seconds=seconds)
-    return info.iterations, info.elapsed_s, info.model_s, info.model_calls
 
 
 def run_bench(
     settings: BenchSettings,
     models: dict[int, GPModel] | None = None,
-    progress: Any = None,
+    progress: Callable[[str], None] | None = None,
     *,
     plugins: Sequence[str] = (),
     compared: dict[str, dict[int, Any]] | None = None,
 ) -> dict[str, Any]:
-    """Run the benchmark; return ``{"settings": ..., "rows": [...]}`` (see the module).
+    """Run the matrix; return ``{"settings": ..., "rows": [...], "models_not_fitted":
+    [...]}`` (see the module; ``models_not_fitted`` as
+    :func:`~uamcts.experiments.bench.model_cost.unfitted_sizes`). ``plugins``: plugin
+    modules to import first (:mod:`uamcts.plugins`). ``models``: the GPs by size
+    (default: fitted here); ``compared``: the other models by name and size (default:
+    fitted here); the mixing GPs are fitted here."""
+    from uamcts.experiments.bench.mixing import fit_mixing_models, mixing_decisions
+    from uamcts.mixing.model import MIXING_GP_NAME
 
-    A planner without a naive reference (one from a plugin) gets ``ratio_vs_naive``
-    ``None`` and ``naive`` ``"no naive reference"``. ``plugins``: plugin modules to
-    import first (:mod:`uamcts.plugins`). ``models``: the GPs by size (default: fitted
-    here). If ``settings.models`` names models besides the GP, the result also has
-    ``"model_rows"`` and ``"models_not_fitted"``
-    (:func:`~uamcts.experiments.bench.model_cost.compare_models`; ``compared``: those
-    models by name and size, default fitted here)."""
     load_plugins(plugins)
     say = progress or (lambda _m: None)
     previous = _kernels.set_enabled(settings.compiled)
     try:
-        models = models if models is not None else fit_bench_models(settings)
-        if settings.actions == "continuous":
-            return _run_actions(settings, models, say)
-        if settings.task != BENCH_TASKS[0]:
-            return _run_tasks(settings, models, say)
-        if compared is None and model_cost.compared_names(settings.models):
-            say("fitting the compared models")
-            compared = model_cost.fit_compared_models(
-                settings.models, settings.sizes, settings.data_seed
-            )
-        pkg = mcts_package_version() if settings.mcts_package else None
+        by_name: dict[str, Any] = {
+            model_cost.REFERENCE_MODEL: models if models is not None else fit_bench_models(settings)
+        }
+        if model_cost.compared_names(settings.models):
+            if compared is None:
+                say("fitting the compared models")
+                compared = model_cost.fit_compared_models(
+                    settings.models, settings.sizes, settings.data_seed
+                )
+            by_name.update(compared)
         decisions = bench_decisions(settings)
         meta = _meta(settings, decisions)
-        ours: dict[tuple[int, str], _Tally] = {}
-        naive: dict[tuple[int, str], _Tally] = {}
-        package: dict[int, _Tally] = {}
+        mixing: list[tuple[float, float, float, float]] = []
+        if settings.task == "mixing":
+            mixing = mixing_decisions(settings.seed, settings.targets)
+            say("fitting the mixing models")
+            by_name[MIXING_GP_NAME] = fit_mixing_models(settings.data_seed, settings.sizes)
+            meta.update(
+                mixing_decisions=[list(m) for m in mixing],
+                mixing_inflation_signs=list(MIXING_INFLATION_SIGNS),
+            )
+        pkg = mcts_package_version() if settings.mcts_package else None
+        notes = model_cost.unfitted_sizes(settings.models, settings.sizes)
+        skip = {(n["model"], n["dataset_size"]) for n in notes}
+        columns = [c for c in bench_columns(settings) if c.implementation != PACKAGE or pkg]
+        budget = settings.budget()
+
+        def plan(c: Column, size: int, planner: str, i: int, rng: Any) -> tuple:
+            model, (x_ref, level) = by_name[c.model][size], decisions[i]
+            if c.implementation == NAIVE:
+                naive = NaivePouringPlanner(planner, model, PouringTaskConfig(x_ref=x_ref), rng=rng)
+                info = naive.plan(level, **budget)
+                return (
+                    info.iterations,
+                    info.elapsed_s,
+                    info.model_s,
+                    info.model_calls,
+                    0,
+                    0.0,
+                    info.n_nodes,
+                )
+            if c.implementation == PACKAGE:
+                return package_search(model, x_ref, level, rng, **budget)
+            if c.task == "mixing":
+                mx, my, ml, mc = mixing[i]
+                return timed_plan(mixing_task(model, mx, my), planner, [ml, mc], rng, **budget)
+            return timed_search(model, planner, x_ref, level, rng, actions=c.actions, **budget)
+
+        tally: dict[tuple[int, str, Column], Tally] = {}
         t_start = time.perf_counter()
         for size in settings.sizes:
-            model = models[size]
-            for i, (x_ref, level) in enumerate(decisions):
+            for i in range(len(decisions)):
                 for j, name in enumerate(settings.planners):
-                    say(f"{size}-point GP, decision {i + 1}/{len(decisions)}, {name}")
-                    args = (model, name, x_ref, level, settings.seconds)
-                    ours.setdefault((size, name), _Tally()).add(
-                        *_ours(*args, _seed(settings, size, i, j))
-                    )
-                    if settings.naive and has_naive_reference(name):
-                        naive.setdefault((size, name), _Tally()).add(
-                            *_naive(*args, _seed(settings, size, i, j))
+                    for c in columns if i % 2 == 0 else columns[::-1]:
+                        if (c.model, size) in skip or (c.implementation == PACKAGE and j > 0):
+                            continue
+                        planner = PACKAGE_PLANNER if c.implementation == PACKAGE else name
+                        key = (size, planner, c)
+                        if c.implementation == NAIVE and not has_naive_reference(name):
+                            tally.setdefault(key, Tally())
+                            continue
+                        say(
+                            f"{size}-point GP, decision {i + 1}/{len(decisions)}, {name}, {c.label}"
                         )
-                if pkg is not None:
-                    package.setdefault(size, _Tally()).add(
-                        *package_search(
-                            model, x_ref, level, settings.seconds, _seed(settings, size, i, 99)
-                        )
-                    )
-        rows = [
-            _row(settings, name, size, ours[(size, name)], naive, package.get(size))
-            for size in settings.sizes
-            for name in settings.planners
-        ]
-        extra: dict[str, Any] = {}
-        if model_cost.compared_names(settings.models):
-            model_rows, not_fitted = model_cost.compare_models(
-                settings, models, decisions, compared, say
+                        rng = _seed(settings, size, i, 99 if c.implementation == PACKAGE else j)
+                        tally.setdefault(key, Tally()).add(*plan(c, size, planner, i, rng))
+        costs = _predict_costs(settings, by_name, decisions, skip, say)
+        rows = []
+        for (size, planner, c), t in tally.items():
+            ref_planner = planner
+            if c.implementation == PACKAGE and planner not in settings.planners:
+                ref_planner = settings.planners[0]
+            ref = tally[(size, ref_planner, columns[0])]
+            status = (
+                NO_NAIVE if c.implementation == NAIVE and not has_naive_reference(planner) else None
             )
-            extra = {"model_rows": model_rows, "models_not_fitted": not_fitted}
+            reference = None if c == columns[0] else f"{ref_planner} {columns[0].label}"
+            cost = (
+                costs.get((c.model, size), {})
+                if c.task == BENCH_TASKS[0] and c.implementation == OURS
+                else {}
+            )
+            rows.append(
+                bench_row(planner, size, c, t, ref if reference else None, reference, status, cost)
+            )
+        rows.sort(
+            key=lambda r: (settings.sizes.index(r["dataset_size"]), r["implementation"] == PACKAGE)
+        )
         meta.update(
             mcts_package=pkg,
             mcts_package_compared=bool(settings.mcts_package),
             load_average_end=_loadavg(),
             wall_s=time.perf_counter() - t_start,
         )
-        if extra:
+        if costs:
             meta["model_predict_rounds"] = model_cost.PREDICT_ROUNDS
             meta["model_predict_chunk_s"] = model_cost.chunk_seconds(settings.seconds)
-        return {"settings": meta, "rows": rows, **extra}
+            meta["model_predict_batch_rows"] = timed_task(
+                by_name["gp"][settings.sizes[0]], 40.0
+            ).actions.shape[0]
+        return {"settings": meta, "rows": rows, "models_not_fitted": notes}
     finally:
         _kernels.set_enabled(previous)
+
+
+def _predict_costs(
+    settings: BenchSettings,
+    by_name: dict[str, Any],
+    decisions: list[tuple[float, float]],
+    skip: set[tuple[str, int]],
+    say: Callable[[str], None],
+) -> dict[tuple[str, int], dict[str, float | None]]:
+    """The prediction costs of the compared models and the GP by ``(model, size)``."""
+    names = model_cost.compared_names(settings.models)
+    out: dict[tuple[str, int], dict[str, float | None]] = {}
+    for size in settings.sizes if names else ():
+        gp = by_name[model_cost.REFERENCE_MODEL][size]
+        here = {model_cost.REFERENCE_MODEL: gp}
+        here.update({n: by_name[n][size] for n in names if (n, size) not in skip})
+        say(f"{size}-point GP beside {', '.join(here)}: predictions")
+        probe = timed_task(gp, decisions[0][0])
+        rng = np.random.default_rng(np.random.SeedSequence([settings.seed, 13, size]))
+        top = max(x for x, _ in decisions)
+        chunk_s = model_cost.chunk_seconds(settings.seconds)
+        got = model_cost.predict_costs(here, probe.actions, top, probe.config.mde, rng, chunk_s)
+        out.update({(n, size): v for n, v in got.items()})
+    return out
 
 
 def _meta(settings: BenchSettings, decisions: list[tuple[float, float]]) -> dict[str, Any]:
@@ -275,106 +370,60 @@ def _meta(settings: BenchSettings, decisions: list[tuple[float, float]]) -> dict
     }
 
 
-def _run_actions(settings: BenchSettings, models: dict[int, GPModel], say: Any) -> dict[str, Any]:
-    """``--actions continuous``: every planner with widening beside the grid."""
-    from uamcts.experiments.bench.widening import compare_actions
-
-    decisions = bench_decisions(settings)
-    meta = _meta(settings, decisions)
-    t_start = time.perf_counter()
-    rows = compare_actions(
-        settings.sizes,
-        settings.planners,
-        models,
-        decisions,
-        budget(settings),
-        lambda *key: _seed(settings, *key),
-        say,
-    )
-    meta.update(load_average_end=_loadavg(), wall_s=time.perf_counter() - t_start)
-    return {"settings": meta, "rows": rows}
-
-
-def _run_tasks(settings: BenchSettings, models: dict[int, GPModel], say: Any) -> dict[str, Any]:
-    """``--task mixing``: every planner on the mixing task beside the pouring task."""
-    from uamcts.experiments.bench.tasks import compare_tasks, fit_mixing_models, mixing_decisions
-
-    decisions = bench_decisions(settings)
-    mixing = mixing_decisions(settings.seed, settings.targets)
-    say("fitting the mixing models")
-    mixing_models = fit_mixing_models(settings.data_seed, settings.sizes)
-    meta = _meta(settings, decisions)
-    meta.update(
-        mixing_decisions=[list(m) for m in mixing],
-        mixing_inflation_signs=list(MIXING_INFLATION_SIGNS),
-    )
-    t_start = time.perf_counter()
-    rows = compare_tasks(
-        settings.sizes,
-        settings.planners,
-        models,
-        mixing_models,
-        decisions,
-        mixing,
-        budget(settings),
-        lambda *key: _seed(settings, *key),
-        say,
-    )
-    meta.update(load_average_end=_loadavg(), wall_s=time.perf_counter() - t_start)
-    return {"settings": meta, "rows": rows}
-
-
-def _row(
-    settings: BenchSettings,
-    name: str,
-    size: int,
-    mine: _Tally,
-    naive: dict[tuple[int, str], _Tally],
-    lib: _Tally | None,
-) -> dict[str, Any]:
-    """One row of the table; the model share of the growing iterations leads. A
-    comparison that did no iteration in its budget has no ratio (``None``) and says
-    :data:`NO_ITERATION`; a share or rate of nothing measured is ``None``, not NaN."""
-    ref = naive.get((size, name))
-    if ref is not None:
-        status = NAIVE_MEASURED if ref.iterations > 0 else NO_ITERATION
-    else:
-        status = NAIVE_SKIPPED if not settings.naive else NO_NAIVE
-    if lib is None:
-        lib_status = NAIVE_SKIPPED
-    else:
-        lib_status = NAIVE_MEASURED if lib.iterations > 0 else NO_ITERATION
-    return {
-        "planner": name,
-        "dataset_size": size,
-        "model_share_growth": _number(mine.growth_share),
-        "model_share": _number(mine.share),
-        "iterations_per_s": _number(mine.rate),
-        "ratio_vs_naive": _ratio(mine, ref),
-        "ratio_vs_mcts_package": _ratio(mine, lib),
-        "naive": status,
-        "mcts_package_status": lib_status,
-        "growth_iterations": mine.growth_iterations,
-        "growth_s": mine.growth_s,
-        "iterations": mine.iterations,
-        "model_calls_per_iteration": mine.model_calls / max(mine.iterations, 1),
-        "naive_iterations_per_s": _number(ref.rate) if ref else None,
-        "naive_model_share": _number(ref.share) if ref else None,
-        "mcts_package_iterations_per_s": _number(lib.rate) if lib else None,
-        "mcts_package_model_share": _number(lib.share) if lib else None,
-    }
-
-
 def _number(x: float) -> float | None:
     """``x``, or ``None`` where nothing was measured (NaN)."""
-    return None if math.isnan(x) else x
+    return None if x != x else x
 
 
-def _ratio(mine: _Tally, other: _Tally | None) -> float | None:
-    """Our rate over ``other``'s; ``None`` if ``other`` did not run or did no iteration."""
-    if other is None or not other.iterations > 0 or not other.rate > 0:
-        return None
-    return _number(mine.rate / other.rate)
+def _cost(ref: float, mine: float) -> float | None:
+    """Our time per iteration over the reference's: ``ref / mine`` of two rates, ``None``
+    unless both are measured and positive (no division by a rate of nothing)."""
+    return ref / mine if ref > 0 and mine > 0 else None
+
+
+def bench_row(
+    planner: str,
+    size: int,
+    column: Column,
+    mine: Tally,
+    ref: Tally | None,
+    reference: str | None,
+    status: str | None = None,
+    predict: dict[str, float | None] | None = None,
+) -> dict[str, Any]:
+    """One cell of the matrix, the one row shape of every benchmark. ``cost_vs_reference``
+    (and ``growth_cost_vs_reference``, of the growing iterations): the seconds per
+    iteration of this cell over those of its ``reference`` cell, ``None`` for the
+    reference cell itself and where either did no iteration. The model share of the
+    growing iterations leads; a share or rate of nothing measured is ``None``, not NaN.
+    ``predict``: the model's prediction costs, where other models are compared."""
+    measured = mine.iterations > 0
+    return {
+        "planner": planner,
+        "dataset_size": size,
+        "model_share_growth": _number(mine.growth_share),
+        "column": column.label,
+        "task": column.task,
+        "actions": column.actions,
+        "model": column.model,
+        "implementation": column.implementation,
+        "status": status or (MEASURED if measured else NO_ITERATION),
+        "reference": reference,
+        "cost_vs_reference": _cost(ref.rate, mine.rate) if ref else None,
+        "growth_cost_vs_reference": _cost(ref.growth_rate, mine.growth_rate) if ref else None,
+        "iterations_per_s": _number(mine.rate) if measured else None,
+        "model_share": _number(mine.share),
+        "model_calls_per_iteration": mine.model_calls / max(mine.iterations, 1),
+        "tree_size": mine.nodes / mine.searches if mine.searches else None,
+        "iterations": mine.iterations,
+        "seconds": mine.seconds,
+        "growth_iterations": mine.growth_iterations,
+        "growth_s": mine.growth_s,
+        "predict_s_per_row_batch": (predict or {}).get("predict_s_per_row_batch"),
+        "predict_cost_vs_reference_batch": (predict or {}).get("predict_cost_vs_reference_batch"),
+        "predict_s_per_row_single": (predict or {}).get("predict_s_per_row_single"),
+        "predict_cost_vs_reference_single": (predict or {}).get("predict_cost_vs_reference_single"),
+    }
 
 
 def _loadavg() -> list[float] | None:
@@ -390,76 +439,3 @@ def _numba_version() -> str | None:
     import numba
 
     return str(numba.__version__)
-
-
-def _fmt(x: float | None, spec: str) -> str:
-    return "-" if x is None else format(x, spec)
-
-
-def _pct(x: float | None) -> str:
-    return "-" if x is None else f"{100 * x:.1f}%"
-
-
-def _package_text(s: dict[str, Any]) -> str:
-    """The ``mcts`` package of the table's heading: its version, or why it is not there."""
-    if s.get("mcts_package"):
-        return str(s["mcts_package"])
-    if s.get("mcts_package_compared") is False:
-        return "skipped"
-    return "not installed"
-
-
-def format_bench(result: dict[str, Any]) -> str:
-    """The benchmark as a plain-text table."""
-    s = result["settings"]
-    if s.get("actions") == "continuous":
-        from uamcts.experiments.bench.widening import format_action_rows
-
-        return format_action_rows(result)
-    if s.get("task", BENCH_TASKS[0]) != BENCH_TASKS[0]:
-        from uamcts.experiments.bench.tasks import format_task_rows
-
-        return format_task_rows(result)
-    head = (
-        f"{'size':>4}  {'planner':<14} {'model':>6} {'all':>6} {'iter/s':>10} {'calls/it':>8} "
-        f"{'naive it/s':>10} {'x naive':>8} {'mcts pkg it/s':>13} {'x mcts pkg':>10}"
-    )
-    lines = [
-        f"uamcts bench: {s['seconds']:g} s per decision, {len(s['decisions'])} decisions "
-        f"per planner and GP; compiled kernels {'on' if s['compiled_kernels'] else 'off'}"
-        f" (numba {s['numba'] or 'not installed'}); mcts package {_package_text(s)}",
-        head,
-        "-" * len(head),
-    ]
-    for r in result["rows"]:
-        if r.get("naive") in (NO_NAIVE, NO_ITERATION):
-            naive = f"{r['naive']:>19}"
-        else:
-            naive = (
-                f"{_fmt(r['naive_iterations_per_s'], '10.0f'):>10} "
-                f"{_fmt(r['ratio_vs_naive'], '8.1f'):>8}"
-            )
-        if r.get("mcts_package_status") == NO_ITERATION:
-            package = f"{NO_ITERATION:>24}"
-        else:
-            package = (
-                f"{_fmt(r['mcts_package_iterations_per_s'], '13.0f'):>13} "
-                f"{_fmt(r['ratio_vs_mcts_package'], '10.1f'):>10}"
-            )
-        lines.append(
-            f"{r['dataset_size']:>4}  {r['planner']:<14} {_pct(r['model_share_growth']):>6} "
-            f"{_pct(r['model_share']):>6} {_fmt(r['iterations_per_s'], '10.0f'):>10} "
-            f"{r['model_calls_per_iteration']:>8.3f} {naive} {package}"
-        )
-    lines.append(
-        f"load average {s['load_average_start']} -> {s['load_average_end']} "
-        f"on {s['cpu_count']} cores;\n"
-        "model = share of the growing iterations (the ones that call the model: their "
-        "expansion, simulation and backup) inside Problem.step; all = share of the whole "
-        "search time"
-    )
-    if "model_rows" in result:
-        lines.append(
-            model_cost.format_model_rows(result["model_rows"], result["models_not_fitted"])
-        )
-    return "\n".join(lines)

@@ -25,7 +25,6 @@ __all__ = [
     "timed_plan",
     "timed_search",
     "timed_task",
-    "variant_columns",
 ]
 
 _TIMED: dict[type, type] = {}
@@ -67,26 +66,24 @@ def timed_task(model: Any, x_ref: float, actions: str = "grid") -> PouringTask:
     return task
 
 
-def timed_plan(
-    task: Any, planner: str, state: Any, rng: Any, **budget: Any
-) -> tuple[tuple[int, float, float, int, int, float], Any]:
+def timed_plan(task: Any, planner: str, state: Any, rng: Any, **budget: Any) -> tuple:
     """One decision of ``planner`` from ``state`` on ``task``, an instance of a
-    :func:`timed_class` (fresh: its stopwatch at 0): ``(counts, info)``, ``counts`` the
-    arguments of :meth:`Tally.add` (iterations, seconds, seconds in the model, model
-    calls, growing iterations and their seconds), ``info`` the planner's search info.
-    ``budget``: ``seconds`` and/or ``iterations`` and other planner settings."""
+    :func:`timed_class` (fresh: its stopwatch at 0): the arguments of :meth:`Tally.add`
+    (iterations, seconds, seconds in the model, model calls, growing iterations and their
+    seconds, tree size). ``budget``: ``seconds`` and/or ``iterations`` and other planner
+    settings."""
     from uamcts.engine.planner import make_planner
 
     _, info = make_planner(planner, task, rng=rng, **budget).plan(np.asarray(state, dtype=float))
-    counts = (
+    return (
         info.iterations,
         info.elapsed_s,
         task.model_s,
         task.model_calls,
         info.growth_iterations,
         info.growth_s,
+        info.tree_size,
     )
-    return counts, info
 
 
 def timed_search(
@@ -98,7 +95,7 @@ def timed_search(
     *,
     actions: str = "grid",
     **budget: Any,
-) -> tuple[tuple[int, float, float, int, int, float], Any]:
+) -> tuple:
     """:func:`timed_plan` on the timed pouring task (target ``x_ref``, the ``actions``
     space) from ``level``."""
     task = timed_task(model, x_ref, actions=actions)
@@ -108,7 +105,7 @@ def timed_search(
 @dataclass
 class Tally:
     """Sums over timed searches: iterations, seconds, seconds inside the model, model
-    calls, and the iterations that grew the tree with their seconds."""
+    calls, the iterations that grew the tree with their seconds, and the tree sizes."""
 
     iterations: int = 0
     seconds: float = 0.0
@@ -116,6 +113,8 @@ class Tally:
     model_calls: int = 0
     growth_iterations: int = 0
     growth_s: float = 0.0
+    nodes: int = 0
+    searches: int = 0
 
     def add(
         self,
@@ -125,6 +124,7 @@ class Tally:
         calls: int,
         growth_iterations: int = 0,
         growth_s: float = 0.0,
+        nodes: int = 0,
     ) -> None:
         self.iterations += iterations
         self.seconds += seconds
@@ -132,6 +132,8 @@ class Tally:
         self.model_calls += calls
         self.growth_iterations += growth_iterations
         self.growth_s += growth_s
+        self.nodes += nodes
+        self.searches += 1
 
     @property
     def rate(self) -> float:
@@ -148,16 +150,7 @@ class Tally:
         """The model's share of the growing iterations' time."""
         return self.model_s / self.growth_s if self.growth_s > 0 else float("nan")
 
-
-def variant_columns(label: str, tally: Tally, nodes: int, decisions: int) -> dict[str, Any]:
-    """The columns of one side of a side-by-side benchmark row (``label`` first in each
-    name): iterations per second, model calls per iteration, the model's share of the
-    growing iterations, tree size per decision, iterations and seconds."""
-    return {
-        f"{label}_iterations_per_s": tally.rate,
-        f"{label}_model_calls_per_iteration": tally.model_calls / max(tally.iterations, 1),
-        f"{label}_model_share_growth": tally.growth_share,
-        f"{label}_tree_size": nodes / decisions,
-        f"{label}_iterations": tally.iterations,
-        f"{label}_seconds": tally.seconds,
-    }
+    @property
+    def growth_rate(self) -> float:
+        """Growing iterations per second of their own time."""
+        return self.growth_iterations / self.growth_s if self.growth_s > 0 else float("nan")
