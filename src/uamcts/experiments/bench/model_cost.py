@@ -29,6 +29,7 @@ from uamcts.models import get_model_spec, load_model, model_names
 
 __all__ = [
     "ALL_MODELS",
+    "PREDICT_FIELDS",
     "PREDICT_ROUNDS",
     "REFERENCE_MODEL",
     "bench_model_names",
@@ -42,6 +43,12 @@ __all__ = [
 
 #: The model every other one is compared with: the benchmark's GP.
 REFERENCE_MODEL = "gp"
+#: The prediction cost fields of a benchmark row.
+PREDICT_FIELDS = tuple(
+    f"predict_{what}_{kind}"
+    for kind in ("batch", "single")
+    for what in ("s_per_row", "cost_vs_reference")
+)
 #: Timed chunks per model, batch kind and pair (alternated with the GP's).
 PREDICT_ROUNDS = 9
 #: ``--models`` value that names every model :func:`bench_model_names` lists.

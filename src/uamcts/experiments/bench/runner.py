@@ -24,6 +24,7 @@ import platform
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
+from itertools import product
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -224,16 +225,14 @@ def run_bench(
     say = progress or (lambda _m: None)
     previous = _kernels.set_enabled(settings.compiled)
     try:
-        by_name: dict[str, Any] = {
-            model_cost.REFERENCE_MODEL: models if models is not None else fit_bench_models(settings)
-        }
-        if model_cost.compared_names(settings.models):
-            if compared is None:
-                say("fitting the compared models")
-                compared = model_cost.fit_compared_models(
-                    settings.models, settings.sizes, settings.data_seed
-                )
-            by_name.update(compared)
+        gps = models if models is not None else fit_bench_models(settings)
+        by_name: dict[str, dict[int, Any]] = {model_cost.REFERENCE_MODEL: dict(gps)}
+        if compared is None and model_cost.compared_names(settings.models):
+            say("fitting the compared models")
+            compared = model_cost.fit_compared_models(
+                settings.models, settings.sizes, settings.data_seed
+            )
+        by_name.update(compared or {})
         decisions = bench_decisions(settings)
         meta = _meta(settings, decisions)
         mixing: list[tuple[float, float, float, float]] = []
@@ -247,68 +246,23 @@ def run_bench(
             )
         pkg = mcts_package_version() if settings.mcts_package else None
         notes = model_cost.unfitted_sizes(settings.models, settings.sizes)
-        skip = {(n["model"], n["dataset_size"]) for n in notes}
         columns = [c for c in bench_columns(settings) if c.implementation != PACKAGE or pkg]
-        budget = settings.budget()
-
-        def plan(c: Column, size: int, planner: str, i: int, rng: Any) -> tuple:
-            model, (x_ref, level) = by_name[c.model][size], decisions[i]
-            if c.implementation == NAIVE:
-                naive = NaivePouringPlanner(planner, model, PouringTaskConfig(x_ref=x_ref), rng=rng)
-                info = naive.plan(level, **budget)
-                return (
-                    info.iterations,
-                    info.elapsed_s,
-                    info.model_s,
-                    info.model_calls,
-                    0,
-                    0.0,
-                    info.n_nodes,
-                )
-            if c.implementation == PACKAGE:
-                return package_search(model, x_ref, level, rng, **budget)
-            if c.task == "mixing":
-                mx, my, ml, mc = mixing[i]
-                return timed_plan(mixing_task(model, mx, my), planner, [ml, mc], rng, **budget)
-            return timed_search(model, planner, x_ref, level, rng, actions=c.actions, **budget)
-
-        tally: dict[tuple[int, str, Column], Tally] = {}
         t_start = time.perf_counter()
-        for size in settings.sizes:
-            for i in range(len(decisions)):
-                for j, name in enumerate(settings.planners):
-                    for c in columns if i % 2 == 0 else columns[::-1]:
-                        if (c.model, size) in skip or (c.implementation == PACKAGE and j > 0):
-                            continue
-                        planner = PACKAGE_PLANNER if c.implementation == PACKAGE else name
-                        key = (size, planner, c)
-                        if c.implementation == NAIVE and not has_naive_reference(name):
-                            tally.setdefault(key, Tally())
-                            continue
-                        say(
-                            f"{size}-point GP, decision {i + 1}/{len(decisions)}, {name}, {c.label}"
-                        )
-                        rng = _seed(settings, size, i, 99 if c.implementation == PACKAGE else j)
-                        tally.setdefault(key, Tally()).add(*plan(c, size, planner, i, rng))
-        costs = _predict_costs(settings, by_name, decisions, skip, say)
+        tally = _measure(settings, columns, by_name, decisions, mixing, notes, say)
+        costs = _predict_costs(settings, by_name, decisions, notes, say, meta)
         rows = []
         for (size, planner, c), t in tally.items():
-            ref_planner = planner
-            if c.implementation == PACKAGE and planner not in settings.planners:
-                ref_planner = settings.planners[0]
-            ref = tally[(size, ref_planner, columns[0])]
-            status = (
-                NO_NAIVE if c.implementation == NAIVE and not has_naive_reference(planner) else None
-            )
-            reference = None if c == columns[0] else f"{ref_planner} {columns[0].label}"
-            cost = (
-                costs.get((c.model, size), {})
-                if c.task == BENCH_TASKS[0] and c.implementation == OURS
-                else {}
-            )
-            rows.append(
-                bench_row(planner, size, c, t, ref if reference else None, reference, status, cost)
-            )
+            ref = planner if planner in settings.planners else settings.planners[0]
+            first = c == columns[0]
+            naive = c.implementation == NAIVE and not has_naive_reference(planner)
+            row = bench_row(
+                planner, size, c, t,
+                ref=None if first else tally[(size, ref, columns[0])],
+                reference=None if first else f"{ref} {columns[0].label}",
+                status=NO_NAIVE if naive else None,
+                predict=costs.get((c.model, size)) if c.implementation == OURS else None,
+            )  # fmt: skip
+            rows.append(row)
         rows.sort(
             key=lambda r: (settings.sizes.index(r["dataset_size"]), r["implementation"] == PACKAGE)
         )
@@ -318,38 +272,86 @@ def run_bench(
             load_average_end=_loadavg(),
             wall_s=time.perf_counter() - t_start,
         )
-        if costs:
-            meta["model_predict_rounds"] = model_cost.PREDICT_ROUNDS
-            meta["model_predict_chunk_s"] = model_cost.chunk_seconds(settings.seconds)
-            meta["model_predict_batch_rows"] = timed_task(
-                by_name["gp"][settings.sizes[0]], 40.0
-            ).actions.shape[0]
         return {"settings": meta, "rows": rows, "models_not_fitted": notes}
     finally:
         _kernels.set_enabled(previous)
+
+
+def _measure(
+    settings: BenchSettings,
+    columns: list[Column],
+    by_name: dict[str, Any],
+    decisions: list[tuple[float, float]],
+    mixing: list[tuple[float, float, float, float]],
+    notes: list[dict[str, Any]],
+    say: Callable[[str], None],
+) -> dict[tuple[int, str, Column], Tally]:
+    """Every planner plans every decision in every column (the package once per GP and
+    decision, as :data:`PACKAGE_PLANNER`): the tallies by ``(size, planner, column)``,
+    empty for a planner the naive reference does not implement."""
+    skip = {(n["model"], n["dataset_size"]) for n in notes}
+    budget = settings.budget()
+    tally: dict[tuple[int, str, Column], Tally] = {}
+    for size, i, (j, name) in product(
+        settings.sizes, range(len(decisions)), enumerate(settings.planners)
+    ):
+        (x_ref, level), seed = decisions[i], (size, i, j)
+        for c in columns if i % 2 == 0 else columns[::-1]:
+            if (c.model, size) in skip or (c.implementation == PACKAGE and j > 0):
+                continue
+            model = by_name[c.model][size]
+            key = (size, PACKAGE_PLANNER if c.implementation == PACKAGE else name, c)
+            t = tally.setdefault(key, Tally())
+            if c.implementation == NAIVE and not has_naive_reference(name):
+                continue
+            say(f"{size}-point GP, decision {i + 1}/{len(decisions)}, {name}, {c.label}")
+            if c.implementation == NAIVE:
+                planner = NaivePouringPlanner(
+                    name, model, PouringTaskConfig(x_ref=x_ref), rng=_seed(settings, *seed)
+                )
+                info = planner.plan(level, **budget)
+                t.add(info.iterations, info.elapsed_s, info.model_s, info.model_calls,
+                      nodes=info.n_nodes)  # fmt: skip
+            elif c.implementation == PACKAGE:
+                t.add(*package_search(model, x_ref, level, _seed(settings, size, i, 99), **budget))
+            elif c.task == "mixing":
+                mx, my, ml, mc = mixing[i]
+                task = mixing_task(model, mx, my)
+                t.add(*timed_plan(task, name, [ml, mc], _seed(settings, *seed), **budget))
+            else:
+                rng = _seed(settings, *seed)
+                t.add(*timed_search(model, name, x_ref, level, rng, actions=c.actions, **budget))
+    return tally
 
 
 def _predict_costs(
     settings: BenchSettings,
     by_name: dict[str, Any],
     decisions: list[tuple[float, float]],
-    skip: set[tuple[str, int]],
+    notes: list[dict[str, Any]],
     say: Callable[[str], None],
+    meta: dict[str, Any],
 ) -> dict[tuple[str, int], dict[str, float | None]]:
-    """The prediction costs of the compared models and the GP by ``(model, size)``."""
+    """The prediction costs of the compared models and the GP by ``(model, size)``;
+    their settings go to ``meta``."""
     names = model_cost.compared_names(settings.models)
+    skip = {(n["model"], n["dataset_size"]) for n in notes}
+    chunk_s = model_cost.chunk_seconds(settings.seconds)
     out: dict[tuple[str, int], dict[str, float | None]] = {}
     for size in settings.sizes if names else ():
-        gp = by_name[model_cost.REFERENCE_MODEL][size]
-        here = {model_cost.REFERENCE_MODEL: gp}
+        here = {model_cost.REFERENCE_MODEL: by_name[model_cost.REFERENCE_MODEL][size]}
         here.update({n: by_name[n][size] for n in names if (n, size) not in skip})
         say(f"{size}-point GP beside {', '.join(here)}: predictions")
-        probe = timed_task(gp, decisions[0][0])
+        probe = timed_task(here[model_cost.REFERENCE_MODEL], decisions[0][0])
         rng = np.random.default_rng(np.random.SeedSequence([settings.seed, 13, size]))
         top = max(x for x, _ in decisions)
-        chunk_s = model_cost.chunk_seconds(settings.seconds)
         got = model_cost.predict_costs(here, probe.actions, top, probe.config.mde, rng, chunk_s)
         out.update({(n, size): v for n, v in got.items()})
+        meta.update(
+            model_predict_rounds=model_cost.PREDICT_ROUNDS,
+            model_predict_chunk_s=chunk_s,
+            model_predict_batch_rows=int(probe.actions.shape[0]),
+        )
     return out
 
 
@@ -386,8 +388,8 @@ def bench_row(
     size: int,
     column: Column,
     mine: Tally,
-    ref: Tally | None,
-    reference: str | None,
+    ref: Tally | None = None,
+    reference: str | None = None,
     status: str | None = None,
     predict: dict[str, float | None] | None = None,
 ) -> dict[str, Any]:
@@ -419,10 +421,7 @@ def bench_row(
         "seconds": mine.seconds,
         "growth_iterations": mine.growth_iterations,
         "growth_s": mine.growth_s,
-        "predict_s_per_row_batch": (predict or {}).get("predict_s_per_row_batch"),
-        "predict_cost_vs_reference_batch": (predict or {}).get("predict_cost_vs_reference_batch"),
-        "predict_s_per_row_single": (predict or {}).get("predict_s_per_row_single"),
-        "predict_cost_vs_reference_single": (predict or {}).get("predict_cost_vs_reference_single"),
+        **{k: (predict or {}).get(k) for k in model_cost.PREDICT_FIELDS},
     }
 
 
