@@ -171,3 +171,19 @@ def test_json_has_the_model_rows(gp, monkeypatch, capsys):
         {"model": "gp-ensemble", "dataset_size": 5, "min_rows": need}
     ]
     assert doc["settings"]["model_predict_rounds"] == model_cost.PREDICT_ROUNDS
+
+
+def test_other_models_plan_on_the_grid_only(gp):
+    # The oracle predicts the grid's actions only; the continuous box is the GP's column.
+    settings = BenchSettings(
+        iterations=10, targets=1, sizes=(5,), planners=("mcts",), models=("gp", "oracle"),
+        actions="continuous",
+    )  # fmt: skip
+    result = run_bench(settings, models={5: gp}, compared={"oracle": {5: load_model("oracle")}})
+    rows = result["rows"]
+    assert [r["column"] for r in rows] == ["uamcts", "oracle", "continuous"]
+    assert [(r["actions"], r["model"]) for r in rows] == [
+        ("grid", "gp"), ("grid", "oracle"), ("continuous", "gp")
+    ]  # fmt: skip
+    assert all(r["iterations"] == 20 and r["tree_size"] > 1 for r in rows)
+    assert all(r["reference"] == "mcts uamcts" for r in rows[1:])

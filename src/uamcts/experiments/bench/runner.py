@@ -75,9 +75,9 @@ class BenchSettings:
     ``seed``); each gives two decisions, from the empty container and from half-way
     to the goal. ``seconds``: the budget per decision (the paper's); ``iterations``: an
     iteration budget per decision instead. The matrix's axes: ``planners``, ``sizes``
-    (the GPs), ``models``: the registered models to plan with beside the GP
-    (:mod:`~uamcts.experiments.bench.model_cost`; the GP alone adds nothing),
-    ``actions``: ``"continuous"`` adds the continuous action box beside the grid,
+    (the GPs), ``models``: the registered models to plan with beside the GP, on the
+    grid (:mod:`~uamcts.experiments.bench.model_cost`; the GP alone adds nothing),
+    ``actions``: ``"continuous"`` adds the continuous action box (with the GP),
     ``task``: one of :data:`BENCH_TASKS`, ``"mixing"`` adds the mixing task beside the
     pouring task (grid actions and the GP only). ``naive`` and ``mcts_package`` (both
     pouring on the grid with the GP): ``None`` (the default) means on for the pouring
@@ -153,27 +153,23 @@ class Column:
     @property
     def label(self) -> str:
         """What sets it apart from the reference column (``"uamcts"`` for that one)."""
-        ref = Column(model=self.model)
-        parts = [
-            getattr(self, k) for k in ("task", "actions") if getattr(self, k) != getattr(ref, k)
-        ]
-        parts += (
-            [self.model]
-            if self.model != model_cost.REFERENCE_MODEL and self.task == ref.task
-            else []
-        )
-        parts += [self.implementation] if self.implementation != OURS else []
+        if self.task != BENCH_TASKS[0]:
+            return self.task
+        ref = Column()
+        keys = ("actions", "model", "implementation")
+        parts = [getattr(self, k) for k in keys if getattr(self, k) != getattr(ref, k)]
         return " ".join(parts) or OURS
 
 
 def bench_columns(settings: BenchSettings) -> list[Column]:
-    """The matrix's columns, the reference first: the action spaces by the models on the
-    pouring task, then the mixing task, the naive reference and the ``mcts`` package."""
+    """The matrix's columns, the reference first: the models on the pouring task's grid,
+    the continuous box (the GP: the other models, the naive reference and the package
+    plan on the grid only), the mixing task, the naive reference and the package."""
     from uamcts.mixing.model import MIXING_GP_NAME
 
-    spaces = ACTION_KINDS if settings.actions != "grid" else ("grid",)
     names = (model_cost.REFERENCE_MODEL, *model_cost.compared_names(settings.models))
-    out = [Column(actions=a, model=m) for a in spaces for m in names]
+    out = [Column(model=m) for m in names]
+    out += [Column(actions="continuous")] if settings.actions == "continuous" else []
     out += [Column(task="mixing", model=MIXING_GP_NAME)] if settings.task == "mixing" else []
     out += [Column(implementation=NAIVE)] if settings.naive else []
     return out + ([Column(implementation=PACKAGE)] if settings.mcts_package else [])
