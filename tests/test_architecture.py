@@ -23,7 +23,7 @@ ALLOWED = {
     "ros": {"engine", "models", "pouring", "mixing", "experiments"},
     "cli": {"engine", "models", "pouring", "mixing", "experiments", "ros"},
 }
-SHARED = {"_validation", "plugins", "environment"}
+SHARED = {"_validation", "_params", "plugins", "environment"}
 
 
 def _modules() -> list[Path]:

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["check_array", "check_int", "check_real", "non_finite_text", "plain"]
+__all__ = ["check_array", "check_int", "check_real", "non_finite_text", "plain", "range_text"]
 
 
 def plain(value: Any) -> str:
@@ -45,7 +45,8 @@ def _num(v: float) -> str:
     return str(v) if isinstance(v, int) else f"{v:g}"
 
 
-def _range_text(low: float | None, high: float | None, low_open: bool, high_open: bool) -> str:
+def range_text(low: float | None, high: float | None, low_open: bool, high_open: bool) -> str:
+    """A range in words: ``"in [0, 1)"``, ``"> 0"``, ``"<= 5"`` (``"finite"``: no bound)."""
     if low is not None and high is not None:
         left = "(" if low_open else "["
         right = ")" if high_open else "]"
@@ -70,7 +71,7 @@ def check_real(
 
     ``low_open``/``high_open`` make the corresponding bound strict.
     """
-    allowed = _range_text(low, high, low_open, high_open)
+    allowed = range_text(low, high, low_open, high_open)
     if isinstance(value, bool) or not isinstance(value, Real):
         raise TypeError(f"{name} must be a real number {allowed}, got {plain(value)}")
     v = float(value)
@@ -85,7 +86,7 @@ def check_real(
 
 def check_int(name: str, value: Any, *, low: int | None = None, high: int | None = None) -> int:
     """Return ``value`` as an int after checking it is an integer in ``[low, high]``."""
-    allowed = _range_text(low, high, False, False)
+    allowed = range_text(low, high, False, False)
     if isinstance(value, bool) or not isinstance(value, Integral):
         raise TypeError(f"{name} must be an integer {allowed}, got {plain(value)}")
     v = int(value)

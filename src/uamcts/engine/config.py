@@ -11,7 +11,7 @@ import math
 from dataclasses import asdict, dataclass, field, fields
 from typing import TYPE_CHECKING, Any
 
-from uamcts._validation import check_int, check_real
+from uamcts._params import Option, check_fields, declarations, redeclare, setting
 
 if TYPE_CHECKING:
     from uamcts.engine.tree import Tree
@@ -34,69 +34,138 @@ MAX_SECONDS = 3600.0
 MAX_K_ACTION = 10_000.0
 
 
+def _planner_names() -> tuple[str, ...]:
+    from uamcts.engine.registry import planner_names
+
+    return planner_names()
+
+
 @dataclass(frozen=True)
 class PlannerConfig:
     """Immutable settings of a planner; every field is validated on construction.
 
     Every planner accepts every field, so that one set of parameters can drive all of
     them; each reads the fields its phases need (``uamcts.planner_spec(name).reads``).
-
-    Attributes:
-        name: a registered planner (``uamcts.planner_names()``).
-        c_uct: UCT exploration constant ``c`` of eq. (3), ``> 0``. Default ``sqrt(2)``,
-            the textbook constant and the UA-MCTS-0 reference value.
-        tau: softmax temperature of eq. (4) and UA-MCTS-0's uncertainty factor, ``> 0``
-            (paper: 0.1).
-        h: sigmoid steepness of Alg. 3, ``>= 0`` (paper: 10; 0 keeps each child with
-            probability 1/2).
-        w: MCTS-inflated's inflation factor, ``>= 0`` (paper: 2).
-        max_depth: depth limit of tree and rollouts, an integer ``>= 1``: a node at this
-            depth is a leaf and rollouts stop there.
-        n_rollouts: UA-MCTS-0 rollouts per simulation, ``>= 1`` (reference: 10).
-        gamma: UA-MCTS-0 discount of the rollout uncertainty and of the backup, in
-            ``(0, 1]`` (reference: 1).
-        k_action: progressive widening on a continuous action space
-            (``Problem.action_space``): a node visited ``N`` times before has at most
-            ``ceil(k_action * N ** alpha_action)`` candidate actions; ``> 0``, at most
-            :data:`MAX_K_ACTION`. Default 2: with ``alpha_action`` 0.5, the root of a
-            1000-iteration search holds about as many actions (64) as the pouring grid (60).
-        alpha_action: the widening exponent, in ``(0, 1)``. Default 0.5 (the usual choice,
-            as in MCTS.jl's DPW solver): children and their visits both grow as ``sqrt N``.
-        iterations: iteration budget per decision, an integer ``>= 1``, or ``None``.
-        seconds: wall-clock budget per decision, ``> 0``, or ``None``. With both set,
-            the search stops at whichever comes first; at least one must be set.
-        keep_tree: return the search tree in ``info.tree``.
+    Each field is declared once with its help, range, option and ROS parameter
+    (:meth:`parameters`); the checks, the ROS node's parameters (``uamcts.ros.settings``)
+    and the table of ``docs/defaults.md`` derive from the declarations. ``iterations``
+    and ``seconds`` are the budget per decision: ``None`` is no limit of that kind, at
+    least one must be set, and with both the search stops at whichever comes first.
     """
 
-    name: str = "mcts"
-    c_uct: float = math.sqrt(2.0)
-    tau: float = 0.1
-    h: float = 10.0
-    w: float = 2.0
-    max_depth: int = 50
-    n_rollouts: int = 10
-    gamma: float = 1.0
-    k_action: float = 2.0
-    alpha_action: float = 0.5
-    iterations: int | None = None
-    seconds: float | None = 0.5
-    keep_tree: bool = False
+    name: str = setting(
+        "mcts",
+        help="a registered planner (uamcts.planner_names())",
+        flag="--planner",
+        choices=_planner_names,
+        ros="planner",
+        why="the paper's baseline; every run names its planners",
+    )
+    c_uct: float = setting(
+        math.sqrt(2.0),
+        help="UCT exploration constant c of eq. 3",
+        low=0.0,
+        low_open=True,
+        ros=True,
+        why="silent in the paper; the textbook constant √2 and the UA-MCTS-0 reference "
+        "value, shared by all four planners so that they differ only in what the paper changes",
+    )
+    tau: float = setting(
+        0.1,
+        help="softmax temperature of eq. 4 and UA-MCTS-0's uncertainty factor",
+        low=0.0,
+        low_open=True,
+        ros=True,
+        why="the paper's value, also the UA-MCTS-0 reference value",
+    )
+    h: float = setting(
+        10.0,
+        help="sigmoid steepness of Alg. 3 (0 keeps each child with probability 1/2)",
+        low=0.0,
+        ros=True,
+        why="the paper's value",
+    )
+    w: float = setting(
+        2.0, help="MCTS-inflated's inflation factor", low=0.0, ros=True, why="the paper's value"
+    )
+    max_depth: int = setting(
+        50,
+        help="depth limit of the tree and the rollouts: a node at this depth is a leaf",
+        integer=True,
+        low=1,
+        ros=True,
+        why="a safety limit for problems whose terminal check never fires; the pouring task "
+        "ends plans at its own `N_max` first",
+    )
+    n_rollouts: int = setting(
+        10,
+        help="UA-MCTS-0's rollouts per simulation",
+        integer=True,
+        low=1,
+        ros=True,
+        why="the reference runs",
+    )
+    gamma: float = setting(
+        1.0,
+        help="UA-MCTS-0's discount of the rollout uncertainty and of the backup",
+        low=0.0,
+        high=1.0,
+        low_open=True,
+        ros=True,
+        why="the reference runs; it discounts the rollout uncertainty `U_j = Σ γ^t u_t` and "
+        "the backup `g = (γ g + r) w`, never the rollout return `G_j = Σ r_t` (the "
+        "baseline's rule)",
+    )
+    k_action: float = setting(
+        2.0,
+        help="progressive widening on a continuous action space: a node visited N times "
+        "before has at most ceil(k_action N^alpha_action) candidate actions",
+        low=0.0,
+        high=MAX_K_ACTION,
+        low_open=True,
+        ros=True,
+        why="with `alpha_action` 0.5 the root of a 1000-iteration search (the quick "
+        "reproduction's budget) holds `ceil(2 √999)` = 64 actions, about the grid's 60; a "
+        "node visited once takes `ceil(k)` candidates; above 10⁴ one visit would sample "
+        "that many actions. Chosen before any continuous run",
+    )
+    alpha_action: float = setting(
+        0.5,
+        help="the widening exponent",
+        low=0.0,
+        high=1.0,
+        low_open=True,
+        high_open=True,
+        ros=True,
+        why="the usual choice (MCTS.jl's DPW default): a node's children and each child's "
+        "visits both grow as √N",
+    )
+    iterations: int | None = setting(
+        None,
+        help="iterations per decision (None: no iteration limit)",
+        integer=True,
+        low=1,
+        high=MAX_ITERATIONS,
+        ros=True,
+        why="a machine-independent budget; larger values are typos, refused before "
+        "anything is allocated",
+    )
+    seconds: float | None = setting(
+        0.5,
+        help="planning time per decision, s (None: no time limit)",
+        low=0.0,
+        high=MAX_SECONDS,
+        low_open=True,
+        ros=True,
+        why="the paper's budget; larger values are typos",
+    )
+    keep_tree: bool = setting(False, help="return the search tree in info.tree", flag=None)
 
     def __post_init__(self) -> None:
         from uamcts.engine.registry import get_planner_spec
 
         get_planner_spec(self.name)  # raises for an unknown name, listing the known ones
-        check_real("c_uct", self.c_uct, low=0.0, low_open=True)
-        check_real("tau", self.tau, low=0.0, low_open=True)
-        check_real("h", self.h, low=0.0)
-        check_real("w", self.w, low=0.0)
-        check_int("max_depth", self.max_depth, low=1)
-        check_int("n_rollouts", self.n_rollouts, low=1)
-        check_real("gamma", self.gamma, low=0.0, high=1.0, low_open=True)
-        check_real("k_action", self.k_action, low=0.0, high=MAX_K_ACTION, low_open=True)
-        check_real(
-            "alpha_action", self.alpha_action, low=0.0, high=1.0, low_open=True, high_open=True
-        )
+        check_fields(self)
         check_budget(self.iterations, self.seconds)
         if not isinstance(self.keep_tree, bool):
             raise TypeError(f"keep_tree must be True or False, got {self.keep_tree!r}")
@@ -104,6 +173,20 @@ class PlannerConfig:
     def replace(self, **changes: Any) -> PlannerConfig:
         """A copy with some fields changed (validated again)."""
         return PlannerConfig(**{**asdict(self), **changes})
+
+    @classmethod
+    def parameters(cls) -> dict[str, Option]:
+        """Every field's declaration (help, range, flag, ROS parameter, reason), in order;
+        a field's default is the class attribute of its name."""
+        return {f.name: o for f, o in declarations(cls)}
+
+    @classmethod
+    def redeclare(cls, name: str, **changes: Any) -> Any:
+        """Field ``name`` declared again for another settings class (the same default,
+        range, flag and ROS parameter; ``changes`` to its option): ``c_uct: float =
+        PlannerConfig.redeclare("c_uct")``. ``add_options(parser, PlannerConfig, names)``
+        adds the options of the fields themselves."""
+        return redeclare(cls, name, **changes)
 
     @classmethod
     def parameter_names(cls) -> tuple[str, ...]:
@@ -117,16 +200,17 @@ class PlannerConfig:
         return {n: getattr(settings, n) for n in cls.parameter_names() if hasattr(settings, n)}
 
 
+_BUDGET = PlannerConfig.parameters()
+
+
 def check_budget(iterations: int | None, seconds: float | None) -> None:
     """Refuse a missing or out-of-range budget (iterations ``>= 1``, seconds ``> 0``)."""
     if iterations is None and seconds is None:
         raise ValueError(
             "a budget is required: set iterations (an integer >= 1) and/or seconds (> 0)"
         )
-    if iterations is not None:
-        check_int("iterations", iterations, low=1, high=MAX_ITERATIONS)
-    if seconds is not None:
-        check_real("seconds", seconds, low=0.0, high=MAX_SECONDS, low_open=True)
+    _BUDGET["iterations"].check("iterations", iterations)
+    _BUDGET["seconds"].check("seconds", seconds)
 
 
 @dataclass(frozen=True)
