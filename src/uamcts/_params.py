@@ -153,14 +153,15 @@ def declarations(cls: Any) -> list[tuple[Field[Any], Option]]:
     return [(f, o) for f in fields(cls) if (o := option_of(f)) is not None]
 
 
-def redeclare(cls: Any, name: str, **changes: Any) -> Any:
-    """Field ``name`` of ``cls`` declared again for another class: the same default and
-    option, with ``changes`` to the option (a narrower range, another help)."""
+def redeclare(cls: Any, name: str, default: Any = MISSING, **changes: Any) -> Any:
+    """Field ``name`` of ``cls`` declared again for another class: the same default (or
+    ``default``) and option, with ``changes`` to the option (a narrower range, a help)."""
     f, o = next((f, o) for f, o in declarations(cls) if f.name == name)
     meta = {"option": replace(o, **changes)}
-    if f.default_factory is not MISSING:
+    if default is MISSING and f.default_factory is not MISSING:
         return field(default_factory=f.default_factory, compare=f.compare, metadata=meta)
-    return field(default=f.default, compare=f.compare, metadata=meta)
+    value = f.default if default is MISSING else default
+    return field(default=value, compare=f.compare, metadata=meta)
 
 
 def check_fields(obj: Any, *, store: bool = False, choices: bool = False) -> None:

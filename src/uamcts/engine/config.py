@@ -34,12 +34,6 @@ MAX_SECONDS = 3600.0
 MAX_K_ACTION = 10_000.0
 
 
-def _planner_names() -> tuple[str, ...]:
-    from uamcts.engine.registry import planner_names
-
-    return planner_names()
-
-
 @dataclass(frozen=True)
 class PlannerConfig:
     """Immutable settings of a planner; every field is validated on construction.
@@ -57,7 +51,6 @@ class PlannerConfig:
         "mcts",
         help="a registered planner (uamcts.planner_names())",
         flag="--planner",
-        choices=_planner_names,
         ros="planner",
         why="the paper's baseline; every run names its planners",
     )

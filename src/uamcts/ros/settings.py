@@ -13,8 +13,8 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, fields
 from typing import Any
 
-from uamcts._validation import check_int, check_real
-from uamcts.engine.config import MAX_K_ACTION, PlannerConfig, check_budget
+from uamcts._params import check_fields, declarations, setting
+from uamcts.engine.config import PlannerConfig, check_budget
 from uamcts.engine.registry import get_planner_spec
 from uamcts.pouring.plant import DEFAULT_ALPHA_GRID, DEFAULT_D_GRID
 from uamcts.pouring.task import ACTION_KINDS, MDE_KINDS, PouringTaskConfig
@@ -25,6 +25,7 @@ __all__ = [
     "RENAMED_PARAMETERS",
     "PlannerOption",
     "PlannerSettings",
+    "parameter_type",
     "planner_overrides",
 ]
 
@@ -32,6 +33,16 @@ RENAMED_PARAMETERS = {"c": "tolerance"}
 """Old parameter name -> new one; a node that finds an old name set refuses to start."""
 
 _UNSET = object()
+
+
+def _planner(name: str, **changes: Any) -> Any:
+    """A :class:`~uamcts.engine.config.PlannerConfig` parameter as a node parameter."""
+    return PlannerConfig.redeclare(name, **changes)
+
+
+def _node(default: Any, **option: Any) -> Any:
+    """A parameter of the node only (``~NAME``)."""
+    return setting(default, ros=True, **option)
 
 
 def _is_zero(value: Any) -> bool:
@@ -53,40 +64,81 @@ class PlannerSettings:
     action of that box (progressive widening with ``k_action``, ``alpha_action``).
     """
 
-    planner: str = "ua-mcts-1"
-    seconds: float | None = PlannerConfig.seconds
-    iterations: int | None = None
-    h: float = PlannerConfig.h
-    tau: float = PlannerConfig.tau
-    w: float = PlannerConfig.w
-    c_uct: float = PlannerConfig.c_uct
-    max_depth: int = PlannerConfig.max_depth
-    n_rollouts: int = PlannerConfig.n_rollouts
-    gamma: float = PlannerConfig.gamma
-    model_file: str = ""
-    data_seed: int = 0
-    train_size: int = 40
-    tolerance: float = PouringTaskConfig.tolerance
-    n_max: int = PouringTaskConfig.n_max
-    mde: str = PouringTaskConfig.mde
-    max_actions: int = 10
-    alpha_min: float = DEFAULT_ALPHA_GRID[0]
-    alpha_max: float = DEFAULT_ALPHA_GRID[-1]
-    d_min: float = DEFAULT_D_GRID[0]
-    d_max: float = DEFAULT_D_GRID[-1]
-    max_age: float = 1.0
-    level_max: float = LEVEL_MAX
-    seed: int = 0
-    command_timeout: float = 30.0
-    max_rejections: int = 3
-    actions: str = PouringTaskConfig.actions
-    k_action: float = PlannerConfig.k_action
-    alpha_action: float = PlannerConfig.alpha_action
+    planner: str = _planner("name", default="ua-mcts-1")
+    seconds: float | None = _planner(
+        "seconds", high=600.0, help="planning time per decision, s (see the budget below)"
+    )
+    iterations: int | None = _planner(
+        "iterations", help="iterations per decision; with `seconds`, whichever ends first"
+    )
+    h: float = _planner("h")
+    tau: float = _planner("tau")
+    w: float = _planner("w")
+    c_uct: float = _planner("c_uct")
+    max_depth: int = _planner("max_depth")
+    n_rollouts: int = _planner("n_rollouts")
+    gamma: float = _planner("gamma")
+    model_file: str = _node(
+        "",
+        help="a saved model file of any registered model (`GPModel.save`, "
+        "`uamcts.models.load_model`); the name of a registered model that needs no data "
+        "(`oracle`, the noise-free plant); empty: fit a GP at start-up on `train_size` "
+        "simulated pours",
+    )
+    data_seed: int = _node(0, help="data seed of that fit", integer=True, low=0)
+    train_size: int = _node(40, help="pours of that fit", integer=True, low=2, high=1000)
+    tolerance: float = _node(
+        PouringTaskConfig.tolerance,
+        help="goal tolerance, % level: done at `level >= target - tolerance`",
+        low=0.0,
+        high=50.0,
+        low_open=True,
+    )
+    n_max: int = _node(
+        PouringTaskConfig.n_max, help="`N_max` of the reward (eq. 9)", integer=True, low=0
+    )
+    mde: str = _node(PouringTaskConfig.mde, help="the MDE", choices=lambda: MDE_KINDS)
+    max_actions: int = _node(10, help="pours per episode at most", integer=True, low=1)
+    alpha_min: float = _node(
+        DEFAULT_ALPHA_GRID[0],
+        help="lowest tilt (rad): only actions inside the limits are considered (grid "
+        "actions, or the box with `~actions continuous`), and nothing outside is published",
+        low=0.0,
+        high=math.pi,
+    )
+    alpha_max: float = _node(
+        DEFAULT_ALPHA_GRID[-1], help="highest tilt (rad)", low=0.0, high=math.pi
+    )
+    d_min: float = _node(DEFAULT_D_GRID[0], help="shortest hold duration (s)", low=0.0, high=30.0)
+    d_max: float = _node(DEFAULT_D_GRID[-1], help="longest hold duration (s)", low=0.0, high=30.0)
+    max_age: float = _node(
+        1.0, help="a measurement older than this (s) is refused", low=0.0, low_open=True
+    )
+    level_max: float = _node(
+        LEVEL_MAX, help="a level outside `[0, level_max]` is refused", low=1.0, high=1000.0
+    )
+    seed: int = _node(
+        0, help="planner generator seed; episode E uses `(seed, E)`", integer=True, low=0
+    )
+    command_timeout: float = _node(
+        30.0,
+        help="no answer from the robot in this time (s): plan again from the next measurement",
+        low=0.0,
+        low_open=True,
+    )
+    max_rejections: int = _node(
+        3, help="refused commands in a row before the planner pauses", integer=True, low=1
+    )
+    actions: str = _node(
+        PouringTaskConfig.actions,
+        help="`grid`: the grid actions inside the limits; `continuous`: any action inside "
+        "them, by progressive widening ([planners.md](planners.md))",
+        choices=lambda: ACTION_KINDS,
+    )
+    k_action: float = _planner("k_action")
+    alpha_action: float = _planner("alpha_action")
 
     def __post_init__(self) -> None:
-        def put(name: str, value: Any) -> None:
-            object.__setattr__(self, name, value)
-
         get_planner_spec(self.planner)
         if _is_zero(self.seconds):
             raise ValueError(
@@ -97,30 +149,9 @@ class PlannerSettings:
                 "iterations must be >= 1 (for no iteration limit, leave iterations unset)"
             )
         check_budget(self.iterations, self.seconds)
-        if self.seconds is not None:
-            put("seconds", check_real("seconds", self.seconds, low=0.0, high=600.0))
-        if self.iterations is not None:
-            put("iterations", check_int("iterations", self.iterations, low=1))
-        put("h", check_real("h", self.h, low=0.0))
-        put("tau", check_real("tau", self.tau, low=0.0, low_open=True))
-        put("w", check_real("w", self.w, low=0.0))
-        put("c_uct", check_real("c_uct", self.c_uct, low=0.0, low_open=True))
-        put("max_depth", check_int("max_depth", self.max_depth, low=1))
-        put("n_rollouts", check_int("n_rollouts", self.n_rollouts, low=1))
-        put("gamma", check_real("gamma", self.gamma, low=0.0, high=1.0, low_open=True))
         if not isinstance(self.model_file, str):
             raise TypeError(f"model_file must be a string, got {self.model_file!r}")
-        put("data_seed", check_int("data_seed", self.data_seed, low=0))
-        put("train_size", check_int("train_size", self.train_size, low=2, high=1000))
-        put("tolerance", check_real("tolerance", self.tolerance, low=0.0, high=50.0, low_open=True))
-        put("n_max", check_int("n_max", self.n_max, low=0))
-        if self.mde not in MDE_KINDS:
-            raise ValueError(f"mde must be one of {', '.join(MDE_KINDS)}; got {self.mde!r}")
-        put("max_actions", check_int("max_actions", self.max_actions, low=1))
-        for name in ("alpha_min", "alpha_max"):
-            put(name, check_real(name, getattr(self, name), low=0.0, high=math.pi))
-        for name in ("d_min", "d_max"):
-            put(name, check_real(name, getattr(self, name), low=0.0, high=30.0))
+        check_fields(self, store=True, choices=True)
         if not self.alpha_min <= self.alpha_max:
             raise ValueError(f"alpha_min ({self.alpha_min:g}) must be <= alpha_max")
         if not self.d_min <= self.d_max:
@@ -131,28 +162,6 @@ class PlannerSettings:
                 f"rad x d [{self.d_min:g}, {self.d_max:g}] s (grid: alpha "
                 f"{list(DEFAULT_ALPHA_GRID)}, d {DEFAULT_D_GRID[0]:g}..{DEFAULT_D_GRID[-1]:g})"
             )
-        put("max_age", check_real("max_age", self.max_age, low=0.0, low_open=True))
-        put("level_max", check_real("level_max", self.level_max, low=1.0, high=1000.0))
-        put("seed", check_int("seed", self.seed, low=0))
-        put(
-            "command_timeout",
-            check_real("command_timeout", self.command_timeout, low=0.0, low_open=True),
-        )
-        put("max_rejections", check_int("max_rejections", self.max_rejections, low=1))
-        if self.actions not in ACTION_KINDS:
-            raise ValueError(
-                f"actions must be one of {', '.join(ACTION_KINDS)}; got {self.actions!r}"
-            )
-        put(
-            "k_action",
-            check_real("k_action", self.k_action, low=0.0, high=MAX_K_ACTION, low_open=True),
-        )
-        put(
-            "alpha_action",
-            check_real(
-                "alpha_action", self.alpha_action, low=0.0, high=1.0, low_open=True, high_open=True
-            ),
-        )
         if self.actions == "continuous" and not (
             self.alpha_min < self.alpha_max and self.d_min < self.d_max
         ):
@@ -226,18 +235,28 @@ class PlannerSettings:
         return cls.from_values({k: v for k, v in given.items() if v is not _UNSET})
 
 
+def parameter_type(name: str) -> type:
+    """The type of the node's parameter ``~name``: ``int``, ``float`` or ``str``."""
+    option = next(o for f, o in declarations(PlannerSettings) if f.name == name)
+    return int if option.integer else float if option.has_range else str
+
+
 @dataclass(frozen=True)
 class PlannerOption:
     """A planner setting that ``ros-episode`` sets: its option ``--NAME`` (dashes for
-    underscores), the planner parameter ``~NAME`` and the launch argument ``NAME``."""
+    underscores), the planner parameter ``~NAME`` and the launch argument ``NAME``; its
+    type is the parameter's (:class:`PlannerSettings`)."""
 
     name: str
-    type: Callable[[str], Any]
     help: str
 
     @property
     def flag(self) -> str:
         return "--" + self.name.replace("_", "-")
+
+    @property
+    def type(self) -> Callable[[str], Any]:
+        return parameter_type(self.name)
 
     def default_text(self) -> str:
         """The planner node's default, for help texts (``none`` for no value)."""
@@ -248,20 +267,18 @@ class PlannerOption:
 
 
 PLANNER_OPTIONS: tuple[PlannerOption, ...] = (
-    PlannerOption("planner", str, "a registered planner name"),
+    PlannerOption("planner", "a registered planner name"),
     PlannerOption(
-        "seconds", float, "planning time per decision, s > 0; --iterations alone: no time limit"
+        "seconds", "planning time per decision, s > 0; --iterations alone: no time limit"
     ),
-    PlannerOption("iterations", int, "iterations per decision, >= 1"),
-    PlannerOption("h", float, "sigmoid steepness of Alg. 3"),
-    PlannerOption("tau", float, "softmax temperature of eq. 4"),
-    PlannerOption("w", float, "MCTS-inflated factor"),
-    PlannerOption(
-        "model_file", str, "GP model JSON, or 'oracle'; none: a GP fitted on simulated pours"
-    ),
-    PlannerOption("max_actions", int, "pours per episode at most"),
-    PlannerOption("tolerance", float, "goal tolerance, % level"),
-    PlannerOption("actions", str, "grid, or continuous (any action inside the limits)"),
+    PlannerOption("iterations", "iterations per decision, >= 1"),
+    PlannerOption("h", "sigmoid steepness of Alg. 3"),
+    PlannerOption("tau", "softmax temperature of eq. 4"),
+    PlannerOption("w", "MCTS-inflated factor"),
+    PlannerOption("model_file", "GP model JSON, or 'oracle'; none: a GP fitted on simulated pours"),
+    PlannerOption("max_actions", "pours per episode at most"),
+    PlannerOption("tolerance", "goal tolerance, % level"),
+    PlannerOption("actions", "grid, or continuous (any action inside the limits)"),
 )
 """The settings ``ros-episode`` sets, in the order of its help."""
 
