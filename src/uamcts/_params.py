@@ -35,6 +35,13 @@ __all__ = [
 ]
 
 Text = str | Callable[[], str]
+#: A bound of a range: a number, or a function of the object (a bound that depends on
+#: another field, checked before: ``high=lambda c: c.onset_delay_s``).
+Bound = float | Callable[[Any], float] | None
+
+
+def _int(bound: float | None) -> int | None:
+    return None if bound is None else int(bound)
 
 
 @dataclass(frozen=True)
@@ -45,7 +52,8 @@ class Option:
     field with no option of its own (a digest, read from the file the option names).
     ``help``: its help text, or a function that writes it when the parser is built (from
     the registries). ``low``/``high`` (with ``low_open``/``high_open``): the range of a
-    number, checked by :func:`check_ranges` (``integer``: an integer in that range).
+    number, checked by :func:`check_fields` (``integer``: an integer in that range; a
+    bound may be a function of the object).
     ``kind``: the option's type (default the field's default's type). ``cli_default``:
     the option's default is the field's (shown in the help), else ``None`` (the field's
     default then applies unless the help names another). ``always``: written on every
@@ -59,8 +67,8 @@ class Option:
 
     help: Text = ""
     flag: str | None = ""
-    low: float | None = None
-    high: float | None = None
+    low: Bound = None
+    high: Bound = None
     low_open: bool = False
     high_open: bool = False
     integer: bool = False
@@ -91,39 +99,39 @@ class Option:
     def has_range(self) -> bool:
         return self.integer or self.low is not None or self.high is not None
 
-    def _int_bounds(self) -> tuple[int | None, int | None]:
-        return (
-            None if self.low is None else int(self.low),
-            None if self.high is None else int(self.high),
+    def bounds(self, obj: Any = None) -> tuple[float | None, float | None]:
+        """``(low, high)``, a bound that depends on other fields computed from ``obj``
+        (without ``obj``: ``None``)."""
+        low, high = (
+            b(obj) if callable(b) and obj is not None else b for b in (self.low, self.high)
         )
+        low, high = (None if callable(b) else b for b in (low, high))
+        if self.integer:
+            low, high = (None if b is None else int(b) for b in (low, high))
+        return low, high
 
-    def allowed(self) -> str:
+    def allowed(self, obj: Any = None) -> str:
         """The allowed values in words: ``"> 0"``, ``"an integer >= 1"``, ``"in (0, 1]"``,
         ``"one of grid, continuous"``; ``""`` for a field without a declared range."""
         if self.integer:
-            return "an integer " + range_text(*self._int_bounds(), False, False)
+            low, high = self.bounds(obj)
+            return "an integer " + range_text(_int(low), _int(high), False, False)
         if self.has_range:
-            return range_text(self.low, self.high, self.low_open, self.high_open)
+            return range_text(*self.bounds(obj), self.low_open, self.high_open)
         if self.choices is not None:
             return "one of " + ", ".join(self.choices())
         return ""
 
-    def check(self, name: str, value: Any, *, choices: bool = False) -> Any:
-        """``value`` checked against the range (as ``check_int``/``check_real`` return it)
-        or, with ``choices``, against the choices; ``None`` and undeclared values as given."""
-        if value is None:
-            return value
+    def check(self, name: str, value: Any, *, obj: Any = None, choices: bool = False) -> Any:
+        """``value`` checked against the range (as ``check_int``/``check_real`` return it;
+        ``obj``: the object whose other fields a bound depends on) or, with ``choices``,
+        against the choices."""
+        low, high = self.bounds(obj)
         if self.integer:
-            low, high = self._int_bounds()
-            return check_int(name, value, low=low, high=high)
+            return check_int(name, value, low=_int(low), high=_int(high))
         if self.has_range:
             return check_real(
-                name,
-                value,
-                low=self.low,
-                high=self.high,
-                low_open=self.low_open,
-                high_open=self.high_open,
+                name, value, low=low, high=high, low_open=self.low_open, high_open=self.high_open
             )
         if choices and self.choices is not None:
             known = tuple(self.choices())
@@ -165,11 +173,14 @@ def redeclare(cls: Any, name: str, default: Any = MISSING, **changes: Any) -> An
 
 
 def check_fields(obj: Any, *, store: bool = False, choices: bool = False) -> None:
-    """Check every declared field of the frozen ``obj``, in order, against its range
-    (``None`` is left to the class: it means "not set"), and with ``choices`` its choices.
-    ``store``: keep the checked values (a float field given an integer holds a float)."""
+    """Check every declared field of the frozen ``obj``, in order, against its range, and
+    with ``choices`` its choices; ``None`` passes where the field's type admits it (it
+    means "not set"). ``store``: keep the checked values (a float given an int holds a
+    float)."""
     for f, o in declarations(obj):
-        value = o.check(f.name, getattr(obj, f.name), choices=choices)
+        if getattr(obj, f.name) is None and "None" in str(f.type):
+            continue
+        value = o.check(f.name, getattr(obj, f.name), obj=obj, choices=choices)
         if store:
             object.__setattr__(obj, f.name, value)
 

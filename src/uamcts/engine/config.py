@@ -202,8 +202,10 @@ def check_budget(iterations: int | None, seconds: float | None) -> None:
         raise ValueError(
             "a budget is required: set iterations (an integer >= 1) and/or seconds (> 0)"
         )
-    _BUDGET["iterations"].check("iterations", iterations)
-    _BUDGET["seconds"].check("seconds", seconds)
+    if iterations is not None:
+        _BUDGET["iterations"].check("iterations", iterations)
+    if seconds is not None:
+        _BUDGET["seconds"].check("seconds", seconds)
 
 
 @dataclass(frozen=True)

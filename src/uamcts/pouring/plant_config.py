@@ -7,7 +7,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from uamcts._validation import check_real, plain
+from uamcts._params import check_fields, setting
+from uamcts._validation import plain
 from uamcts.pouring.containers import (
     Container,
     ReceivingContainer,
@@ -125,22 +126,24 @@ class PlantConfig:
 
     bottle: Container = field(default_factory=bordeaux_bottle)
     receiver: ReceivingContainer = field(default_factory=default_receiver)
-    initial_volume_ml: float = 750.0
-    angular_speed_rad_s: float = 1.0
-    alpha_min: float = DEFAULT_ALPHA_GRID[0]
-    alpha_max: float = DEFAULT_ALPHA_GRID[-1]
-    d_min: float = DEFAULT_D_GRID[0]
-    d_max: float = DEFAULT_D_GRID[-1]
-    discharge_coefficient: float = 0.6
-    glug_cap_ml_s: float = 75.0
-    discharge_rel_std: float = 0.10
-    glug_cap_rel_std: float = 0.10
-    alpha_std_rad: float = 0.02
-    onset_delay_s: float = 0.1
-    onset_delay_jitter_s: float = 0.05
-    level_noise_std_pct: float = 1.0
+    initial_volume_ml: float = setting(
+        750.0, low=0.0, high=lambda c: c.bottle.brim_volume_ml, low_open=True
+    )
+    angular_speed_rad_s: float = setting(1.0, low=0.1, high=3.0)
+    alpha_min: float = setting(DEFAULT_ALPHA_GRID[0], low=0.0, high=math.pi)
+    alpha_max: float = setting(DEFAULT_ALPHA_GRID[-1], low=0.0, high=math.pi)
+    d_min: float = setting(DEFAULT_D_GRID[0], low=0.0, high=30.0)
+    d_max: float = setting(DEFAULT_D_GRID[-1], low=0.0, high=30.0)
+    discharge_coefficient: float = setting(0.6, low=0.0, high=1.0, low_open=True)
+    glug_cap_ml_s: float = setting(75.0, low=1.0, high=1000.0)
+    discharge_rel_std: float = setting(0.10, low=0.0, high=0.3)
+    glug_cap_rel_std: float = setting(0.10, low=0.0, high=0.3)
+    alpha_std_rad: float = setting(0.02, low=0.0, high=0.2)
+    onset_delay_s: float = setting(0.1, low=0.0, high=2.0)
+    onset_delay_jitter_s: float = setting(0.05, low=0.0, high=lambda c: c.onset_delay_s)
+    level_noise_std_pct: float = setting(1.0, low=0.0, high=20.0)
     noise: bool = True
-    time_step_s: float = 0.02
+    time_step_s: float = setting(0.02, low=0.001, high=0.1)
 
     def __post_init__(self) -> None:
         if not isinstance(self.bottle, Container):
@@ -149,57 +152,10 @@ class PlantConfig:
             raise TypeError(f"receiver must be a ReceivingContainer, got {self.receiver!r}")
         if not isinstance(self.noise, bool):
             raise TypeError(f"noise must be a bool, got {self.noise!r}")
-
-        def put(name: str, value: float) -> None:
-            object.__setattr__(self, name, value)
-
-        put(
-            "initial_volume_ml",
-            check_real(
-                "initial_volume_ml",
-                self.initial_volume_ml,
-                low=0.0,
-                high=self.bottle.brim_volume_ml,
-                low_open=True,
-            ),
-        )
-        put(
-            "angular_speed_rad_s",
-            check_real("angular_speed_rad_s", self.angular_speed_rad_s, low=0.1, high=3.0),
-        )
-        put("alpha_min", check_real("alpha_min", self.alpha_min, low=0.0, high=math.pi))
-        put("alpha_max", check_real("alpha_max", self.alpha_max, low=0.0, high=math.pi))
+        check_fields(self, store=True)
         if not self.alpha_min < self.alpha_max:
             raise ValueError(
                 f"alpha_max must be > alpha_min ({self.alpha_min!r}), got {self.alpha_max!r}"
             )
-        put("d_min", check_real("d_min", self.d_min, low=0.0, high=30.0))
-        put("d_max", check_real("d_max", self.d_max, low=0.0, high=30.0))
         if not self.d_min < self.d_max:
             raise ValueError(f"d_max must be > d_min ({self.d_min!r}), got {self.d_max!r}")
-        put(
-            "discharge_coefficient",
-            check_real(
-                "discharge_coefficient",
-                self.discharge_coefficient,
-                low=0.0,
-                high=1.0,
-                low_open=True,
-            ),
-        )
-        put("glug_cap_ml_s", check_real("glug_cap_ml_s", self.glug_cap_ml_s, low=1.0, high=1000.0))
-        for name in ("discharge_rel_std", "glug_cap_rel_std"):
-            put(name, check_real(name, getattr(self, name), low=0.0, high=0.3))
-        put("alpha_std_rad", check_real("alpha_std_rad", self.alpha_std_rad, low=0.0, high=0.2))
-        put("onset_delay_s", check_real("onset_delay_s", self.onset_delay_s, low=0.0, high=2.0))
-        put(
-            "onset_delay_jitter_s",
-            check_real(
-                "onset_delay_jitter_s", self.onset_delay_jitter_s, low=0.0, high=self.onset_delay_s
-            ),
-        )
-        put(
-            "level_noise_std_pct",
-            check_real("level_noise_std_pct", self.level_noise_std_pct, low=0.0, high=20.0),
-        )
-        put("time_step_s", check_real("time_step_s", self.time_step_s, low=0.001, high=0.1))
