@@ -21,7 +21,8 @@ from typing import Any
 import numpy as np
 from scipy.special import erf
 
-from uamcts._validation import check_int, check_real
+from uamcts._params import check_fields, setting
+from uamcts._validation import check_real
 from uamcts.engine.problem import Problem
 from uamcts.mixing.plant import MixingPlantConfig
 from uamcts.pouring.containers import retention_table
@@ -135,14 +136,14 @@ class MixingTaskConfig:
 
     x_ref: float
     y_ref: float
-    tolerance: float = TOLERANCE
-    tolerance_y: float = 0.25
+    tolerance: float = setting(TOLERANCE, low=0.0, high=50.0, low_open=True)
+    tolerance_y: float = setting(0.25, low=0.0, high=lambda c: c.plant.concentrate, low_open=True)
     plant: MixingPlantConfig = field(default_factory=MixingPlantConfig)
-    n_max: int = 8
+    n_max: int = setting(8, integer=True, low=0)
     alphas: tuple[float, ...] = DEFAULT_ALPHA_GRID
     durations: tuple[float, ...] = DEFAULT_D_GRID
-    reward: str = "paper"
-    mde: str = MIXING_MDE_KINDS[0]
+    reward: str = setting("paper", choices=lambda: REWARDS)
+    mde: str = setting(MIXING_MDE_KINDS[0], choices=lambda: MIXING_MDE_KINDS)
     inflation_signs: tuple[int, int] | None = None
 
     def __post_init__(self) -> None:
@@ -154,21 +155,13 @@ class MixingTaskConfig:
             check_real("x_ref", self.x_ref, low=lo, high=hi, low_open=True)
         except ValueError as exc:
             raise ValueError(f"{exc}{reach}") from None
-        check_real("tolerance", self.tolerance, low=0.0, high=50.0, low_open=True)
         c_lo, c_hi = reachable_concentrations(self.plant, self.x_ref)
         try:
             check_real("y_ref", self.y_ref, low=c_lo, high=c_hi)
         except ValueError as exc:
             raise ValueError(f"{exc}{reach} at x_ref={self.x_ref:g} %") from None
-        check_real(
-            "tolerance_y", self.tolerance_y, low=0.0, high=self.plant.concentrate, low_open=True
-        )
-        check_int("n_max", self.n_max, low=0)
+        check_fields(self, choices=True)
         action_grid(self.alphas, self.durations)
-        if self.reward not in REWARDS:
-            raise ValueError(f"reward must be one of {', '.join(REWARDS)}; got {self.reward!r}")
-        if self.mde not in MIXING_MDE_KINDS:
-            raise ValueError(f"mde must be one of {', '.join(MIXING_MDE_KINDS)}; got {self.mde!r}")
         object.__setattr__(self, "inflation_signs", check_inflation_signs(self.inflation_signs))
 
     @property

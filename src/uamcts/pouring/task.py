@@ -22,7 +22,8 @@ from typing import Any
 
 import numpy as np
 
-from uamcts._validation import check_array, check_int, check_real
+from uamcts._params import check_fields, setting
+from uamcts._validation import check_array
 from uamcts.engine.actions import ActionBox
 from uamcts.engine.problem import Problem
 from uamcts.models import UncertainRegressor
@@ -85,38 +86,28 @@ class PouringTaskConfig:
             the simulated plant's limits (``PlantConfig``: 1.5 to 2.25 rad, 0.1 to 1.5 s).
     """
 
-    x_ref: float
-    tolerance: float = TOLERANCE
-    n_max: int = 8
+    x_ref: float = setting(low=0.0, high=100.0, low_open=True, high_open=True)
+    tolerance: float = setting(TOLERANCE, low=0.0, high=50.0, low_open=True)
+    n_max: int = setting(8, integer=True, low=0)
     alphas: tuple[float, ...] = DEFAULT_ALPHA_GRID
     durations: tuple[float, ...] = DEFAULT_D_GRID
-    reward: str = "paper"
-    mde: str = "variance"
+    reward: str = setting("paper", choices=lambda: REWARDS)
+    mde: str = setting("variance", choices=lambda: MDE_KINDS)
     monotone: bool = False
-    actions: str = "grid"
+    actions: str = setting("grid", choices=lambda: ACTION_KINDS)
     alpha_box: tuple[float, float] = (PlantConfig.alpha_min, PlantConfig.alpha_max)
     d_box: tuple[float, float] = (PlantConfig.d_min, PlantConfig.d_max)
 
     def __post_init__(self) -> None:
-        check_real("x_ref", self.x_ref, low=0.0, high=100.0, low_open=True, high_open=True)
-        check_real("tolerance", self.tolerance, low=0.0, high=50.0, low_open=True)
-        check_int("n_max", self.n_max, low=0)
+        check_fields(self, choices=True)
         if not self.alphas or not self.durations:
             raise ValueError("alphas and durations must each hold at least one value")
         for name, grid in (("alphas", self.alphas), ("durations", self.durations)):
             arr = check_array(name, grid, ndim=1)
             if np.unique(arr).size != arr.size:
                 raise ValueError(f"{name} must hold distinct values, got {list(grid)}")
-        if self.reward not in REWARDS:
-            raise ValueError(f"reward must be one of {', '.join(REWARDS)}; got {self.reward!r}")
-        if self.mde not in MDE_KINDS:
-            raise ValueError(f"mde must be one of {', '.join(MDE_KINDS)}; got {self.mde!r}")
         if not isinstance(self.monotone, bool):
             raise TypeError(f"monotone must be True or False, got {self.monotone!r}")
-        if self.actions not in ACTION_KINDS:
-            raise ValueError(
-                f"actions must be one of {', '.join(ACTION_KINDS)}; got {self.actions!r}"
-            )
         for name in ("alpha_box", "d_box"):
             box = check_array(name, getattr(self, name), shape=(2,))
             if not box[0] < box[1]:
