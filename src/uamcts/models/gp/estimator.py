@@ -35,7 +35,6 @@ from uamcts.models.gp.settings import (
     _extract_hyperparameters,
     _latent_kernel,
     _Settings,
-    _validate_settings,
 )
 from uamcts.models.protocol import VarianceMDEMixin
 
@@ -148,7 +147,7 @@ class GPModel(VarianceMDEMixin, RegressorMixin, BaseEstimator):
     # ---------------------------------------------------------------- helpers
 
     def _settings(self) -> _Settings:
-        return _validate_settings(**{name: getattr(self, name) for name in _SETTING_NAMES})
+        return _Settings(**{name: getattr(self, name) for name in _SETTING_NAMES})
 
     def _fitted_predictor(self) -> _Predictor:
         predictor: _Predictor | None = getattr(self, "_predictor", None)

@@ -25,7 +25,7 @@ from uamcts.models.gp.settings import (
     _SETTING_NAMES,
     GPHyperparameters,
     _hyper_keys,
-    _validate_settings,
+    _Settings,
 )
 
 if TYPE_CHECKING:
@@ -77,7 +77,7 @@ def gp_from_document(cls: type[GPModel], doc: Any, path: str | os.PathLike[str])
     )
     raw_settings = expect_keys(content["settings"], _SETTING_NAMES, "content.settings", fail)
     try:
-        settings = _validate_settings(**raw_settings)
+        settings = _Settings(**raw_settings)
     except (TypeError, ValueError) as exc:
         raise fail(f"content.settings: {exc}") from exc
 

@@ -1,6 +1,6 @@
 """The GP's settings: kernel and noise choices, their validation, the fitted hyperparameters.
 
-:func:`_validate_settings` checks the constructor arguments of
+:class:`_Settings` checks the constructor arguments of
 :class:`~uamcts.models.gp.GPModel` (and the settings of a saved file);
 :func:`_latent_kernel` builds the scikit-learn kernel they describe. The choices
 and their reasons are in ``docs/model.md``, "Choices the paper leaves open".
@@ -9,7 +9,7 @@ and their reasons are in ``docs/model.md``, "Choices the paper leaves open".
 from __future__ import annotations
 
 from collections.abc import Iterator, Sequence
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass, fields
 from typing import Any, Final
 
 import numpy as np
@@ -21,7 +21,8 @@ from sklearn.gaussian_process.kernels import (
     WhiteKernel,
 )
 
-from uamcts._validation import check_int, check_real
+from uamcts._params import check_fields, setting
+from uamcts._validation import check_real
 
 __all__ = ["JITTER", "KERNELS", "NOISE_MODES", "GPHyperparameters"]
 
@@ -36,45 +37,6 @@ JITTER: Final[float] = 1e-10
 
 _MAX_SEED: Final[int] = 2**32 - 1
 _MAX_RESTARTS: Final[int] = 1000
-
-
-@dataclass(frozen=True)
-class _Settings:
-    kernel: str
-    noise: str
-    noise_level: float
-    noise_bounds: tuple[float, float]
-    normalize_y: bool
-    n_restarts_optimizer: int
-    random_state: int
-    scale_features: bool
-    include_noise: bool
-
-    def to_json(self) -> dict[str, Any]:
-        return {
-            "kernel": self.kernel,
-            "noise": self.noise,
-            "noise_level": self.noise_level,
-            "noise_bounds": [self.noise_bounds[0], self.noise_bounds[1]],
-            "normalize_y": self.normalize_y,
-            "n_restarts_optimizer": self.n_restarts_optimizer,
-            "random_state": self.random_state,
-            "scale_features": self.scale_features,
-            "include_noise": self.include_noise,
-        }
-
-
-_SETTING_NAMES: Final[tuple[str, ...]] = (
-    "kernel",
-    "noise",
-    "noise_level",
-    "noise_bounds",
-    "normalize_y",
-    "n_restarts_optimizer",
-    "random_state",
-    "scale_features",
-    "include_noise",
-)
 
 
 def _quoted(names: Sequence[str]) -> str:
@@ -95,50 +57,50 @@ def _check_bool(name: str, value: Any) -> bool:
     return bool(value)
 
 
-def _validate_settings(
-    *,
-    kernel: Any,
-    noise: Any,
-    noise_level: Any,
-    noise_bounds: Any,
-    normalize_y: Any,
-    n_restarts_optimizer: Any,
-    random_state: Any,
-    scale_features: Any,
-    include_noise: Any,
-) -> _Settings:
-    kernel_v = _check_choice("kernel", kernel, KERNELS)
-    noise_v = _check_choice("noise", noise, NOISE_MODES)
-    level = check_real("noise_level", noise_level, low=0.0, low_open=True)
-    if isinstance(noise_bounds, str | bytes) or not isinstance(noise_bounds, Sequence):
-        raise TypeError(
-            f"noise_bounds must be a pair (low, high) with 0 < low < high, got {noise_bounds!r}"
-        )
-    if len(noise_bounds) != 2:
-        raise ValueError(
-            "noise_bounds must be a pair (low, high) with 0 < low < high, "
-            f"got {len(noise_bounds)} value(s): {noise_bounds!r}"
-        )
-    low = check_real("noise_bounds[0]", noise_bounds[0], low=0.0, low_open=True)
-    high = check_real("noise_bounds[1]", noise_bounds[1], low=low, low_open=True)
-    if noise_v == "white" and not low <= level <= high:
-        raise ValueError(
-            f"noise_level must be in noise_bounds [{low:g}, {high:g}] when noise='white' "
-            f"(it is the optimizer's starting value), got {level!r}"
-        )
-    return _Settings(
-        kernel=kernel_v,
-        noise=noise_v,
-        noise_level=level,
-        noise_bounds=(low, high),
-        normalize_y=_check_bool("normalize_y", normalize_y),
-        n_restarts_optimizer=check_int(
-            "n_restarts_optimizer", n_restarts_optimizer, low=0, high=_MAX_RESTARTS
-        ),
-        random_state=check_int("random_state", random_state, low=0, high=_MAX_SEED),
-        scale_features=_check_bool("scale_features", scale_features),
-        include_noise=_check_bool("include_noise", include_noise),
-    )
+@dataclass(frozen=True)
+class _Settings:
+    """The GP's settings, each checked on construction (the ranges declared here)."""
+
+    kernel: str
+    noise: str
+    noise_level: float = setting(low=0.0, low_open=True)
+    noise_bounds: tuple[float, float] = setting()
+    normalize_y: bool = setting()
+    n_restarts_optimizer: int = setting(integer=True, low=0, high=_MAX_RESTARTS)
+    random_state: int = setting(integer=True, low=0, high=_MAX_SEED)
+    scale_features: bool = setting()
+    include_noise: bool = setting()
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "kernel", _check_choice("kernel", self.kernel, KERNELS))
+        object.__setattr__(self, "noise", _check_choice("noise", self.noise, NOISE_MODES))
+        check_fields(self, store=True)
+        bounds = self.noise_bounds
+        if isinstance(bounds, str | bytes) or not isinstance(bounds, Sequence):
+            raise TypeError(
+                f"noise_bounds must be a pair (low, high) with 0 < low < high, got {bounds!r}"
+            )
+        if len(bounds) != 2:
+            raise ValueError(
+                "noise_bounds must be a pair (low, high) with 0 < low < high, "
+                f"got {len(bounds)} value(s): {bounds!r}"
+            )
+        low = check_real("noise_bounds[0]", bounds[0], low=0.0, low_open=True)
+        high = check_real("noise_bounds[1]", bounds[1], low=low, low_open=True)
+        object.__setattr__(self, "noise_bounds", (low, high))
+        if self.noise == "white" and not low <= self.noise_level <= high:
+            raise ValueError(
+                f"noise_level must be in noise_bounds [{low:g}, {high:g}] when noise='white' "
+                f"(it is the optimizer's starting value), got {self.noise_level!r}"
+            )
+        for name in ("normalize_y", "scale_features", "include_noise"):
+            object.__setattr__(self, name, _check_bool(name, getattr(self, name)))
+
+    def to_json(self) -> dict[str, Any]:
+        return {**asdict(self), "noise_bounds": list(self.noise_bounds)}
+
+
+_SETTING_NAMES: Final[tuple[str, ...]] = tuple(f.name for f in fields(_Settings))
 
 
 # ------------------------------------------------------------- hyperparameters
