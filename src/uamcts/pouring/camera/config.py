@@ -14,7 +14,8 @@ from typing import Any
 
 import numpy as np
 
-from uamcts._validation import check_int, check_real
+from uamcts._params import check_fields, setting
+from uamcts._validation import check_int
 from uamcts.pouring.containers import ReceivingContainer, default_receiver
 
 __all__ = ["CameraConfig", "CameraGeometry", "liquid_top_mm"]
@@ -57,67 +58,38 @@ class CameraConfig:
     container's outer width, in [0.05, 1].
     """
 
-    width_px: int = 480
-    height_px: int = 640
-    radius_mm: float = 40.0
-    max_fill_height_mm: float = 100.0
-    brim_height_mm: float = 115.0
-    wall_mm: float = 3.0
-    base_mm: float = 8.0
-    meniscus_mm: float = 1.5
-    distance_mm: float = 450.0
-    height_mm: float = 135.0
-    pitch_deg: float = 0.0
-    focal_px: float | None = None
-    fill_fraction: float = 0.85
+    width_px: int = setting(480, integer=True, low=64, high=4096)
+    height_px: int = setting(640, integer=True, low=64, high=4096)
+    radius_mm: float = setting(40.0, low=1.0, high=1000.0)
+    max_fill_height_mm: float = setting(100.0, low=1.0, high=2000.0)
+    brim_height_mm: float = setting(115.0, low=lambda c: c.max_fill_height_mm, high=2000.0)
+    wall_mm: float = setting(3.0, low=0.5, high=50.0)
+    base_mm: float = setting(8.0, low=0.5, high=100.0)
+    meniscus_mm: float = setting(1.5, low=0.0, high=5.0)
+    distance_mm: float = setting(
+        450.0, low=lambda c: 2.0 * (c.radius_mm + c.wall_mm), high=1e5, low_open=True
+    )
+    height_mm: float = setting(135.0, low=-1e4, high=1e4)
+    pitch_deg: float = setting(0.0, low=-30.0, high=60.0)
+    focal_px: float | None = setting(None, low=10.0, high=1e5)
+    fill_fraction: float = setting(0.85, low=0.2, high=0.98)
     dye_bgr: tuple[int, int, int] = (200, 90, 30)
-    dye_opacity: float = 0.85
-    light_level: float = 1.0
-    gain_std: float = 0.05
-    offset_std: float = 3.0
-    color_temp_std: float = 0.03
-    highlight_strength: float = 60.0
-    noise_std: float = 2.5
+    dye_opacity: float = setting(0.85, low=0.3, high=1.0)
+    light_level: float = setting(1.0, low=0.05, high=2.0)
+    gain_std: float = setting(0.05, low=0.0, high=0.5)
+    offset_std: float = setting(3.0, low=0.0, high=50.0)
+    color_temp_std: float = setting(0.03, low=0.0, high=0.3)
+    highlight_strength: float = setting(60.0, low=0.0, high=255.0)
+    noise_std: float = setting(2.5, low=0.0, high=60.0)
     clutter: bool = True
-    clutter_count: int = 14
-    clutter_near_fraction: float = 0.3
-    clutter_hue_gap: int = 25
-    occlusion_prob: float = 0.0
-    occlusion_size: float = 0.3
+    clutter_count: int = setting(14, integer=True, low=0, high=500)
+    clutter_near_fraction: float = setting(0.3, low=0.0, high=1.0)
+    clutter_hue_gap: int = setting(25, integer=True, low=11, high=90)
+    occlusion_prob: float = setting(0.0, low=0.0, high=1.0)
+    occlusion_size: float = setting(0.3, low=0.05, high=1.0)
 
     def __post_init__(self) -> None:
-        def put(name: str, value: Any) -> None:
-            object.__setattr__(self, name, value)
-
-        put("width_px", check_int("width_px", self.width_px, low=64, high=4096))
-        put("height_px", check_int("height_px", self.height_px, low=64, high=4096))
-        put("radius_mm", check_real("radius_mm", self.radius_mm, low=1.0, high=1000.0))
-        put(
-            "max_fill_height_mm",
-            check_real("max_fill_height_mm", self.max_fill_height_mm, low=1.0, high=2000.0),
-        )
-        put(
-            "brim_height_mm",
-            check_real(
-                "brim_height_mm", self.brim_height_mm, low=self.max_fill_height_mm, high=2000.0
-            ),
-        )
-        put("wall_mm", check_real("wall_mm", self.wall_mm, low=0.5, high=50.0))
-        put("base_mm", check_real("base_mm", self.base_mm, low=0.5, high=100.0))
-        put("meniscus_mm", check_real("meniscus_mm", self.meniscus_mm, low=0.0, high=5.0))
-        min_d = 2.0 * (self.radius_mm + self.wall_mm)
-        put(
-            "distance_mm",
-            check_real("distance_mm", self.distance_mm, low=min_d, high=1e5, low_open=True),
-        )
-        put("height_mm", check_real("height_mm", self.height_mm, low=-1e4, high=1e4))
-        put("pitch_deg", check_real("pitch_deg", self.pitch_deg, low=-30.0, high=60.0))
-        if self.focal_px is not None:
-            put("focal_px", check_real("focal_px", self.focal_px, low=10.0, high=1e5))
-        put(
-            "fill_fraction",
-            check_real("fill_fraction", self.fill_fraction, low=0.2, high=0.98),
-        )
+        check_fields(self, store=True)
         dye = self.dye_bgr
         if isinstance(dye, str | bytes) or not isinstance(dye, Sequence | np.ndarray):
             raise TypeError(f"dye_bgr must be a sequence of 3 integers (B, G, R), got {dye!r}")
@@ -130,40 +102,9 @@ class CameraConfig:
                 f"dye_bgr must be a saturated colour (HSV saturation >= 80 of 255) so that its "
                 f"hue can be thresholded, got {bgr!r}"
             )
-        put("dye_bgr", (bgr[0], bgr[1], bgr[2]))
-        put("dye_opacity", check_real("dye_opacity", self.dye_opacity, low=0.3, high=1.0))
-        put("light_level", check_real("light_level", self.light_level, low=0.05, high=2.0))
-        put("gain_std", check_real("gain_std", self.gain_std, low=0.0, high=0.5))
-        put("offset_std", check_real("offset_std", self.offset_std, low=0.0, high=50.0))
-        put(
-            "color_temp_std",
-            check_real("color_temp_std", self.color_temp_std, low=0.0, high=0.3),
-        )
-        put(
-            "highlight_strength",
-            check_real("highlight_strength", self.highlight_strength, low=0.0, high=255.0),
-        )
-        put("noise_std", check_real("noise_std", self.noise_std, low=0.0, high=60.0))
-        put("clutter_count", check_int("clutter_count", self.clutter_count, low=0, high=500))
-        put(
-            "clutter_near_fraction",
-            check_real("clutter_near_fraction", self.clutter_near_fraction, low=0.0, high=1.0),
-        )
-        put(
-            "clutter_hue_gap",
-            check_int("clutter_hue_gap", self.clutter_hue_gap, low=11, high=90),
-        )
-        put(
-            "occlusion_prob",
-            check_real("occlusion_prob", self.occlusion_prob, low=0.0, high=1.0),
-        )
-        put(
-            "occlusion_size",
-            check_real("occlusion_size", self.occlusion_size, low=0.05, high=1.0),
-        )
-        for name in ("clutter",):
-            if not isinstance(getattr(self, name), bool):
-                raise TypeError(f"{name} must be a bool, got {getattr(self, name)!r}")
+        object.__setattr__(self, "dye_bgr", (bgr[0], bgr[1], bgr[2]))
+        if not isinstance(self.clutter, bool):
+            raise TypeError(f"clutter must be a bool, got {self.clutter!r}")
 
     @property
     def brim_level_pct(self) -> float:
