@@ -18,7 +18,8 @@ from typing import Any, cast
 
 import numpy as np
 
-from uamcts._validation import check_int, check_real
+from uamcts._params import check_fields, setting
+from uamcts._validation import check_int
 from uamcts.experiments.paper import DATASET_SIZES
 from uamcts.experiments.settings import ReproduceSettings
 from uamcts.experiments.table1 import load_datasets
@@ -75,10 +76,10 @@ class CalibrateSettings:
 
     models: tuple[str, ...] = field(default_factory=fittable_models)
     sizes: tuple[int, ...] = DATASET_SIZES
-    data_seed: int = 0
-    n_eval: int = 500
-    tolerance: float = TOLERANCE
-    seed: int = 0
+    data_seed: int = setting(0, integer=True, low=0)
+    n_eval: int = setting(500, integer=True, low=20, high=100_000)
+    tolerance: float = setting(TOLERANCE, low=0.0, high=50.0, low_open=True)
+    seed: int = setting(0, integer=True, low=0, high=2**32 - 1)
     data: str | None = None
     plant: str = DEFAULT_PLANT
 
@@ -94,10 +95,7 @@ class CalibrateSettings:
                     raise ValueError(f"{name} must be among {among}; got {v!r}")
             if len(set(values)) != len(values):
                 raise ValueError(f"{name} must not repeat a value, got {list(values)}")
-        check_int("data_seed", self.data_seed, low=0)
-        check_int("n_eval", self.n_eval, low=20, high=100_000)
-        check_real("tolerance", self.tolerance, low=0.0, high=50.0, low_open=True)
-        check_int("seed", self.seed, low=0, high=2**32 - 1)
+        check_fields(self)
 
     @classmethod
     def from_args(cls, args: argparse.Namespace) -> CalibrateSettings:

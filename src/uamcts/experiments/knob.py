@@ -22,7 +22,8 @@ from typing import Any
 
 import numpy as np
 
-from uamcts._validation import check_int, check_real
+from uamcts._params import check_fields, setting
+from uamcts._validation import check_real
 from uamcts.engine.registry import get_planner_spec, planner_names
 from uamcts.experiments.backend import Backend
 from uamcts.experiments.folders import claim_folder, make_folder
@@ -53,12 +54,12 @@ class KnobSettings:
 
     plants: tuple[str, ...] = ("table1-steady", "table1-low", "table1")
     rhos: tuple[float, ...] = (0.0, 0.25, 0.5, 0.75, 1.0)
-    trials: int = 100
-    iterations: int = 1000
+    trials: int = setting(100, integer=True, low=1, high=MAX_TRIALS)
+    iterations: int = setting(1000, integer=True, low=1, high=10**9)
     sizes: tuple[int, ...] = DATASET_SIZES
     planners: tuple[str, ...] = field(default_factory=lambda: planner_names(paper=True))
-    seed: int = 0
-    data_seed: int = 0
+    seed: int = setting(0, integer=True, low=0)
+    data_seed: int = setting(0, integer=True, low=0)
     model: str = "gp"
 
     def __post_init__(self) -> None:
@@ -77,10 +78,7 @@ class KnobSettings:
             get_planner_spec(p, what="planners")
         if BASELINE not in self.planners:
             raise ValueError(f"planners must include {BASELINE!r}, the baseline of every pair")
-        check_int("trials", self.trials, low=1, high=MAX_TRIALS)
-        check_int("iterations", self.iterations, low=1, high=10**9)
-        check_int("seed", self.seed, low=0)
-        check_int("data_seed", self.data_seed, low=0)
+        check_fields(self)
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)

@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from uamcts._validation import check_int
+from uamcts._params import check_fields, setting
 from uamcts.experiments.backend import execute
 from uamcts.experiments.paper import DATASET_SIZES, TABLE1_MSE
 from uamcts.experiments.settings import ReproduceSettings
@@ -50,20 +50,15 @@ FINAL_POUR_PCT = (5.0, 30.0)
 class EvidenceSettings:
     """How much of each measurement ``uamcts plants`` makes."""
 
-    data_seeds: int = 5
-    trials: int = 30
-    iterations: int = 1000
-    seed: int = 0
-    pours: int = 100
-    repeats: int = 20
+    data_seeds: int = setting(5, integer=True, low=1, high=1000)
+    trials: int = setting(30, integer=True, low=1, high=100_000)
+    iterations: int = setting(1000, integer=True, low=1, high=10**9)
+    seed: int = setting(0, integer=True, low=0)
+    pours: int = setting(100, integer=True, low=2, high=100_000)
+    repeats: int = setting(20, integer=True, low=2, high=1000)
 
     def __post_init__(self) -> None:
-        check_int("data_seeds", self.data_seeds, low=1, high=1000)
-        check_int("trials", self.trials, low=1, high=100_000)
-        check_int("iterations", self.iterations, low=1, high=10**9)
-        check_int("seed", self.seed, low=0)
-        check_int("pours", self.pours, low=2, high=100_000)
-        check_int("repeats", self.repeats, low=2, high=1000)
+        check_fields(self)
 
 
 def pour_spread(plant: str, settings: EvidenceSettings) -> dict[str, float]:

@@ -18,7 +18,7 @@ from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
-from uamcts._validation import check_int
+from uamcts._params import check_fields, setting
 from uamcts.engine.config import PlannerConfig, check_budget
 from uamcts.engine.registry import get_planner_spec, planner_names
 from uamcts.experiments.backend import Backend
@@ -57,15 +57,15 @@ class TuneSettings:
 
     planners: tuple[str, ...] = field(default_factory=tunable_planners)
     sizes: tuple[int, ...] = (40, 20, 10, 5)
-    candidates: int = 16
-    tuning_trials: int = 30
-    held_out_trials: int = 120
+    candidates: int = setting(16, integer=True, low=1, high=10_000)
+    tuning_trials: int = setting(30, integer=True, low=1, high=100_000)
+    held_out_trials: int = setting(120, integer=True, low=1, high=100_000)
     iterations: int | None = 1000
     seconds: float | None = None
-    seed: int = 1
-    held_out_seed: int = 2
-    data_seed: int = 0
-    sampler_seed: int = 0
+    seed: int = setting(1, integer=True, low=0)
+    held_out_seed: int = setting(2, integer=True, low=0)
+    data_seed: int = setting(0, integer=True, low=0)
+    sampler_seed: int = setting(0, integer=True, low=0)
     plant: str = DEFAULT_PLANT
 
     def __post_init__(self) -> None:
@@ -80,12 +80,8 @@ class TuneSettings:
                     f"{', '.join(tunable_planners())}"
                 )
         check_sizes(self.sizes)
-        check_int("candidates", self.candidates, low=1, high=10_000)
-        check_int("tuning_trials", self.tuning_trials, low=1, high=100_000)
-        check_int("held_out_trials", self.held_out_trials, low=1, high=100_000)
         check_budget(self.iterations, self.seconds)
-        for name in ("seed", "held_out_seed", "data_seed", "sampler_seed"):
-            check_int(name, getattr(self, name), low=0)
+        check_fields(self)
         if self.held_out_seed == self.seed:
             raise ValueError(
                 f"held_out_seed must differ from seed ({self.seed}): held-out trials must be "

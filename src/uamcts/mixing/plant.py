@@ -18,7 +18,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from uamcts._validation import check_int, check_real
+from uamcts._params import check_fields, setting
+from uamcts._validation import check_int
 from uamcts.pouring.plant import PlantConfig, PouringPlant, SeedLike, make_rng
 
 __all__ = [
@@ -54,8 +55,8 @@ class MixingPlantConfig:
 
     water: PlantConfig = field(default_factory=PlantConfig)
     dye: PlantConfig = field(default_factory=PlantConfig)
-    concentrate: float = 10.0
-    concentration_noise_std: float = 0.1
+    concentrate: float = setting(10.0, low=0.0, high=1000.0, low_open=True)
+    concentration_noise_std: float = setting(0.1, low=0.0, high=lambda c: c.concentrate)
 
     def __post_init__(self) -> None:
         for name in BOTTLES:
@@ -63,10 +64,7 @@ class MixingPlantConfig:
                 raise TypeError(f"{name} must be a PlantConfig, got {getattr(self, name)!r}")
         if self.dye.receiver != self.water.receiver:
             raise ValueError("dye.receiver must equal water.receiver (both pour into one)")
-        c = check_real("concentrate", self.concentrate, low=0.0, high=1000.0, low_open=True)
-        object.__setattr__(self, "concentrate", c)
-        s = check_real("concentration_noise_std", self.concentration_noise_std, low=0.0, high=c)
-        object.__setattr__(self, "concentration_noise_std", s)
+        check_fields(self, store=True)
 
     def bottle(self, index: int) -> PlantConfig:
         """The :class:`PlantConfig` of bottle ``index`` (0 water, 1 dye)."""
