@@ -34,6 +34,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import brentq
 
+from uamcts._params import check_fields, setting
 from uamcts._validation import check_int, check_real, plain
 
 __all__ = [
@@ -371,17 +372,12 @@ class ReceivingContainer:
     """
 
     container: Container
-    max_fill_height_mm: float
+    max_fill_height_mm: float = setting(
+        low=0.0, high=lambda r: r.container.height_mm, low_open=True
+    )
 
     def __post_init__(self) -> None:
-        h = check_real(
-            "max_fill_height_mm",
-            self.max_fill_height_mm,
-            low=0.0,
-            high=self.container.height_mm,
-            low_open=True,
-        )
-        object.__setattr__(self, "max_fill_height_mm", h)
+        check_fields(self, store=True)
 
     @property
     def max_fill_volume_ml(self) -> float:
