@@ -97,3 +97,20 @@ def test_the_node_checks_and_converts_with_the_declarations():
         ValueError, match=r"^mde must be one of variance, std, normalized; got 'x'$"
     ):
         PlannerSettings(mde="x")
+
+
+def test_planner_options_come_from_the_declarations_and_write_back():
+    import argparse
+    import shlex
+
+    from uamcts._params import add_options, command_words
+
+    parser = argparse.ArgumentParser()
+    add_options(parser, PlannerConfig)
+    argv = ["--planner", "ua-mcts-1", "--c-uct", "0.5", "--iterations", "20", "--max-depth", "7"]
+    cfg = PlannerConfig(**vars(parser.parse_args(argv)))
+    assert cfg == PlannerConfig(name="ua-mcts-1", c_uct=0.5, iterations=20, max_depth=7)
+    words = shlex.split(" ".join(command_words(cfg, PlannerConfig())))
+    assert PlannerConfig(**vars(parser.parse_args(words))) == cfg
+    with pytest.raises(SystemExit):
+        parser.parse_args(["--keep-tree", "1"])  # not an option: no flag declared
