@@ -23,7 +23,7 @@ ALLOWED = {
     "ros": {"engine", "models", "pouring", "mixing", "experiments"},
     "cli": {"engine", "models", "pouring", "mixing", "experiments", "ros"},
 }
-SHARED = {"_validation", "_registry", "plugins", "environment"}
+SHARED = {"_validation", "_registry", "_params", "plugins", "environment"}
 
 
 def _modules() -> list[Path]:
