@@ -119,7 +119,7 @@ def test_compiled_selection_equals_numpy_selection_with_ties(kind, m, data):
         UCTSelection,
         UncertaintyAwareSelection,
     )
-    from uamcts.engine.tree import Tree
+    from uamcts.engine.tree import TableTree
 
     few = st.sampled_from
     n = np.array(data.draw(st.lists(few([0.0, 1.0, 2.0, 5.0]), min_size=m, max_size=m)))
@@ -128,7 +128,7 @@ def test_compiled_selection_equals_numpy_selection_with_ties(kind, m, data):
     key = np.array(data.draw(st.lists(few([0.1, 0.2, 0.7]), min_size=m, max_size=m)))
     reward = np.array(data.draw(st.lists(few([0.0, 1.5]), min_size=m, max_size=m)))
     term = np.array(data.draw(st.lists(st.booleans(), min_size=m, max_size=m)))
-    tree = Tree(np.zeros(1))
+    tree = TableTree(np.zeros(1))
     tree.add_children(0, np.arange(m), np.zeros((m, 1)), mde, reward, term, key)
     tree.N[1 : m + 1] = n
     tree.Q[1 : m + 1] = w

@@ -7,7 +7,7 @@ import pytest
 
 import uamcts
 from uamcts.engine import scores
-from uamcts.engine.context import SearchContext
+from uamcts.engine.context import TableContext
 from uamcts.engine.examples import ToyFillProblem, trap_problem
 from uamcts.engine.problem import Problem
 from uamcts.engine.strategies import (
@@ -17,11 +17,11 @@ from uamcts.engine.strategies import (
     UA0Backup,
     UA0Expansion,
 )
-from uamcts.engine.tree import Tree
+from uamcts.engine.tree import TableTree, Tree
 
 
 def _ctx(problem, max_depth=50):
-    return SearchContext(problem, ModelStep(), max_depth)
+    return TableContext(problem, ModelStep(), max_depth)
 
 
 @pytest.mark.parametrize("seed", range(5))
@@ -71,7 +71,7 @@ def test_sigmoid_expansion_keep_frequency_matches_probability():
     counts = np.zeros(5)
     exp = SigmoidExpansion(h=10.0)
     for _ in range(trials):
-        tree = Tree(np.array([0.0]))
+        tree = TableTree(np.array([0.0]))
         exp.expand(tree, 0, ctx, rng)
         counts[tree.action[tree.children(0)]] += 1
         assert tree.n_children[0] >= 1
@@ -85,7 +85,7 @@ def test_sigmoid_expansion_never_leaves_node_childless():
     ctx = _ctx(problem)
     rng = np.random.default_rng(0)
     for _ in range(200):
-        tree = Tree(np.array([0.0]))
+        tree = TableTree(np.array([0.0]))
         child = SigmoidExpansion(h=1e6).expand(tree, 0, ctx, rng)
         assert tree.n_children[0] >= 1
         assert tree.action[child] == 0
@@ -100,7 +100,7 @@ def test_ua0_expansion_drop_frequency():
     trials = 4000
     dropped = np.zeros(3)
     for _ in range(trials):
-        tree = Tree(np.array([0.0]))
+        tree = TableTree(np.array([0.0]))
         first = UA0Expansion(tau).expand(tree, 0, ctx, rng)
         assert first == int(tree.first_child[0])
         kept = set(tree.action[tree.children(0)].tolist())
@@ -113,7 +113,7 @@ def test_ua0_expansion_drop_frequency():
 
 
 def test_ua0_backup_hand_computed():
-    tree = Tree(np.array([0.0]))
+    tree = TableTree(np.array([0.0]))
     tree.add_children(
         0,
         np.array([0, 1]),
@@ -341,7 +341,7 @@ def test_legal_mask_respected_everywhere():
 def test_full_expansion_batches_model_calls():
     problem = ToyFillProblem(delta=np.arange(1, 31), mde=np.zeros(30), low=1e9, high=2e9, n_max=3)
     ctx = _ctx(problem)
-    tree = Tree(np.array([0.0]))
+    tree = TableTree(np.array([0.0]))
     FullExpansion().expand(tree, 0, ctx, np.random.default_rng(0))
     assert ctx.model_calls == 1 and ctx.model_rows == 30
 

@@ -259,7 +259,7 @@ def test_a_planner_without_widening_is_refused_on_a_continuous_problem():
         return Phases(p.model_step, p.selection, p.expansion, p.simulation, p.backup)
 
     register_planner(
-        PlannerSpec("no-widening-test", "NW", phases, ("c_uct",), "no widening", kernel="uct"),
+        PlannerSpec("no-widening-test", "NW", phases, ("c_uct",), "no widening"),
         replace=True,
     )
     try:

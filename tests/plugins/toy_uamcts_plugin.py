@@ -1,9 +1,10 @@
 """A plugin as a user would write it, outside the package: a planner and a model.
 
 - planner ``ua-select-only``: UA-MCTS-1's selection (eq. 4) with plain MCTS's full
-  expansion, an ablation of Alg. 3; it runs on the compiled ``"ua1"`` kernel, and
-  ``uamcts tune`` can tune its ``tau``.
-- planner ``uct-numpy``: plain MCTS declared without a compiled kernel (it says so).
+  expansion, an ablation of Alg. 3; its selection and backup bring their compiled
+  kernels along, and ``uamcts tune`` can tune its ``tau``.
+- planner ``uct-numpy``: plain MCTS with a selection of its own that has no compiled
+  kernel (the planner says so).
 - model ``toy-knn``: the mean of the k nearest training pours, a variance that grows
   with the distance to them; saved and loaded through the package's file format.
 
@@ -47,9 +48,17 @@ def _select_only(cfg: uamcts.PlannerConfig) -> uamcts.Phases:
     )
 
 
+class NumpyUCT(UCTSelection):
+    """UCT, with no compiled kernel: a strategy that overrides ``select_child`` (or, as
+    here, ``kernel``) runs on numpy."""
+
+    def kernel(self) -> None:
+        return None
+
+
 def _uct(cfg: uamcts.PlannerConfig) -> uamcts.Phases:
     return uamcts.Phases(
-        ModelStep(), UCTSelection(cfg.c_uct), FullExpansion(), UniformRollout(), SumBackup()
+        ModelStep(), NumpyUCT(cfg.c_uct), FullExpansion(), UniformRollout(), SumBackup()
     )
 
 
@@ -93,7 +102,7 @@ class KNN(VarianceMDEMixin):
 uamcts.register_planner(
     uamcts.PlannerSpec(
         "ua-select-only", "UA-select", _select_only, ("c_uct", "tau"),
-        "UA-MCTS-1's selection with full expansion (an ablation of Alg. 3)", kernel="ua1",
+        "UA-MCTS-1's selection with full expansion (an ablation of Alg. 3)",
         search_space={"tau": (1e-3, 100.0)},
     )
 )  # fmt: skip

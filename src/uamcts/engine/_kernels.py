@@ -22,15 +22,19 @@ from __future__ import annotations
 
 import os
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 __all__ = [
+    "BACKUP_SUM",
+    "BACKUP_UA0",
     "HAVE_NUMBA",
-    "KIND_UA0",
-    "KIND_UA1",
-    "KIND_UCT",
+    "SELECT_UA0",
+    "SELECT_UA1",
+    "SELECT_UCT",
+    "Kernel",
     "backup",
     "descend",
     "enabled",
@@ -44,9 +48,39 @@ import importlib.util
 #: Whether numba is installed (it is imported, and the kernels compiled, on first use).
 HAVE_NUMBA = importlib.util.find_spec("numba") is not None
 
-KIND_UCT = 0  #: UCTSelection + SumBackup (mcts, mcts-inflated)
-KIND_UA1 = 1  #: UncertaintyAwareSelection + SumBackup (ua-mcts-1)
-KIND_UA0 = 2  #: UA0Selection + UA0Backup (ua-mcts-0)
+#: The selection kernels (the ``kernel()`` of the selection strategies).
+SELECT_UCT, SELECT_UA1, SELECT_UA0 = 0, 1, 2
+#: The backup kernels (the ``kernel()`` of the backup strategies).
+BACKUP_SUM, BACKUP_UA0 = 0, 1
+
+
+@dataclass(frozen=True)
+class Kernel:
+    """The compiled counterpart of a selection or backup strategy (its ``kernel()``):
+    the kernel ``kind``, its ``constant`` (a selection's UCT constant, a backup's
+    discount) and ``prepare(tree, node)``, which caches what the kernel reads of a new
+    child block (:meth:`Tree.fill_factor`, :meth:`Tree.fill_weight`), or ``None``."""
+
+    kind: int
+    constant: float
+    prepare: Callable[[Any, int], None] | None = None
+
+
+def reproduces(
+    strategy: object,
+    base: type,
+    method: str,
+    kind: int,
+    constant: float,
+    prepare: Callable[[Any, int], None] | None = None,
+) -> Kernel | None:
+    """The :class:`Kernel` ``(kind, constant, prepare)`` if ``strategy`` runs ``base``'s
+    own ``method``, else ``None``: a kernel reproduces one method, not a subclass's
+    override of it."""
+    if getattr(type(strategy), method) is not getattr(base, method):
+        return None
+    return Kernel(kind, constant, prepare)
+
 
 _enabled = HAVE_NUMBA and os.environ.get("UAMCTS_NO_NUMBA", "").strip().lower() not in (
     "1",
@@ -212,14 +246,14 @@ def _backup(
     path: np.ndarray,
     plen: int,
     value: float,
-    kind: int,
+    backup_kind: int,
     gamma: float,
 ) -> None:
-    """``SumBackup.backup`` (kinds UCT and UA1) or ``UA0Backup.backup`` (kind UA0)."""
+    """``SumBackup.backup`` (``BACKUP_SUM``) or ``UA0Backup.backup`` (``BACKUP_UA0``)."""
     n = floats[_N]
     w = floats[_Q]
     reward = floats[_REWARD]
-    if kind != KIND_UA0:
+    if backup_kind == BACKUP_SUM:
         # returns = value + cumsum(reward[path][::-1])[::-1]; W += returns; N += 1
         acc = reward[path[plen - 1]]
         for j in range(plen - 1, -1, -1):
@@ -251,8 +285,9 @@ def _descend(
     terminal: np.ndarray,
     logtab: np.ndarray,
     path: np.ndarray,
-    kind: int,
+    select_kind: int,
     c: float,
+    backup_kind: int,
     gamma: float,
     max_depth: int,
     limit: int,
@@ -284,16 +319,16 @@ def _descend(
                 break
             npar = n[v]
             lg = logtab[int(npar)] if npar > 0.0 else 0.0
-            if kind == KIND_UCT:
+            if select_kind == SELECT_UCT:
                 v = _select_uct(ints, floats, v, c, lg)
-            elif kind == KIND_UA1:
+            elif select_kind == SELECT_UA1:
                 v = _select_ua1(ints, floats, v, c, lg)
             else:
                 v = _select_ua0(ints, floats, terminal, v, c, lg)
             path[plen] = v
             plen += 1
         if terminal[v] or depth[v] >= max_depth:
-            _backup(ints, floats, path, plen, 0.0, kind, gamma)
+            _backup(ints, floats, path, plen, 0.0, backup_kind, gamma)
             done += 1
         else:
             return done, plen
@@ -340,9 +375,10 @@ def warm_up() -> None:
     wide_ints = np.zeros((8, 4), dtype=np.int64)
     wide_ints[:6] = ints
     wide_ints[7, 0] = 3  # candidates of the root
-    for kind in (KIND_UCT, KIND_UA1, KIND_UA0):
-        for i, wtab in ((ints, np.zeros(0, dtype=np.int64)), (wide_ints, np.full(64, 3))):
-            f = floats.copy()
-            descend(i, f, terminal, log_table(16), path, kind, 1.0, 1.0, 5, 8, wtab)
-            backup(i, f, path, 2, 1.0, kind, 1.0)
+    for sel in (SELECT_UCT, SELECT_UA1, SELECT_UA0):
+        for bak in (BACKUP_SUM, BACKUP_UA0):
+            for i, wtab in ((ints, np.zeros(0, dtype=np.int64)), (wide_ints, np.full(64, 3))):
+                f = floats.copy()
+                descend(i, f, terminal, log_table(16), path, sel, 1.0, bak, 1.0, 5, 8, wtab)
+                backup(i, f, path, 2, 1.0, bak, 1.0)
     _warm = True

@@ -2,10 +2,11 @@
 
 :class:`SearchContext` is the only place where the engine calls a problem's ``step``,
 ``reward``, ``is_terminal`` and ``legal_mask``; it checks every output's shape and
-values and counts the model calls and rows that ``PlanInfo`` reports. On a continuous
-action space :class:`BoxContext` takes its place: actions are vectors drawn from the
-problem's sampler (checked by :func:`~uamcts.engine.actions.check_sampled`) instead of
-rows of a table.
+values and counts the model calls and rows that ``PlanInfo`` reports. What an action is
+belongs to its two kinds: :class:`TableContext`, an index into the problem's action
+table, and :class:`BoxContext` on a continuous action space, a vector drawn from the
+problem's sampler (checked by :func:`~uamcts.engine.actions.check_sampled`). The
+rollouts of :mod:`~uamcts.engine.strategies` run on either.
 """
 
 from __future__ import annotations
@@ -19,47 +20,37 @@ from uamcts.engine.actions import ActionBox, UniformBoxSampler, check_sampled
 from uamcts.engine.problem import ModelOutputError, Problem
 from uamcts.engine.strategies import ModelStep
 
-__all__ = ["BoxContext", "SearchContext"]
+__all__ = ["BoxContext", "SearchContext", "TableContext"]
 
 
 class SearchContext:
-    """What the phases share during one search: the problem, checked model calls,
-    the action table and the depth limit."""
+    """What the phases share during one search: the problem, checked model calls and
+    the depth limit. A subclass says what an action is (:meth:`vectors`) and how a
+    rollout draws one (:meth:`draw`)."""
 
-    def __init__(
-        self,
-        problem: Problem,
-        model_step: ModelStep,
-        max_depth: int,
-    ) -> None:
+    def __init__(self, problem: Problem, model_step: ModelStep, max_depth: int) -> None:
         self.problem = problem
         self.model_step = model_step.for_problem(problem)
         self.max_depth = max_depth
-        self.actions = np.asarray(problem.actions, dtype=np.float64)
-        self.n_actions = int(self.actions.shape[0])
         self.state_dim = int(problem.state_dim)
-        self.all_actions = np.arange(self.n_actions)
         self.model_calls = 0
         self.model_rows = 0
 
-    def step(self, states: np.ndarray, action_idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """One batched, checked model call: next states (after the model-step strategy)
-        and the transformed MDE."""
-        return self._step(states, self.actions[action_idx])
+    def vectors(self, actions: np.ndarray) -> np.ndarray:
+        """The action vectors of a batch of this context's actions."""
+        raise NotImplementedError
 
-    def outcome(
-        self, states: np.ndarray, action_idx: np.ndarray, next_states: np.ndarray, k: int
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """Checked reward and terminal flags of a batch of transitions at depth ``k``."""
-        return self._outcome(states, self.actions[action_idx], next_states, k)
+    def draw(self, states: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, bool]:
+        """A rollout step's actions, one per state, and whether a state has none
+        (its action is then ``-1``)."""
+        raise NotImplementedError
 
     def transition(
-        self, states: np.ndarray, action_idx: np.ndarray, k: int
+        self, states: np.ndarray, actions: np.ndarray, k: int
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """:meth:`step` and :meth:`outcome` of one batch of transitions at depth ``k``:
-        ``(next_states, mde, reward, terminal)``, the same values from one lookup of
-        the actions."""
-        acts = self.actions[action_idx]
+        """One batched, checked model call and the outcome of its transitions at depth
+        ``k``: ``(next_states after the model-step strategy, mde, reward, terminal)``."""
+        acts = self.vectors(actions)
         nxt, mde = self._step(states, acts)
         r, t = self._outcome(states, acts, nxt, k)
         return nxt, mde, r, t
@@ -120,6 +111,20 @@ class SearchContext:
             )
         return r, t
 
+
+class TableContext(SearchContext):
+    """The context of a search over the problem's action table: an action is a row
+    index, and ``legal_mask`` says which are legal."""
+
+    def __init__(self, problem: Problem, model_step: ModelStep, max_depth: int) -> None:
+        super().__init__(problem, model_step, max_depth)
+        self.actions = np.asarray(problem.actions, dtype=np.float64)
+        self.n_actions = int(self.actions.shape[0])
+        self.all_actions = np.arange(self.n_actions)
+
+    def vectors(self, actions: np.ndarray) -> np.ndarray:
+        return self.actions[actions]
+
     def legal_actions(self, state: np.ndarray) -> np.ndarray:
         """Indices of the legal actions of one state."""
         mask = self.problem.legal_mask(state[None, :])
@@ -132,12 +137,9 @@ class SearchContext:
             )
         return np.flatnonzero(mask[0])
 
-    def random_actions(self, states: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        """One uniformly random legal action per state; ``-1`` where none is legal."""
-        return self._draw(states, rng)[0]
-
-    def _draw(self, states: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, bool]:
-        """:meth:`random_actions` and whether any state has no legal action."""
+    def draw(self, states: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, bool]:
+        """One uniformly random legal action per state (``-1`` where none is legal) and
+        whether any state has none."""
         b = states.shape[0]
         mask = self.problem.legal_mask(states)
         if mask is None:
@@ -162,55 +164,25 @@ class BoxContext(SearchContext):
     """The context of a search on a continuous action space
     (:attr:`Problem.action_space`): an action is a vector, every action in the box is
     legal, and new actions come from the problem's sampler (uniform over the box when
-    it sets none). :meth:`transition` and :meth:`_draw` take and give action vectors,
-    so the rollouts of :mod:`~uamcts.engine.strategies` run unchanged."""
+    it sets none). The planner has checked both (``Planner``)."""
 
     def __init__(self, problem: Problem, model_step: ModelStep, max_depth: int) -> None:
+        super().__init__(problem, model_step, max_depth)
         box = problem.action_space
-        if not isinstance(box, ActionBox):
-            raise TypeError(
-                f"problem.action_space must be an ActionBox or None, got {type(box).__name__}"
-            )
-        self.problem = problem
-        self.model_step = model_step.for_problem(problem)
-        self.max_depth = max_depth
+        assert isinstance(box, ActionBox)
         self.box = box
         self.action_dim = box.dim
-        self.state_dim = int(problem.state_dim)
         sampler = problem.action_sampler
         self.sampler = UniformBoxSampler(box) if sampler is None else sampler
-        if not callable(self.sampler):
-            raise TypeError(
-                "problem.action_sampler must be a callable (states, rng) -> actions, got "
-                f"{type(self.sampler).__name__}"
-            )
-        self.model_calls = 0
-        self.model_rows = 0
 
     def sample(self, states: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """One new action per row of ``states`` from the sampler, checked."""
         out = self.sampler(states, rng)
         return check_sampled(self.sampler, out, self.box, states.shape[0])
 
-    def transition(
-        self, states: np.ndarray, actions: np.ndarray, k: int
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """``(next_states, mde, reward, terminal)`` of a batch of action vectors."""
-        nxt, mde = self._step(states, actions)
-        r, t = self._outcome(states, actions, nxt, k)
-        return nxt, mde, r, t
+    def vectors(self, actions: np.ndarray) -> np.ndarray:
+        return actions
 
-    def step(self, states: np.ndarray, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        return self._step(states, actions)
-
-    def outcome(
-        self, states: np.ndarray, actions: np.ndarray, next_states: np.ndarray, k: int
-    ) -> tuple[np.ndarray, np.ndarray]:
-        return self._outcome(states, actions, next_states, k)
-
-    def legal_actions(self, state: np.ndarray) -> np.ndarray:
-        raise TypeError("a continuous action space has no table of legal actions")
-
-    def _draw(self, states: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, bool]:
-        """A rollout step's actions: one sampled action per state (none is ever dead)."""
+    def draw(self, states: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, bool]:
+        """One sampled action per state (none is ever missing)."""
         return self.sample(states, rng), False

@@ -2,39 +2,30 @@
 
 A :class:`Planner` runs the loop with one strategy per phase, chosen by the planner's
 registered :class:`~uamcts.engine.registry.PlannerSpec`; ``plan`` returns
-``(action, info)`` in the manner of JuliaPOMDP's MCTS.jl ``action_info``. Selection and
-backup run in compiled kernels (:mod:`uamcts.engine._kernels`) when numba is installed;
-both paths build the same tree. On a continuous action space (``Problem.action_space``)
-the loop widens nodes as it descends (:mod:`uamcts.engine.widening`), on a
-:class:`~uamcts.engine.wide_tree.WideTree`, with the same kernels.
+``(action, info)`` in the manner of JuliaPOMDP's MCTS.jl ``action_info``. The loop is
+the same on every action space: an expander (:mod:`uamcts.engine.expanders`) grows the
+tree, by expansion over an action table or by progressive widening on a continuous
+action space. Selection and backup run in compiled kernels (:mod:`uamcts.engine._kernels`)
+when numba is installed and both strategies have one (their ``kernel()``); both paths
+build the same tree.
 """
 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from uamcts._validation import check_array, check_int
-from uamcts.engine import _kernels, widening
+from uamcts.engine import _kernels
 from uamcts.engine.actions import ActionBox
 from uamcts.engine.config import ChildInfo, PlanInfo, PlannerConfig, check_budget
-from uamcts.engine.context import BoxContext, SearchContext
+from uamcts.engine.expanders import Expander, expander_for
 from uamcts.engine.problem import Problem
 from uamcts.engine.registry import Phases, PlannerSpec, get_planner_spec, warn_no_kernel
-from uamcts.engine.strategies import (
-    Backup,
-    FullExpansion,
-    SumBackup,
-    UA0Backup,
-    UA0Selection,
-    UCTSelection,
-    UncertaintyAwareSelection,
-)
+from uamcts.engine.strategies import Backup, Selection
 from uamcts.engine.tree import ROOT, Tree
-from uamcts.engine.wide_tree import WideTree
 
 __all__ = ["Planner", "build_planner", "make_planner"]
 
@@ -44,29 +35,80 @@ _CHUNK = 64
 _CHUNK_MAX = 1 << 16
 #: Target duration of one compiled call in a timed search: the deadline overrun.
 _CHUNK_S = 1e-4
-#: The widening table of a search on a finite action table: none.
-_NO_WIDENING = np.zeros(0, dtype=np.int64)
 
 
-@dataclass
-class _Growth:
-    """Tally of the iterations that grew the tree (see :class:`PlanInfo`)."""
+class _Strategies:
+    """Selection and backup by the numpy strategies: the descent of an iteration starts
+    at the root (the loop selects), and a full iteration never runs here."""
 
-    iterations: int = 0
-    seconds: float = 0.0
+    def __init__(self, backup: Backup) -> None:
+        self.strategy = backup
+
+    def descend(
+        self, tree: Tree, table: np.ndarray, limit: int, horizon: int
+    ) -> tuple[int, list[int] | None]:
+        """Run up to ``limit`` iterations (``horizon``: the iterations after them) that
+        need no model call; return how many, and the start of the next one's path
+        (``None``: none started)."""
+        return 0, [ROOT]
+
+    def grown(self, tree: Tree, node: int) -> None:
+        """Prepare the new child block of ``node`` for the selection and backup."""
+
+    def backup(self, tree: Tree, path: list[int], value: float) -> None:
+        self.strategy.backup(tree, path, value)
+
+
+class _Compiled(_Strategies):
+    """Selection and backup by the compiled kernels. :meth:`descend` runs up to ``limit``
+    iterations that need no model call (their selected leaf is terminal or at the depth
+    limit) in one call, and returns the selected path of the first one that does; the
+    loop goes on from its end. :meth:`grown` caches what the kernels read of a new child
+    block."""
+
+    def __init__(self, selection: Selection, backup: Backup, max_depth: int) -> None:
+        sel, bak = selection.kernel(), backup.kernel()
+        assert sel is not None and bak is not None
+        self.kinds = (sel.kind, sel.constant, bak.kind, bak.constant)
+        self.max_depth = max_depth
+        self.path = np.zeros(max_depth + 2, dtype=np.int64)
+        self.prepare = [k.prepare for k in (sel, bak) if k.prepare is not None]
+
+    def descend(
+        self, tree: Tree, table: np.ndarray, limit: int, horizon: int
+    ) -> tuple[int, list[int] | None]:
+        sel, c, bak, gamma = self.kinds
+        logtab = _kernels.log_table(horizon + 2)
+        k, plen = _kernels.descend(
+            tree.ints, tree.floats, tree.terminal, logtab, self.path, sel, c, bak, gamma,
+            self.max_depth, limit, table,
+        )  # fmt: skip
+        return k, (self.path[:plen].tolist() if plen else None)
+
+    def grown(self, tree: Tree, node: int) -> None:
+        for prepare in self.prepare:
+            prepare(tree, node)
+
+    def backup(self, tree: Tree, path: list[int], value: float) -> None:
+        n = len(path)
+        self.path[:n] = path
+        _, _, bak, gamma = self.kinds
+        _kernels.backup(tree.ints, tree.floats, self.path, n, value, bak, gamma)
 
 
 class Planner:
     """Monte Carlo Tree Search, Alg. 1, assembled from phase strategies.
 
-    Per iteration: select from the root down to a node without children; expand it
-    only if it has been visited before (``N(v_s) > 0``), is not terminal and lies above
-    the depth limit, moving to the child the expansion names; simulate from that
-    node's state (a terminal node contributes no further reward); back up. After the
-    budget, the action of the most visited root child is returned; ties go to the
-    higher mean value, then to the child's random key (drawn from the planner's generator
-    when the child was created). The decision never looks at the MDE, so plain MCTS stays
-    blind to it.
+    Per iteration: select from the root down to a node that grows or has no children;
+    a node grows (:meth:`Expander.due`) if it is not terminal, lies above the depth
+    limit and its expander says so: on an action table, a leaf visited before
+    (``N(v_s) > 0``) is expanded and the search moves to the child the expansion names;
+    on a continuous action space, a node widens and the selection goes on. Then
+    simulate from the node reached (a terminal node contributes no further reward), and
+    back up. After the budget, the action of the most visited root child is returned;
+    ties go to the higher mean value, then to the child's random key (drawn from the
+    planner's generator when the child was created). The decision never looks at the
+    MDE, so plain MCTS stays blind to it.
     """
 
     def __init__(
@@ -76,35 +118,26 @@ class Planner:
         phases: Phases,
         *,
         rng: np.random.Generator | int | None = None,
-        kernel: str | None = None,
     ) -> None:
         _check_problem(problem)
         self.problem = problem
         self.config = config
         self.phases = phases
-        self.model_step = phases.model_step
         self.selection = phases.selection
-        self.expansion = phases.expansion
         self.simulation = phases.simulation
         self.backup = phases.backup
-        self.expand_root_first = phases.expand_root_first
-        self.widening = phases.widening
-        self._wide = problem.action_space is not None
-        if self._wide and self.widening is None:
-            raise ValueError(
-                f"planner {config.name!r} has no widening strategy (Phases.widening), so it "
-                "plans on a finite action table only; this problem has a continuous "
-                "action_space"
-            )
+        self.expander: Expander = expander_for(problem)(problem, phases, config)
         self.rng = _as_generator(rng)
-        self._kind, self._c, self._sel_tau, self._backup_tau, self._gamma = _kernel_constants(
-            kernel, phases.selection, phases.backup
-        )
-        if self._kind >= 0 and _kernels.enabled():
+        if self._compiled():
             _kernels.warm_up()
 
     def __repr__(self) -> str:
         return f"Planner({self.config!r})"
+
+    def _compiled(self) -> bool:
+        """Whether this search runs its selection and backup in the compiled kernels."""
+        has = self.selection.kernel() is not None and self.backup.kernel() is not None
+        return has and _kernels.enabled()
 
     def plan(
         self,
@@ -126,150 +159,58 @@ class Planner:
             iterations, seconds = self.config.iterations, self.config.seconds
         check_budget(iterations, seconds)
         gen = self.rng if rng is None else _as_generator(rng)
-        x0 = check_array("state", state, shape=(self.problem.state_dim,))
-        ctx: SearchContext
-        if self._wide:
-            ctx = BoxContext(self.problem, self.model_step, self.config.max_depth)
-            tree: Tree = WideTree(x0, ctx.action_dim)
-        else:
-            ctx = SearchContext(self.problem, self.model_step, self.config.max_depth)
-            if ctx.legal_actions(x0).size == 0:
-                raise ValueError("state has no legal action: there is nothing to plan")
-            tree = Tree(x0)
+        exp = self.expander
+        exp.start(check_array("state", state, shape=(self.problem.state_dim,)))
         max_iter = iterations if iterations is not None else np.iinfo(np.int64).max
         t0 = time.perf_counter()
-        growth = _Growth()
-        if self.expand_root_first:
-            self._expand_root(tree, ctx, gen, own=True)
-            growth.seconds = time.perf_counter() - t0
-        if self._kind >= 0 and _kernels.enabled():
-            _kernels.warm_up()  # a no-op after the first time (the kernels may be switched on late)
-            done = self._search_compiled(tree, ctx, gen, max_iter, seconds, t0, growth)
-        elif self._wide:
-            done = widening.search(self, tree, ctx, gen, max_iter, seconds, t0, growth)  # type: ignore[arg-type]
-        else:
-            done = self._search(tree, ctx, gen, max_iter, seconds, t0, growth)
-        if tree.n_children[ROOT] == 0:
+        growth_s = 0.0
+        if self.phases.expand_root_first:
+            exp.expand_root(gen, own=True)
+            growth_s = time.perf_counter() - t0
+        done, grown, grow_s = self._search(exp, gen, max_iter, seconds, t0)
+        growth_s += grow_s
+        if exp.tree.n_children[ROOT] == 0:
             # The budget ended before the root was expanded (a single iteration): expand
             # it now so that the decision is still a legal action; with no visits the
             # random keys make it a uniformly random one. Part of the search's time.
             t_grow = time.perf_counter()
-            self._expand_root(tree, ctx, gen, own=False)
-            growth.seconds += time.perf_counter() - t_grow
+            exp.expand_root(gen, own=False)
+            growth_s += time.perf_counter() - t_grow
         elapsed = time.perf_counter() - t0
-        return self._decide(tree, ctx, done, elapsed, growth)
-
-    def _expand_root(
-        self, tree: Tree, ctx: SearchContext, gen: np.random.Generator, *, own: bool
-    ) -> None:
-        """Expand the root by the planner's own expansion (``own``) or by the full one; on
-        a continuous action space, widen it by the planner's own widening or the plain
-        one to the candidates of one visit, ``ceil(k_action)``."""
-        if not self._wide:
-            (self.expansion if own else FullExpansion()).expand(tree, ROOT, ctx, gen)
-            return
-        wide = self.widening if own else widening.PlainWidening()
-        table = widening.widen_table(
-            self.config.k_action, self.config.alpha_action, 1 + widening.LOOKAHEAD
-        )
-        assert wide is not None and isinstance(tree, WideTree) and isinstance(ctx, BoxContext)
-        wide.widen(tree, ROOT, int(table[1]), int(table[widening.LOOKAHEAD]), ctx, gen)
-
-    def _grow(
-        self, tree: Tree, v: int, ctx: SearchContext, gen: np.random.Generator
-    ) -> tuple[int, float, bool]:
-        """Expansion and simulation of one iteration whose selected leaf ``v`` is neither
-        terminal nor at the depth limit: expand ``v`` if it was visited before, then
-        simulate from the node the expansion names. Returns ``(node simulated from,
-        value, whether v was expanded)``; the caller backs the value up."""
-        expanded = False
-        if tree.N[v] > 0:
-            child = self.expansion.expand(tree, v, ctx, gen)
-            if child < 0:
-                tree.terminal[v] = True  # no legal action: a dead end
-            else:
-                v = child
-                expanded = True
-        if tree.terminal[v] or tree.depth[v] >= self.config.max_depth:
-            return v, 0.0, expanded
-        return v, self.simulation.simulate(ctx, tree.states[v], int(tree.depth[v]), gen), expanded
+        return self._decide(exp, done, elapsed, grown, growth_s)
 
     def _search(
         self,
-        tree: Tree,
-        ctx: SearchContext,
+        exp: Expander,
         gen: np.random.Generator,
         max_iter: int,
         deadline: float | None,
         t0: float,
-        growth: _Growth,
-    ) -> int:
-        """The loop of Alg. 1 with the phase strategies (numpy); returns the iterations."""
-        done = 0
-        sel, bak = self.selection, self.backup
-        max_depth = self.config.max_depth
-        clock = time.perf_counter
-        while done < max_iter:
-            if deadline is not None and clock() - t0 >= deadline:
-                break
-            v = ROOT
-            path = [ROOT]
-            while tree.n_children[v] > 0:
-                v = sel.select_child(tree, v)
-                path.append(v)
-            if tree.terminal[v] or tree.depth[v] >= max_depth:
-                bak.backup(tree, path, 0.0)
-                done += 1
-                continue
-            t_grow = clock()
-            leaf, value, expanded = self._grow(tree, v, ctx, gen)
-            if expanded:
-                path.append(leaf)
-            bak.backup(tree, path, value)
-            done += 1
-            growth.iterations += 1
-            growth.seconds += clock() - t_grow
-        return done
+    ) -> tuple[int, int, float]:
+        """The loop of Alg. 1: per iteration select, grow, simulate, back up (in the
+        manner of mctx's ``search``). Returns the iterations, those that called the
+        model (grew the tree or simulated) and their seconds.
 
-    def _fill_caches(self, tree: Tree, node: int) -> None:
-        """Cache the sibling factors and weights of a new child block for the kernels."""
-        if self._kind == _kernels.KIND_UA1:
-            tree.fill_factor(node, self._sel_tau)
-        elif self._kind == _kernels.KIND_UA0:
-            tree.fill_factor(node, self._sel_tau)
-            tree.fill_weight(node, self._backup_tau)
-
-    def _search_compiled(
-        self,
-        tree: Tree,
-        ctx: SearchContext,
-        gen: np.random.Generator,
-        max_iter: int,
-        deadline: float | None,
-        t0: float,
-        growth: _Growth,
-    ) -> int:
-        """The same loop with selection and backup in compiled kernels: iterations that
-        need no model call run in compiled chunks; expansion and simulation stay with the
-        strategies (:meth:`_grow`). Builds the same tree as :meth:`_search` (the chunk
-        sizes change no result).
-
-        With an iteration budget a chunk runs up to the next model-needing leaf. With a
-        time budget the clock is read between chunks, whose size adapts so that a chunk
-        of model-free iterations lasts about ``_CHUNK_S`` seconds: the search overruns
-        its deadline by at most about that."""
-        max_depth = self.config.max_depth
-        kind, c, gamma = self._kind, float(self._c), float(self._gamma)
-        descend, backup = _kernels.descend, _kernels.backup
-        k_action, alpha_action = self.config.k_action, self.config.alpha_action
-        wtab = _NO_WIDENING
-        path = np.zeros(max_depth + 2, dtype=np.int64)
+        The selection and backup are the strategies' or their compiled kernels'
+        (:class:`_Compiled`, the same tree; the chunk sizes change no result). With an
+        iteration budget a compiled descent runs up to the next iteration that needs the
+        model. With a time budget the clock is read between descents, whose size adapts
+        so that one of model-free iterations lasts about ``_CHUNK_S`` seconds: the
+        search overruns its deadline by at most about that."""
+        tree, ctx = exp.tree, exp.ctx
+        phases: _Strategies
+        if self._compiled():
+            _kernels.warm_up()  # a no-op after the first time (the kernels may be switched on late)
+            phases = _Compiled(self.selection, self.backup, self.config.max_depth)
+        else:
+            phases = _Strategies(self.backup)
         if tree.n_children[ROOT] > 0:
-            self._fill_caches(tree, ROOT)
+            phases.grown(tree, ROOT)
         clock = time.perf_counter
-        done = 0
+        done = grown = 0
+        grow_s = 0.0
         chunk = _CHUNK
-        full_since = -1.0  # start time of the last chunk if it ended on its limit
+        full_since = -1.0  # start time of the last descent if it ended on its limit
         while done < max_iter:
             if deadline is not None:
                 now = clock()
@@ -285,55 +226,64 @@ class Planner:
             else:
                 now = 0.0
                 limit = min(max_iter - done, _CHUNK_MAX)
-            logtab = _kernels.log_table(done + limit + 2)
-            if self._wide and wtab.size < widening.table_size(done + limit):
-                wtab = widening.widen_table(
-                    k_action, alpha_action, widening.table_size(done + limit)
-                )
-            k, plen = descend(
-                tree.ints, tree.floats, tree.terminal, logtab, path, kind, c, gamma,
-                max_depth, limit, wtab,
-            )  # fmt: skip
+            k, path = phases.descend(tree, exp.table(done + limit), limit, done + limit)
             done += k
-            if plen == 0:
+            if path is None:
                 full_since = now
                 continue
             full_since = -1.0
-            # The selected leaf is neither terminal nor at the depth limit.
             t_grow = clock()
-            if self._wide:
-                # The rest of the iteration from the node that needs the model.
-                walked = path[:plen].tolist()
-                value = widening.walk(self, tree, walked, ctx, gen, wtab)  # type: ignore[arg-type]
-                path[plen : len(walked)] = walked[plen:]
-                plen = len(walked)
-            else:
-                v = int(path[plen - 1])
-                leaf, value, expanded = self._grow(tree, v, ctx, gen)
-                if expanded:
-                    self._fill_caches(tree, v)
-                    path[plen] = leaf
-                    plen += 1
-            backup(tree.ints, tree.floats, path, plen, value, kind, gamma)
+            calls = ctx.model_calls
+            value = self._walk(exp, phases, path, gen)
+            phases.backup(tree, path, value)
             done += 1
-            growth.iterations += 1
-            growth.seconds += clock() - t_grow
-        return done
+            if ctx.model_calls != calls:
+                grown += 1
+                grow_s += clock() - t_grow
+        return done, grown, grow_s
+
+    def _walk(
+        self, exp: Expander, phases: _Strategies, path: list[int], rng: np.random.Generator
+    ) -> float:
+        """The rest of one iteration from the last node of ``path``: at each node, stop at
+        a terminal node or the depth limit (value 0); grow the node if it is due (going
+        on from the node the expander names); simulate from a node without children;
+        else descend to the child the selection picks. Appends the nodes it descends to
+        and returns the value to back up."""
+        tree = exp.tree
+        max_depth = self.config.max_depth
+        select = self.selection.select_child
+        v = path[-1]
+        while True:
+            if tree.terminal[v] or tree.depth[v] >= max_depth:
+                return 0.0
+            if exp.due(v):
+                nxt = exp.grow(v, rng)
+                if nxt < 0:
+                    return 0.0  # a dead end, now terminal
+                phases.grown(tree, v)
+                if nxt != v:
+                    path.append(nxt)
+                    v = nxt
+                    continue
+            if tree.n_children[v] == 0:
+                return float(
+                    self.simulation.simulate(exp.ctx, tree.states[v], int(tree.depth[v]), rng)
+                )
+            v = select(tree, v)
+            path.append(v)
 
     def _decide(
-        self, tree: Tree, ctx: SearchContext, done: int, elapsed: float, growth: _Growth
+        self, exp: Expander, done: int, elapsed: float, grown: int, growth_s: float
     ) -> tuple[np.ndarray, PlanInfo]:
+        tree = exp.tree
         kids = tree.children(ROOT)
         n = tree.N[kids]
         mean = np.divide(tree.Q[kids], n, out=np.zeros(kids.size), where=n > 0)
         order = np.lexsort((-tree.tiebreak[kids], -mean, -n))
         best = int(kids[order[0]])
         a_idx = int(tree.action[best])
-        # The action vectors: rows of the table, or the tree's own on a continuous space.
-        if isinstance(tree, WideTree):
-            rows = tree.action_values[kids]
-        else:
-            rows = ctx.actions[tree.action[kids]]
+        rows = exp.action_rows(kids)
         children = tuple(
             ChildInfo(
                 action_index=int(tree.action[c]),
@@ -352,12 +302,12 @@ class Planner:
             elapsed_s=elapsed,
             tree_size=tree.n_nodes,
             max_depth=tree.max_depth,
-            model_calls=ctx.model_calls,
-            model_rows=ctx.model_rows,
+            model_calls=exp.ctx.model_calls,
+            model_rows=exp.ctx.model_rows,
             action_index=a_idx,
             children=children,
-            growth_iterations=growth.iterations,
-            growth_s=growth.seconds,
+            growth_iterations=grown,
+            growth_s=growth_s,
             tree=tree if self.config.keep_tree else None,
         )
         return rows[int(order[0])].copy(), info
@@ -374,33 +324,6 @@ class Planner:
             min_visits=min_visits,
             describe_values=self.problem.describe_action_values,
         )
-
-
-_KERNEL_KINDS = {"uct": _kernels.KIND_UCT, "ua1": _kernels.KIND_UA1, "ua0": _kernels.KIND_UA0}
-
-
-def _kernel_constants(
-    kernel: str | None, selection: object, backup: Backup
-) -> tuple[int, float, float, float, float]:
-    """The compiled kernel named ``kernel`` (``-1``: none) with the constants it needs,
-    ``(kind, c_uct, selection tau, backup tau, gamma)``. A kernel reproduces exactly one
-    pair of built-in strategy classes (not their subclasses, which may behave otherwise);
-    a kernel declared for other strategies is refused."""
-    if kernel is None:
-        return -1, 0.0, 0.0, 0.0, 1.0
-    sel, bak = type(selection), type(backup)
-    if kernel == "uct" and sel is UCTSelection and bak is SumBackup:
-        return _KERNEL_KINDS[kernel], selection.c_uct, 0.0, 0.0, 1.0  # type: ignore[attr-defined]
-    if kernel == "ua1" and sel is UncertaintyAwareSelection and bak is SumBackup:
-        s: Any = selection
-        return _KERNEL_KINDS[kernel], s.c_uct, s.tau, 0.0, 1.0
-    if kernel == "ua0" and sel is UA0Selection and bak is UA0Backup:
-        s, b = selection, backup
-        return _KERNEL_KINDS[kernel], s.c_uct, s.tau, b.tau, b.gamma  # type: ignore[attr-defined]
-    raise ValueError(
-        f"kernel {kernel!r} does not reproduce {sel.__name__} with {bak.__name__}: "
-        "declare kernel=None for these strategies (docs/architecture.md)"
-    )
 
 
 def _as_generator(rng: np.random.Generator | int | None) -> np.random.Generator:
@@ -474,6 +397,7 @@ def build_planner(
     """The planner that ``config.name`` names, with the phase strategies its registered
     spec builds from ``config``."""
     spec: PlannerSpec = get_planner_spec(config.name)
-    if spec.kernel is None and _kernels.enabled():
+    phases = spec.phases(config)
+    if _kernels.enabled() and None in (phases.selection.kernel(), phases.backup.kernel()):
         warn_no_kernel(spec)
-    return Planner(problem, config, spec.phases(config), rng=rng, kernel=spec.kernel)
+    return Planner(problem, config, phases, rng=rng)

@@ -86,22 +86,22 @@ WIDEN = ("k_action", "alpha_action")
 for _spec in (
     PlannerSpec(
         "mcts", "MCTS", _mcts, ("c_uct", *WIDEN),
-        "nothing: UCT (eq. 3), full expansion, uniform rollouts", kernel="uct", paper=True,
+        "nothing: UCT (eq. 3), full expansion, uniform rollouts", paper=True,
         search_space={"c_uct": C_UCT},
     ),
     PlannerSpec(
         "ua-mcts-0", "UA-MCTS-0", _ua_mcts_0, ("c_uct", "tau", "n_rollouts", "gamma", *WIDEN),
         "all four phases weighted by the MDE (Kohankhaki et al., AAAI 2024)",
-        kernel="ua0", paper=True, search_space={"tau": TAU},
+        paper=True, search_space={"tau": TAU},
     ),
     PlannerSpec(
         "mcts-inflated", "MCTS-inflated", _mcts_inflated, ("c_uct", "w", *WIDEN),
-        "the model step is f(x, u) + w * MDE(x, u)", kernel="uct", paper=True,
+        "the model step is f(x, u) + w * MDE(x, u)", paper=True,
         search_space={"w": W},
     ),
     PlannerSpec(
         "ua-mcts-1", "UA-MCTS-1", _ua_mcts_1, ("c_uct", "tau", "h", *WIDEN),
-        "selection by eq. 4, expansion by Alg. 3 (the paper's)", kernel="ua1", paper=True,
+        "selection by eq. 4, expansion by Alg. 3 (the paper's)", paper=True,
         search_space={"h": H, "tau": TAU, "c_uct": C_UCT},
     ),
 ):  # fmt: skip

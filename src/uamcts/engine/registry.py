@@ -1,8 +1,8 @@
 """The planner registry: every planner is registered here once, by name.
 
 A :class:`PlannerSpec` names a planner's phase strategies (built from a
-:class:`~uamcts.engine.config.PlannerConfig`), the compiled kernel that reproduces
-its selection and backup, the configuration fields it reads and a line of help.
+:class:`~uamcts.engine.config.PlannerConfig`), the configuration fields it reads and a
+line of help (whether a strategy has a compiled kernel is the strategy's ``kernel()``).
 Every list of planner names in the package (command-line choices, experiments,
 benchmarks, ROS parameters) comes from :func:`planner_names`. How to add a planner:
 ``docs/architecture.md``.
@@ -28,7 +28,6 @@ if TYPE_CHECKING:
     from uamcts.engine.widening import Widening
 
 __all__ = [
-    "KERNELS",
     "Phases",
     "PlannerSpec",
     "get_planner_spec",
@@ -36,9 +35,6 @@ __all__ = [
     "planner_seed_key",
     "register_planner",
 ]
-
-#: Compiled kernels (``uamcts.engine._kernels``) and the strategy pairs they reproduce.
-KERNELS = ("uct", "ua1", "ua0")
 
 
 @dataclass(frozen=True)
@@ -67,8 +63,6 @@ class PlannerSpec:
         phases: builds the phase strategies from a configuration.
         reads: the :class:`PlannerConfig` fields the phases read.
         help: one line: what differs from plain MCTS.
-        kernel: the compiled kernel of its selection and backup (one of
-            :data:`KERNELS`), or ``None`` to run on the numpy strategies only.
         paper: one of the four planners of the paper (the default of every experiment).
         search_space: the hyperparameters a tuning study varies, each with the bounds
             ``(low, high)`` of a log-uniform prior (``uamcts tune``); a subset of ``reads``.
@@ -79,7 +73,6 @@ class PlannerSpec:
     phases: Callable[[PlannerConfig], Phases]
     reads: tuple[str, ...]
     help: str
-    kernel: str | None = None
     paper: bool = False
     search_space: Mapping[str, tuple[float, float]] = field(default_factory=dict)
 
@@ -100,11 +93,6 @@ def register_planner(spec: PlannerSpec, *, replace: bool = False) -> PlannerSpec
         raise ValueError(f"a planner name must be a non-empty word, got {spec.name!r}")
     if spec.name in _REGISTRY and not replace:
         raise ValueError(f"a planner named {spec.name!r} is already registered")
-    if spec.kernel is not None and spec.kernel not in KERNELS:
-        raise ValueError(
-            f"kernel of planner {spec.name!r} must be one of {', '.join(KERNELS)} or None, "
-            f"got {spec.kernel!r}"
-        )
     unknown = sorted(set(spec.reads) - set(PlannerConfig.parameter_names()))
     if unknown:
         raise ValueError(

@@ -11,21 +11,24 @@ A planner is the loop of Alg. 1 plus one strategy per phase:
   :class:`UA0Rollout`, :class:`UA0Backup` (the baseline's algorithm as
   ``docs/planners.md`` restates it), with the root expanded before the first iteration.
 
-The registry (:mod:`uamcts.engine.planners`) assembles them into planners.
+The registry (:mod:`uamcts.engine.planners`) assembles them into planners. A selection or
+backup strategy that a compiled kernel reproduces says so by its ``kernel()``.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import partial
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from uamcts.engine import scores
-from uamcts.engine.tree import Tree
+from uamcts.engine import _kernels, scores
+from uamcts.engine._kernels import Kernel, reproduces
+from uamcts.engine.tree import TableTree, Tree
 
 if TYPE_CHECKING:
-    from uamcts.engine.context import SearchContext
+    from uamcts.engine.context import SearchContext, TableContext
 
 __all__ = [
     "Backup",
@@ -113,6 +116,10 @@ class Selection:
     def select_child(self, tree: Tree, node: int) -> int:
         raise NotImplementedError
 
+    def kernel(self) -> Kernel | None:
+        """The compiled kernel that picks as :meth:`select_child` does, or ``None``."""
+        return None
+
 
 @dataclass(frozen=True)
 class UCTSelection(Selection):
@@ -120,6 +127,9 @@ class UCTSelection(Selection):
     with the largest random key drawn at its creation."""
 
     c_uct: float
+
+    def kernel(self) -> Kernel | None:
+        return reproduces(self, UCTSelection, "select_child", _kernels.SELECT_UCT, self.c_uct)
 
     def select_child(self, tree: Tree, node: int) -> int:
         s = int(tree.first_child[node])
@@ -155,6 +165,10 @@ class UncertaintyAwareSelection(Selection):
     c_uct: float
     tau: float
 
+    def kernel(self) -> Kernel | None:
+        kind, c, prepare = _kernels.SELECT_UA1, self.c_uct, partial(Tree.fill_factor, tau=self.tau)
+        return reproduces(self, UncertaintyAwareSelection, "select_child", kind, c, prepare)
+
     def select_child(self, tree: Tree, node: int) -> int:
         s = int(tree.first_child[node])
         e = s + int(tree.n_children[node])
@@ -189,6 +203,10 @@ class UA0Selection(Selection):
     c_uct: float
     tau: float
 
+    def kernel(self) -> Kernel | None:
+        kind, c, prepare = _kernels.SELECT_UA0, self.c_uct, partial(Tree.fill_factor, tau=self.tau)
+        return reproduces(self, UA0Selection, "select_child", kind, c, prepare)
+
     def select_child(self, tree: Tree, node: int) -> int:
         s = int(tree.first_child[node])
         e = s + int(tree.n_children[node])
@@ -210,7 +228,7 @@ class UA0Selection(Selection):
 
 # ---------------------------------------------------------------- expansion
 def _candidates(
-    tree: Tree, node: int, ctx: SearchContext
+    tree: TableTree, node: int, ctx: TableContext
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
     """All children of ``node`` from one batched model call: action indices, next
     states, MDE, rewards and terminal flags; ``None`` when no action is legal."""
@@ -226,13 +244,15 @@ def _candidates(
 class Expansion:
     """Creates the children of a leaf and names the child to simulate from."""
 
-    def expand(self, tree: Tree, node: int, ctx: SearchContext, rng: np.random.Generator) -> int:
+    def expand(
+        self, tree: TableTree, node: int, ctx: TableContext, rng: np.random.Generator
+    ) -> int:
         """Expand ``node``; return the child to simulate from, or ``-1`` for a dead end."""
         raise NotImplementedError
 
     @staticmethod
     def _add(
-        tree: Tree,
+        tree: TableTree,
         node: int,
         cand: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray],
         keep: np.ndarray | None,
@@ -248,7 +268,9 @@ class FullExpansion(Expansion):
     """Standard expansion: every legal action becomes a child; simulate from a random one
     (Alg. 1)."""
 
-    def expand(self, tree: Tree, node: int, ctx: SearchContext, rng: np.random.Generator) -> int:
+    def expand(
+        self, tree: TableTree, node: int, ctx: TableContext, rng: np.random.Generator
+    ) -> int:
         cand = _candidates(tree, node, ctx)
         if cand is None:
             return -1
@@ -265,7 +287,9 @@ class SigmoidExpansion(Expansion):
 
     h: float
 
-    def expand(self, tree: Tree, node: int, ctx: SearchContext, rng: np.random.Generator) -> int:
+    def expand(
+        self, tree: TableTree, node: int, ctx: TableContext, rng: np.random.Generator
+    ) -> int:
         cand = _candidates(tree, node, ctx)
         if cand is None:
             return -1
@@ -285,7 +309,9 @@ class UA0Expansion(Expansion):
 
     tau: float
 
-    def expand(self, tree: Tree, node: int, ctx: SearchContext, rng: np.random.Generator) -> int:
+    def expand(
+        self, tree: TableTree, node: int, ctx: TableContext, rng: np.random.Generator
+    ) -> int:
         cand = _candidates(tree, node, ctx)
         if cand is None:
             return -1
@@ -323,7 +349,7 @@ def _rollouts(
     k = depth
     disc = 1.0
     while k < ctx.max_depth:
-        a, dead = ctx._draw(cur, rng)
+        a, dead = ctx.draw(cur, rng)
         if dead:
             ok = a >= 0
             active = active[ok]
@@ -363,7 +389,7 @@ def _rollout_one(
     k = depth
     disc = 1.0
     while k < ctx.max_depth:
-        a, dead = ctx._draw(cur, rng)
+        a, dead = ctx.draw(cur, rng)
         if dead:
             break
         nxt, mde, r, t = ctx.transition(cur, a, k)
@@ -422,11 +448,18 @@ class Backup:
     def backup(self, tree: Tree, path: list[int], value: float) -> None:
         raise NotImplementedError
 
+    def kernel(self) -> Kernel | None:
+        """The compiled kernel that backs up as :meth:`backup` does, or ``None``."""
+        return None
+
 
 class SumBackup(Backup):
     """Plain backup: each node on the path adds the return from its own incoming
     transition onward (its edge reward, the rewards below it, and the rollout value)
     to ``Q`` and counts a visit in ``N``."""
+
+    def kernel(self) -> Kernel | None:
+        return reproduces(self, SumBackup, "backup", _kernels.BACKUP_SUM, 1.0)
 
     def backup(self, tree: Tree, path: list[int], value: float) -> None:
         idx = np.asarray(path, dtype=np.int64)
@@ -443,6 +476,10 @@ class UA0Backup(Backup):
 
     tau: float
     gamma: float
+
+    def kernel(self) -> Kernel | None:
+        prepare = partial(Tree.fill_weight, tau=self.tau)
+        return reproduces(self, UA0Backup, "backup", _kernels.BACKUP_UA0, self.gamma, prepare)
 
     def backup(self, tree: Tree, path: list[int], value: float) -> None:
         g = value

@@ -1,10 +1,13 @@
 """A compact search tree stored in flat arrays.
 
-Nodes are integer indices; the children of a node are created together by one
-expansion and occupy a contiguous block ``first_child[v] : first_child[v] +
-n_children[v]``, so a selection step reads its siblings as array slices with no
-per-node Python objects. Node :data:`ROOT` (0) is the root. Printing and export live
-in :mod:`uamcts.engine.render`.
+Nodes are integer indices; the children of a node occupy a contiguous block
+``first_child[v] : first_child[v] + n_children[v]``, so a selection step reads its
+siblings as array slices with no per-node Python objects. Node :data:`ROOT` (0) is the
+root. :class:`Tree` holds the statistics that selection, backup, the decision and the
+printers read; how children are added is its subclasses': :class:`TableTree` creates
+a node's children together, by one expansion over an action table;
+:class:`~uamcts.engine.wide_tree.WideTree` grows them a few at a time. Printing and
+export live in :mod:`uamcts.engine.render`.
 """
 
 from __future__ import annotations
@@ -17,7 +20,7 @@ import numpy as np
 
 from uamcts.engine.scores import _softmax
 
-__all__ = ["ROOT", "Tree"]
+__all__ = ["ROOT", "TableTree", "Tree"]
 
 #: Index of the root node.
 ROOT = 0
@@ -26,8 +29,8 @@ ROOT = 0
 class Tree:
     """Arrays of node statistics, grown by doubling.
 
-    Per node: ``parent``, ``action`` (index into the problem's action table,
-    ``-1`` at the root), ``depth``, ``first_child``, ``n_children``, visit count
+    Per node: ``parent``, ``action`` (the action of the edge into the node, ``-1`` at
+    the root; see the subclasses), ``depth``, ``first_child``, ``n_children``, visit count
     ``N``, value sum ``W`` (``Q`` in eq. 3), ``mde`` (of the transition that made
     the node), ``reward`` (of that transition), ``terminal``, ``weighted_child_visits`` (the
     UA-MCTS-0 weighted child-visit sum), ``tiebreak`` (a random key drawn at
@@ -227,31 +230,6 @@ class Tree:
         self.size = end
         return start
 
-    def add_children(
-        self,
-        node: int,
-        actions: np.ndarray,
-        next_states: np.ndarray,
-        mde: np.ndarray,
-        reward: np.ndarray,
-        terminal: np.ndarray,
-        tiebreak: np.ndarray,
-    ) -> int:
-        """Append the children of ``node`` as one contiguous block; return the first index."""
-        start = self._append(
-            parent=np.full(actions.shape[0], node),
-            action=actions,
-            depth=int(self.depth[node]) + 1,
-            states=next_states,
-            mde=mde,
-            reward=reward,
-            terminal=terminal,
-            tiebreak=tiebreak,
-        )
-        self.first_child[node] = start
-        self.n_children[node] = actions.shape[0]
-        return start
-
     def children(self, node: int) -> np.ndarray:
         """Indices of the children of ``node``."""
         s = int(self.first_child[node])
@@ -318,3 +296,33 @@ class Tree:
         return render_tree(
             self, max_depth, describe_action, describe_state, min_visits, describe_values
         )
+
+
+class TableTree(Tree):
+    """The tree of a search over an action table: ``action`` is the index of a child's
+    action in the table, and an expansion creates the children of a node together."""
+
+    def add_children(
+        self,
+        node: int,
+        actions: np.ndarray,
+        next_states: np.ndarray,
+        mde: np.ndarray,
+        reward: np.ndarray,
+        terminal: np.ndarray,
+        tiebreak: np.ndarray,
+    ) -> int:
+        """Append the children of ``node`` as one contiguous block; return the first index."""
+        start = self._append(
+            parent=np.full(actions.shape[0], node),
+            action=actions,
+            depth=int(self.depth[node]) + 1,
+            states=next_states,
+            mde=mde,
+            reward=reward,
+            terminal=terminal,
+            tiebreak=tiebreak,
+        )
+        self.first_child[node] = start
+        self.n_children[node] = actions.shape[0]
+        return start

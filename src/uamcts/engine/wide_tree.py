@@ -1,15 +1,16 @@
 """The search tree of a continuous action space: child blocks that grow.
 
 :class:`WideTree` is a :class:`~uamcts.engine.tree.Tree` whose nodes gain children a few
-at a time (progressive widening, :mod:`uamcts.engine.widening`) instead of all at once.
-The children of a node still occupy one contiguous block, so that the phase strategies
-and the compiled kernels read them as slices: each block reserves room
-(``block_cap``) and, when it is full, moves to a block of twice the size at the end of
-the arrays (its children keep their subtrees; the parent links of their own children
-follow them). The moved-from slots are dead: unreachable from the root, with no parent.
-Each node also holds its action vector (``action_values``), the number of candidate
-actions sampled at it (``n_tried``, kept or dropped) and their mean MDE
-(``cand_mde_mean``); ``action`` is the child's candidate number at its parent.
+at a time (:meth:`WideTree.add_widened`; progressive widening,
+:mod:`uamcts.engine.widening`) instead of all at once. The children of a node still
+occupy one contiguous block, so that the phase strategies and the compiled kernels read
+them as slices: each block reserves room (``block_cap``) and, when it is full, moves to
+a block of twice the size at the end of the arrays (its children keep their subtrees;
+the parent links of their own children follow them). The moved-from slots are dead:
+unreachable from the root, with no parent. Each node also holds its action vector
+(``action_values``), the number of candidate actions sampled at it (``n_tried``, kept
+or dropped) and their mean MDE (``cand_mde_mean``); ``action`` is the child's
+candidate number at its parent.
 
 Candidates are sampled and stepped through the model ahead of need, in batches, and wait
 in a pool (``put_candidates``, ``take_candidates``) until their node is due for them.
@@ -78,9 +79,6 @@ class WideTree(Tree):
     def n_nodes(self) -> int:
         """The number of nodes reachable from the root (dead and reserved slots aside)."""
         return self._live
-
-    def add_children(self, *args: object, **kwargs: object) -> int:
-        raise TypeError("a WideTree grows by add_widened (its child blocks reserve room)")
 
     def _reserve(self, count: int) -> int:
         """``count`` fresh slots at the end of the arrays; return the first."""

@@ -27,7 +27,8 @@ about ``log N``. What becomes of a candidate when its node takes it is the plann
 
 A dropped candidate counts toward the node's widening. After the widening the planner's
 own selection picks the child to descend into (every selection rule tries unvisited
-children first), and the search goes on: the loop is :func:`walk`. The next states are
+children first), and the search goes on (the loop is the planner's, the widening its
+expander's: :class:`~uamcts.engine.expanders.WideningExpander`). The next states are
 the model's, one per action: the model step is deterministic, so there is no state
 widening (``k_state``, ``alpha_state`` of double progressive widening have nothing to
 widen).
@@ -36,14 +37,12 @@ widen).
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from uamcts.engine import scores
-from uamcts.engine.tree import ROOT
 from uamcts.engine.wide_tree import WideTree
 
 if TYPE_CHECKING:
@@ -55,8 +54,6 @@ __all__ = [
     "SigmoidWidening",
     "UA0Widening",
     "Widening",
-    "search",
-    "walk",
     "widen_table",
 ]
 
@@ -219,75 +216,3 @@ class UA0Widening(Widening):
         tree.fill_weight(node, self.tau)
         kids = tree.children(node)
         tree.weighted_child_visits[node] = float(np.sum(tree.sib_weight[kids] * tree.N[kids]))
-
-
-def table_size(iterations: int) -> int:
-    """The widening-table entries a search of ``iterations`` iterations reads (the
-    lookahead of its most visited node, the root, included)."""
-    return LOOKAHEAD * (iterations + 2) + 1
-
-
-def walk(
-    planner: Any,
-    tree: WideTree,
-    path: list[int],
-    ctx: BoxContext,
-    rng: np.random.Generator,
-    table: np.ndarray,
-) -> float:
-    """The rest of one iteration from the last node of ``path``: at each node, stop at a
-    terminal node or the depth limit (value 0), widen if the node is due, simulate from a
-    node without children (its first visit), else descend to the child the selection
-    picks. Appends the nodes it descends to and returns the value to back up. ``table``:
-    :func:`widen_table` of at least :func:`table_size` entries for the iterations so far."""
-    sel = planner.selection
-    widening = planner.widening
-    max_depth = planner.config.max_depth
-    v = path[-1]
-    while True:
-        if tree.terminal[v] or tree.depth[v] >= max_depth:
-            return 0.0
-        n = int(tree.N[v])
-        tried = int(tree.n_tried[v])
-        due = int(table[n]) - tried
-        if due > 0:
-            widening.widen(tree, v, due, int(table[LOOKAHEAD * (n + 1)]) - tried, ctx, rng)
-            planner._fill_caches(tree, v)
-        if tree.n_children[v] == 0:
-            return float(planner.simulation.simulate(ctx, tree.states[v], int(tree.depth[v]), rng))
-        v = sel.select_child(tree, v)
-        path.append(v)
-
-
-def search(
-    planner: Any,
-    tree: WideTree,
-    ctx: BoxContext,
-    rng: np.random.Generator,
-    max_iter: int,
-    deadline: float | None,
-    t0: float,
-    growth: Any,
-) -> int:
-    """The loop of Alg. 1 with widening, on the numpy strategies; returns the iterations.
-    An iteration that calls the model counts as growing, all of its time included."""
-    k, alpha = planner.config.k_action, planner.config.alpha_action
-    bak = planner.backup
-    clock = time.perf_counter
-    table = widen_table(k, alpha, 4096)
-    done = 0
-    while done < max_iter:
-        if deadline is not None and clock() - t0 >= deadline:
-            break
-        if table_size(done + 1) > table.size:
-            table = widen_table(k, alpha, table_size(done + 1))
-        t_iter = clock()
-        calls = ctx.model_calls
-        path = [ROOT]
-        value = walk(planner, tree, path, ctx, rng, table)
-        bak.backup(tree, path, value)
-        done += 1
-        if ctx.model_calls != calls:
-            growth.iterations += 1
-            growth.seconds += clock() - t_iter
-    return done
