@@ -155,3 +155,65 @@ def test_compiled_selection_equals_numpy_selection_with_ties(kind, m, data):
     else:
         got = _kernels._select_ua0(tree.ints, tree.floats, tree.terminal, 0, c, lg)
     assert got == expected
+
+
+def test_a_strategy_that_overrides_its_method_loses_its_kernel():
+    """A kernel reproduces one strategy method: a subclass that overrides it runs on
+    numpy unless it names a kernel itself; one that only adds fields keeps it."""
+    from uamcts.engine.strategies import SumBackup, UA0Backup, UCTSelection
+
+    class Greedy(UCTSelection):
+        def select_child(self, tree, node):
+            return int(tree.first_child[node])
+
+    class Counting(SumBackup):
+        def backup(self, tree, path, value):
+            super().backup(tree, path, value)
+
+    class Named(UCTSelection):
+        pass
+
+    assert UCTSelection(1.5).kernel() == _kernels.Kernel(_kernels.SELECT_UCT, 1.5)
+    assert Named(1.5).kernel() == _kernels.Kernel(_kernels.SELECT_UCT, 1.5)
+    assert Greedy(1.5).kernel() is None
+    assert Counting().kernel() is None
+    ua0 = UA0Backup(0.1, 0.9).kernel()
+    assert ua0 is not None and (ua0.kind, ua0.constant) == (_kernels.BACKUP_UA0, 0.9)
+
+
+@pytest.mark.skipif(not _kernels.HAVE_NUMBA, reason="numba is not installed")
+@pytest.mark.parametrize("pair", ["uct+ua0-backup", "ua0-selection+sum"])
+def test_a_new_pair_of_kernels_builds_the_numpy_tree(model, pair):
+    """Selection and backup bring their kernels separately, so a planner that pairs
+    them anew runs compiled and builds the numpy tree bit for bit."""
+    from uamcts.engine.config import PlannerConfig
+    from uamcts.engine.planner import Planner
+    from uamcts.engine.registry import Phases
+    from uamcts.engine.strategies import (
+        FullExpansion,
+        ModelStep,
+        SumBackup,
+        UA0Backup,
+        UA0Selection,
+        UCTSelection,
+        UniformRollout,
+    )
+
+    first = pair.startswith("uct")
+    sel = UCTSelection(1.4) if first else UA0Selection(1.4, 0.1)
+    bak = UA0Backup(0.1, 0.9) if first else SumBackup()
+    assert sel.kernel() is not None and bak.kernel() is not None
+    phases = Phases(ModelStep(), sel, FullExpansion(), UniformRollout(), bak)
+    config = PlannerConfig(name="mcts", iterations=1500, seconds=None, keep_tree=True)
+    trees = []
+    for compiled in (False, True):
+        previous = _kernels.set_enabled(compiled)
+        try:
+            task = PouringTask(model, PouringTaskConfig(x_ref=50.0))
+            trees.append(Planner(task, config, phases, rng=3).plan(np.array([2.0]))[1].tree)
+        finally:
+            _kernels.set_enabled(previous)
+    a, b = trees
+    assert a.size == b.size and a.size > 50
+    for field in Tree.FIELDS:
+        assert getattr(a, field)[: a.size].tobytes() == getattr(b, field)[: b.size].tobytes()

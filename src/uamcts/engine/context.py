@@ -125,33 +125,32 @@ class TableContext(SearchContext):
     def vectors(self, actions: np.ndarray) -> np.ndarray:
         return self.actions[actions]
 
+    def legal_mask(self, states: np.ndarray) -> np.ndarray | None:
+        """The problem's checked ``legal_mask`` of a batch of states (``None``: all legal)."""
+        mask = self.problem.legal_mask(states)
+        if mask is None:
+            return None
+        mask = np.asarray(mask, dtype=bool)
+        if mask.shape != (states.shape[0], self.n_actions):
+            raise ModelOutputError(
+                f"problem.legal_mask returned shape {mask.shape}; "
+                f"expected ({states.shape[0]}, {self.n_actions})"
+            )
+        return mask
+
     def legal_actions(self, state: np.ndarray) -> np.ndarray:
         """Indices of the legal actions of one state."""
-        mask = self.problem.legal_mask(state[None, :])
-        if mask is None:
-            return self.all_actions
-        mask = np.asarray(mask, dtype=bool)
-        if mask.shape != (1, self.n_actions):
-            raise ModelOutputError(
-                f"problem.legal_mask returned shape {mask.shape}; expected (1, {self.n_actions})"
-            )
-        return np.flatnonzero(mask[0])
+        mask = self.legal_mask(state[None, :])
+        return self.all_actions if mask is None else np.flatnonzero(mask[0])
 
     def draw(self, states: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, bool]:
         """One uniformly random legal action per state (``-1`` where none is legal) and
         whether any state has none."""
-        b = states.shape[0]
-        mask = self.problem.legal_mask(states)
+        mask = self.legal_mask(states)
         if mask is None:
-            if b == 1:  # the same draw as size=1, without the array-size overhead
+            if states.shape[0] == 1:  # the same draw as size=1, without the array overhead
                 return np.array([rng.integers(self.n_actions)]), False
-            drawn = rng.integers(0, self.n_actions, size=b)  # the same draws
-            return np.asarray(drawn), False
-        mask = np.asarray(mask, dtype=bool)
-        if mask.shape != (b, self.n_actions):
-            raise ModelOutputError(
-                f"problem.legal_mask returned shape {mask.shape}; expected ({b}, {self.n_actions})"
-            )
+            return np.asarray(rng.integers(0, self.n_actions, size=states.shape[0])), False
         keys = np.where(mask, rng.random(mask.shape), -1.0)
         choice = keys.argmax(axis=1)
         some = mask.any(axis=1)

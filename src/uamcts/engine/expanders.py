@@ -29,9 +29,6 @@ from uamcts.engine.widening import LOOKAHEAD, PlainWidening, Widening, widen_tab
 
 __all__ = ["Expander", "TableExpander", "WideningExpander", "expander_for"]
 
-#: The widening table of a search on an action table: none.
-_NO_WIDENING = np.zeros(0, dtype=np.int64)
-
 
 class Expander:
     """Grows the tree of a search (see the module). A planner makes one with its phase
@@ -40,6 +37,8 @@ class Expander:
 
     tree: Tree
     ctx: SearchContext
+    #: The widening table of a search on an action table: none.
+    _NO_WIDENING = np.zeros(0, dtype=np.int64)
 
     def __init__(self, problem: Problem, phases: Phases, config: PlannerConfig) -> None:
         self.problem, self.phases, self.max_depth = problem, phases, config.max_depth
@@ -52,7 +51,7 @@ class Expander:
         """``table[N]``: the candidate actions a node visited ``N`` times may have
         sampled, for the nodes of a search of ``iterations`` iterations; empty when
         only leaves grow. The compiled descent reads it (:mod:`uamcts.engine._kernels`)."""
-        return _NO_WIDENING
+        return self._NO_WIDENING
 
     def due(self, node: int) -> bool:
         """Whether ``node`` (neither terminal nor at the depth limit) grows now."""
