@@ -1,8 +1,8 @@
 """The planner registry: every planner is registered here once, by name.
 
 A :class:`PlannerSpec` names a planner's phase strategies (built from a
-:class:`~uamcts.engine.config.PlannerConfig`), the compiled kernel that reproduces
-its selection and backup, the configuration fields it reads and a line of help.
+:class:`~uamcts.engine.config.PlannerConfig`), the configuration fields it reads and a
+line of help (whether a strategy has a compiled kernel is the strategy's ``kernel()``).
 Every list of planner names in the package (command-line choices, experiments,
 benchmarks, ROS parameters) comes from :func:`planner_names`. How to add a planner:
 ``docs/architecture.md``.
@@ -30,7 +30,6 @@ if TYPE_CHECKING:
     from uamcts.engine.widening import Widening
 
 __all__ = [
-    "KERNELS",
     "PLANNERS",
     "Phases",
     "PlannerSpec",
@@ -40,9 +39,6 @@ __all__ = [
     "register_planner",
     "unregister_planner",
 ]
-
-#: Compiled kernels (``uamcts.engine._kernels``) and the strategy pairs they reproduce.
-KERNELS = ("uct", "ua1", "ua0")
 
 
 @dataclass(frozen=True)
@@ -71,8 +67,6 @@ class PlannerSpec:
         phases: builds the phase strategies from a configuration.
         reads: the :class:`PlannerConfig` fields the phases read.
         help: one line: what differs from plain MCTS.
-        kernel: the compiled kernel of its selection and backup (one of
-            :data:`KERNELS`), or ``None`` to run on the numpy strategies only.
         paper: one of the four planners of the paper (the default of every experiment).
         search_space: the hyperparameters a tuning study varies, each with the bounds
             ``(low, high)`` of a log-uniform prior (``uamcts tune``); a subset of ``reads``.
@@ -83,7 +77,6 @@ class PlannerSpec:
     phases: Callable[[PlannerConfig], Phases]
     reads: tuple[str, ...]
     help: str
-    kernel: str | None = None
     paper: bool = False
     search_space: Mapping[str, tuple[float, float]] = field(default_factory=dict)
 
@@ -93,11 +86,6 @@ def _check(spec: PlannerSpec) -> None:
 
     if not spec.name or not isinstance(spec.name, str) or spec.name != spec.name.strip():
         raise ValueError(f"a planner name must be a non-empty word, got {spec.name!r}")
-    if spec.kernel is not None and spec.kernel not in KERNELS:
-        raise ValueError(
-            f"kernel of planner {spec.name!r} must be one of {', '.join(KERNELS)} or None, "
-            f"got {spec.kernel!r}"
-        )
     unknown = sorted(set(spec.reads) - set(PlannerConfig.parameter_names()))
     if unknown:
         raise ValueError(
