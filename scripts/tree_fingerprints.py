@@ -84,8 +84,8 @@ def fingerprints(compiled: bool) -> dict[str, str]:
                         name, MixingTask(model, cfg), rng=seed, seconds=None, keep_tree=True,
                         iterations=200 if name == "ua-mcts-0" else 1000,
                     )  # fmt: skip
-                    out[f"mixing/{size}/{name}/seed {seed}/{x_ref:.3f}/{y_ref:.3f}/{level}"] = _digest(
-                        planner, [level, conc]
+                    out[f"mixing/{size}/{name}/seed {seed}/{x_ref:.3f}/{y_ref:.3f}/{level}"] = (
+                        _digest(planner, [level, conc])
                     )
     for size, model in models.items():
         for name in uamcts.planner_names(paper=True):

@@ -17,11 +17,13 @@ ROOT = SRC.parent.parent
 ALLOWED = {
     "engine": set(),
     "models": set(),
-    "pouring": {"engine", "models"},
-    "mixing": {"engine", "models", "pouring"},
-    "experiments": {"engine", "models", "pouring", "mixing"},
-    "ros": {"engine", "models", "pouring", "mixing", "experiments"},
-    "cli": {"engine", "models", "pouring", "mixing", "experiments", "ros"},
+    "study": {"engine", "models"},
+    "pouring": {"engine", "models", "study"},
+    "mixing": {"engine", "models", "study", "pouring"},
+    "builtin_tasks": {"study", "pouring", "mixing"},
+    "experiments": {"engine", "models", "study", "builtin_tasks", "pouring", "mixing"},
+    "ros": {"engine", "models", "study", "pouring", "mixing", "experiments"},
+    "cli": {"engine", "models", "study", "pouring", "mixing", "experiments", "ros"},
 }
 SHARED = {"_validation", "plugins", "environment"}
 

@@ -22,11 +22,11 @@ from uamcts.experiments.report import command_line
 from uamcts.experiments.settings import BUILTIN_POURS, MAX_TRIALS, ReproduceSettings
 from uamcts.experiments.sources import file_sha256
 from uamcts.experiments.table1 import data_digest
-from uamcts.experiments.tasks import get_task
 from uamcts.models import fit_model, get_model_spec, model_names
 from uamcts.pouring.data import make_paper_datasets, write_csv
 from uamcts.pouring.plants import plant_names
 from uamcts.pouring.task import REWARDS
+from uamcts.study.tasks import get_task
 
 PARSER = build_parser()
 PROPERTY = settings(
@@ -110,9 +110,10 @@ def reproduce_settings(draw: Any, task: str, source: str = "builtin", **fixed: A
     if kw["actions"] == "continuous":  # the widening parameters apply to it only
         kw["k_action"] = draw(_real(0.0, MAX_K_ACTION, low_open=True))
         kw["alpha_action"] = draw(_real(0.0, 1.0, low_open=True, high_open=True))
-    if "tolerance_y" in spec.settings:
+    own = {f.name for f in fields(spec.settings)}
+    if "tolerance_y" in own:
         kw["tolerance_y"] = draw(_real(0.0, 10.0, low_open=True))
-    if "inflation_signs" in spec.settings and "mcts-inflated" in kw["planners"]:
+    if "inflation_signs" in own and "mcts-inflated" in kw["planners"]:
         kw["inflation_signs"] = draw(st.tuples(*[st.sampled_from((-1, 0, 1))] * 2))
     if source == "model file":
         kw.update(fixed, model="gp", sizes=(draw(st.integers(0, 100)),))
@@ -189,7 +190,9 @@ def test_the_mixing_tolerance_and_the_planner_parameters_are_written() -> None:
 
 
 def test_every_planner_parameter_can_be_set_from_reproduce() -> None:
-    settable = {f.name for f in fields(ReproduceSettings) if option_of(f) is not None}
+    settable = {
+        f.name for part in ReproduceSettings.declared_parts() for f in fields(part) if option_of(f)
+    }
     budget_and_tree = {"iterations", "seconds", "keep_tree"}
     assert set(PlannerConfig.parameter_names()) - budget_and_tree <= settable
     help_text = PARSER._subparsers._group_actions[0].choices["reproduce"].format_help()  # type: ignore[union-attr]

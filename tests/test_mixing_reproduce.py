@@ -13,10 +13,11 @@ from uamcts.cli import main
 from uamcts.experiments.mixing_study import trial_targets
 from uamcts.experiments.report import command_line
 from uamcts.experiments.reproduce import ReproduceSettings, run_reproduction
-from uamcts.experiments.settings import ADDED, trial_x_ref
-from uamcts.experiments.tasks import TaskSpec, get_task, register_task, task_names
+from uamcts.experiments.settings import trial_x_ref
 from uamcts.mixing.task import MIXING_MDE_KINDS, MixingTaskConfig
 from uamcts.models import model_names
+from uamcts.study.migrate import CHANGES
+from uamcts.study.tasks import TaskSpec, get_task, register_task, task_names
 
 SMALL = dict(
     task="mixing",
@@ -164,7 +165,7 @@ def test_an_old_folder_without_the_added_fields_resumes(tmp_path: Path) -> None:
     out = tmp_path / "old"
     run_reproduction(s, out, jobs=1, progress=False, report=False)
     doc = json.loads((out / "settings.json").read_text())
-    for name in ADDED:
+    for name in CHANGES["reproduce"].added:
         doc.pop(name, None)
     (out / "settings.json").write_text(json.dumps(doc))
     again = run_reproduction(s, out, jobs=1, progress=False, report=False)

@@ -72,7 +72,7 @@ def run(args: argparse.Namespace) -> int:
     import logging
 
     from uamcts.experiments.reproduce import format_table2, run_reproduction
-    from uamcts.experiments.tasks import get_task
+    from uamcts.study.tasks import get_task
 
     logging.getLogger("uamcts").setLevel(logging.ERROR)  # fit warnings go to the report
     check_output_folder(args.out, "--out", "reproduction")
@@ -102,8 +102,8 @@ def _sources(args: argparse.Namespace) -> tuple[dict[str, Any], list[str]]:
     from uamcts.experiments.settings import NO_DATA_SIZE, ReproduceSettings
     from uamcts.experiments.sources import read_model_file
     from uamcts.experiments.table1 import load_user_datasets
-    from uamcts.experiments.tasks import get_task
     from uamcts.models import get_model_spec, model_names
+    from uamcts.study.tasks import get_task
 
     d = ReproduceSettings()
     widening = (("--k-action", args.k_action), ("--alpha-action", args.alpha_action))

@@ -20,10 +20,11 @@ import numpy as np
 
 from uamcts.engine.registry import planner_names
 from uamcts.experiments.folders import folder_kind
-from uamcts.experiments.settings import ADDED, ReproduceSettings, upgrade_record
+from uamcts.experiments.settings import ReproduceSettings
 from uamcts.experiments.stats import counted_episodes, group_episodes, summarize, unique_episodes
 from uamcts.experiments.store import RESULTS, SETTINGS, load_results
-from uamcts.experiments.tasks import DEFAULT_TASK
+from uamcts.study.migrate import migrate
+from uamcts.study.tasks import DEFAULT_TASK
 
 __all__ = [
     "COLUMNS_LEGEND",
@@ -88,7 +89,7 @@ def load_run(folder: str | Path) -> Run:
         )
     if kind != "reproduction":
         raise ValueError(f"{folder} is a {kind} folder, not a reproduction folder")
-    settings = upgrade_record(settings)
+    settings = migrate(settings, "reproduce")
     task = settings.get("task", DEFAULT_TASK)
     records = load_results(folder / RESULTS, _settings_id(settings), task)
     trials = settings.get("trials")
@@ -229,7 +230,7 @@ def settings_differences(settings: Sequence[Mapping[str, Any]]) -> dict[str, lis
     """The settings that differ between runs, each with its value per run (a field a
     folder predates at the value it had then, so an old folder differs from a new one
     only in what it ran)."""
-    full = [{**ADDED, **upgrade_record(s)} for s in settings]
+    full = [migrate(s, "reproduce") for s in settings]
     keys = sorted({k for s in full for k in s}, key=lambda k: (k != "task", k))
     return {
         k: [s.get(k) for s in full]

@@ -121,15 +121,16 @@ def _check_mixing_csv(path: Path, check: FolderCheck) -> None:
 
 
 def _check_reproduction(folder: Path, check: FolderCheck) -> None:
-    from uamcts.experiments.settings import ReproduceSettings, upgrade_record
+    from uamcts.experiments.settings import ReproduceSettings
     from uamcts.experiments.stats import counted_episodes
     from uamcts.experiments.store import RESULTS, SETTINGS, check_results
-    from uamcts.experiments.tasks import DEFAULT_TASK
+    from uamcts.study.migrate import migrate
+    from uamcts.study.tasks import DEFAULT_TASK
 
     doc = _object(folder / SETTINGS, check)
     if doc is None:
         return
-    doc = upgrade_record(doc)
+    doc = migrate(doc, "reproduce")
     settings: ReproduceSettings | None = None
     problem = _settings_problem(lambda: ReproduceSettings.from_dict(doc))
     if problem:

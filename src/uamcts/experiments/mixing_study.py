@@ -1,5 +1,5 @@
 """The mixing task's study code for the reproduction (:class:`MixingStudy`, registered as
-task ``mixing`` in :mod:`uamcts.experiments.tasks`; ``docs/mixing.md``).
+task ``mixing`` in :mod:`uamcts.study.tasks`; ``docs/mixing.md``).
 
 The plant is two bottles of the settings' named plant (:mod:`uamcts.pouring.plants`), one
 of water and one of the concentrate; the data sets are
@@ -89,7 +89,7 @@ def _write_pours(pours: Any, path: Path) -> None:
 
 
 class MixingStudy:
-    """The mixing task of the reproduction (:class:`~uamcts.experiments.tasks.StudyTask`)."""
+    """The mixing task of the reproduction (:class:`~uamcts.study.tasks.StudyTask`)."""
 
     paper_table2: Mapping[str, Mapping[int, tuple[float, float, float]]] = {}
     #: The model's features (:data:`~uamcts.mixing.data.FEATURE_NAMES`).
@@ -287,5 +287,5 @@ class MixingStudy:
         return figures
 
 
-#: The mixing task's study object (registered in :mod:`uamcts.experiments.tasks`).
+#: The mixing task's study object (registered in :mod:`uamcts.study.tasks`).
 MIXING = MixingStudy()

@@ -1,5 +1,5 @@
 """The pouring task's study code for the reproduction (:class:`PouringStudy`, registered
-as task ``pouring`` in :mod:`uamcts.experiments.tasks`): the paper's data sets and GPs,
+as task ``pouring`` in :mod:`uamcts.study.tasks`): the paper's data sets and GPs,
 Table I, one closed-loop episode, and Figs. 3 and 4. The fitted models and the oracle are
 built once per worker process. The seeds: ``docs/defaults.md``.
 """
@@ -121,7 +121,7 @@ def _planned_mde(settings: ReproduceSettings) -> str | None:
 
 
 class PouringStudy:
-    """The pouring task of the reproduction (:class:`~uamcts.experiments.tasks.StudyTask`)."""
+    """The pouring task of the reproduction (:class:`~uamcts.study.tasks.StudyTask`)."""
 
     paper_table2 = TABLE2
     #: The model's features: level before, tilt, duration.
@@ -259,5 +259,5 @@ class PouringStudy:
         return figures
 
 
-#: The pouring task's study object (registered in :mod:`uamcts.experiments.tasks`).
+#: The pouring task's study object (registered in :mod:`uamcts.study.tasks`).
 POURING = PouringStudy()

@@ -20,7 +20,7 @@ import typing
 from collections.abc import Mapping
 from typing import Any
 
-from uamcts.experiments.tasks import get_task, task_names
+from uamcts.study.tasks import get_task, task_names
 
 __all__ = ["COMMON_FIELDS", "episode_key", "record_fields", "record_problem"]
 
@@ -35,9 +35,6 @@ COMMON_FIELDS: dict[str, type] = {
     "success_measured": bool,
     "n_actions": int,
     "hit_action_limit": bool,
-    "x_ref": float,
-    "tolerance": float,
-    "final_true_level": float,
     "steps": list,
 }
 #: Fields a record may lack (the study adds ``wall_s``; the worker adds ``environment``,

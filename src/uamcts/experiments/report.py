@@ -16,7 +16,7 @@ from uamcts.environment import report_lines
 from uamcts.experiments.analysis import format_paired
 from uamcts.experiments.options import command_words
 from uamcts.experiments.settings import ReproduceSettings
-from uamcts.experiments.tasks import get_task, task_names
+from uamcts.study.tasks import get_task
 
 if TYPE_CHECKING:
     from uamcts.experiments.outcome import ReproductionOutcome
@@ -34,22 +34,21 @@ def command_line(settings: ReproduceSettings) -> str:
 
 def applicable_settings(settings: ReproduceSettings) -> dict[str, Any]:
     """The fields of ``settings.json`` that this run reads, in its order with ``task``
-    and ``trials`` first: not another task's own fields (``TaskSpec.settings``), not
+    and ``trials`` first: not another task's own fields (``TaskSettings.carried``), not
     ``mde_rho`` on a task without the MDE-quality knob, not a planner parameter that none
     of the run's planners reads (``PlannerSpec.reads``), not the widening parameters with
     grid actions, and no field left unset (``None``: a budget or an option not used)."""
     s = settings
     task = get_task(s.task)
-    others = {n for t in task_names() for n in get_task(t).settings} - set(task.settings)
     planner_fields = set(PlannerConfig.parameter_names())
     read_by_some = {f for p in planner_names() for f in get_planner_spec(p).reads}
     read_here = {f for p in s.planners for f in get_planner_spec(p).reads}
     if s.actions != "continuous":
         read_here -= set(WIDEN)
-    doc = s.to_dict()
-    out: dict[str, Any] = {"task": doc.pop("task"), "trials": doc.pop("trials")}
+    doc = s.identity()
+    out: dict[str, Any] = {"task": doc.pop("task"), "trials": s.trials}
     for name, value in doc.items():
-        if value is None or name in others or (name == "mde_rho" and not task.knob):
+        if value is None or (name == "mde_rho" and not task.knob):
             continue
         if name in planner_fields and name in read_by_some and name not in read_here:
             continue

@@ -34,13 +34,11 @@ from uamcts.experiments.progress import Progress
 from uamcts.experiments.report import write_report
 from uamcts.experiments.settings import (
     MEASURES,
-    RENAMED,
     ReproduceSettings,
     SettingsMismatchError,
     planner_seed,
     trial_plant_seed,
     trial_x_ref,
-    upgrade_record,
 )
 from uamcts.experiments.stats import (
     counted_episodes,
@@ -57,14 +55,13 @@ from uamcts.experiments.store import (
     ResultsWriter,
     load_results,
 )
-from uamcts.experiments.tasks import get_task
 from uamcts.experiments.worker import run_one
 from uamcts.models.fileformat import write_document
 from uamcts.plugins import load_plugins, record_plugins
+from uamcts.study.tasks import get_task
 
 __all__ = [
     "MEASURES",
-    "RENAMED",
     "RESULTS",
     "SETTINGS",
     "FolderLockedError",
@@ -82,7 +79,6 @@ __all__ = [
     "summarize",
     "trial_plant_seed",
     "trial_x_ref",
-    "upgrade_record",
     "wilson_interval",
     "write_summary",
 ]

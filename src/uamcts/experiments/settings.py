@@ -1,10 +1,14 @@
-"""The settings of a reproduction (the seeds of its episodes: :mod:`.seeds`).
+"""The settings of a reproduction (the seeds of its episodes: :mod:`uamcts.study.seeds`).
 
-:class:`ReproduceSettings` holds everything that determines a reproduction's results;
-its :meth:`~ReproduceSettings.identity_hash` is the ``settings_id`` of every episode
-record. Field names renamed since result folders were first written are read under
-their old names too (:data:`RENAMED`). The defaults and the seeding scheme are listed in
-``docs/defaults.md`` (section "Experiment").
+:class:`ReproduceSettings` holds everything that determines a reproduction's results, in
+three parts: the run's (:class:`RunSettings`: budget, seeds, planners, sizes, models,
+the task), the planners' parameters (:class:`PlannerParameters`) and the task's own (a
+:class:`~uamcts.study.tasks.TaskSettings` of the task's ``TaskSpec.settings``). Its
+:meth:`~ReproduceSettings.identity_hash` is the ``settings_id`` of every episode record:
+a hash of the three parts' fields in one flat dict, in the shape the first result
+folders had (:func:`~uamcts.study.migrate.first_form`), so that older folders resume.
+The defaults and the seeding scheme are listed in ``docs/defaults.md`` (section
+"Experiment").
 """
 
 from __future__ import annotations
@@ -12,105 +16,78 @@ from __future__ import annotations
 import argparse
 import hashlib
 import json
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import asdict, dataclass, fields
 from typing import Any
 
-from uamcts._validation import check_int, check_real
+from uamcts import builtin_tasks as _builtin_tasks  # registers the built-in tasks
+from uamcts._validation import check_int
 from uamcts.engine.config import (
     MAX_ITERATIONS,
-    MAX_K_ACTION,
     MAX_SECONDS,
     PlannerConfig,
     check_budget,
 )
 from uamcts.engine.registry import get_planner_spec, planner_names
-from uamcts.experiments.options import check_ranges, setting
 from uamcts.experiments.paper import DATASET_SIZES
-from uamcts.experiments.seeds import episode_planner, planner_seed, trial_plant_seed, trial_x_ref
+from uamcts.experiments.planner_parameters import PlannerParameters
 from uamcts.experiments.sources import BUILTIN_POURS, NO_DATA_SIZE, check_sources
-from uamcts.experiments.tasks import DEFAULT_TASK, TaskSpec, get_task, task_names
-from uamcts.mixing.plant import MixingPlantConfig
-from uamcts.mixing.task import MixingTaskConfig, check_inflation_signs
 from uamcts.models import get_model_spec, model_names
-from uamcts.pouring.plants import DEFAULT_PLANT, get_plant, plant_names
-from uamcts.pouring.task import ACTION_KINDS, REWARDS, X_REF_RANGE, PouringTaskConfig
+from uamcts.study.migrate import first_form, migrate
+from uamcts.study.options import check_ranges, setting
+from uamcts.study.seeds import episode_planner, planner_seed, trial_plant_seed, trial_x_ref
+from uamcts.study.tasks import DEFAULT_TASK, TaskSettings, TaskSpec, get_task, task_names
 
 __all__ = [
-    "ADDED",
     "BUILTIN_POURS",
     "LOCATIONS",
     "MEASURES",
     "NO_DATA_SIZE",
-    "RENAMED",
+    "PlannerParameters",
     "ReproduceSettings",
+    "RunSettings",
     "SettingsMismatchError",
     "episode_planner",
     "planner_seed",
     "trial_plant_seed",
     "trial_x_ref",
-    "upgrade_record",
 ]
 
-#: Every measurement some built-in task supports (each task's own: ``TaskSpec.measures``).
-MEASURES = tuple(dict.fromkeys(m for name in task_names() for m in get_task(name).measures))
 #: Most trials per planner and data size (a larger number is a typo, not a study).
 MAX_TRIALS = 100_000
 
-#: Fields renamed since result folders were first written: old name -> new name.
-RENAMED = {"c": "tolerance"}
-
 _PLANNER = PlannerConfig()
-
-#: Fields added since result folders were first written, with the value every older
-#: folder had: a field at that value is left out of the settings id, so they resume.
-ADDED: dict[str, Any] = {
-    "plant": DEFAULT_PLANT,
-    "mde_rho": None,
-    "actions": "grid",
-    "k_action": _PLANNER.k_action,
-    "alpha_action": _PLANNER.alpha_action,
-    "task": DEFAULT_TASK,
-    "tolerance_y": MixingTaskConfig.tolerance_y,
-    "inflation_signs": None,
-    "data_sha256": None,
-    "model_sha256": None,
-    "max_depth": _PLANNER.max_depth,
-    "n_rollouts": _PLANNER.n_rollouts,
-    "gamma": _PLANNER.gamma,
-}
 
 #: Fields that say where the data or the model file lies: read by the run, never part
 #: of the settings' identity or of ``settings.json`` (the content hashes are).
 LOCATIONS = ("data_dir", "model_file")
+
+del _builtin_tasks
 
 
 def _tasks() -> list[TaskSpec]:
     return [get_task(n) for n in task_names()]
 
 
+def _measures() -> tuple[str, ...]:
+    """Every measurement some registered task supports (each task's: ``TaskSpec.measures``)."""
+    return tuple(dict.fromkeys(m for t in _tasks() for m in t.measures))
+
+
+#: Every measurement some built-in task supports.
+MEASURES = _measures()
+
+
 class SettingsMismatchError(ValueError):
     """The output folder holds results made with other settings."""
 
 
-def upgrade_record(d: Mapping[str, Any]) -> dict[str, Any]:
-    """A copy of a settings dict or an episode record with renamed fields under their
-    current names (:data:`RENAMED`)."""
-    out = dict(d)
-    for old, new in RENAMED.items():
-        if old in out and new not in out:
-            out[new] = out.pop(old)
-    return out
-
-
 @dataclass(frozen=True)
-class ReproduceSettings:
-    """Everything that determines the results of a reproduction (``docs/defaults.md``).
+class RunSettings:
+    """The run's part of a reproduction's settings (``docs/defaults.md``).
 
     ``trials`` is not part of a run's identity: the same folder can be extended with
-    more trials, whose episodes get their own seeds. The planner and task parameters
-    default to :class:`~uamcts.engine.config.PlannerConfig`'s and
-    :class:`~uamcts.pouring.task.PouringTaskConfig`'s.
+    more trials, whose episodes get their own seeds.
 
     A run on the user's own pours has ``data_sha256``, the digest of the data files
     (:func:`~uamcts.experiments.table1.data_digest`), and ``data_dir``, the folder; a run
@@ -118,12 +95,15 @@ class ReproduceSettings:
     ``model_file``, its path; ``model`` is then the registered name of the file's format
     and ``sizes`` the one size it is labelled with. The digests are part of the identity,
     the paths are not (a moved folder resumes, a changed file does not).
-
-    Each field is declared with its help, ``uamcts reproduce`` flag and range
-    (:func:`~uamcts.experiments.options.setting`): the command's options, the range
-    checks and the report's ``command_line`` are made from them.
     """
 
+    task: str = setting(
+        DEFAULT_TASK,
+        help=lambda: "the task: " + "; ".join(f"{t.name}: {t.help}" for t in _tasks()),
+        choices=task_names,
+        always=True,  # the other defaults are the task's: written unless the default task
+        omit=lambda s: s.task == DEFAULT_TASK,
+    )
     trials: int = setting(
         30, help="trials per planner and model", integer=True, low=1, high=MAX_TRIALS, always=True
     )
@@ -170,35 +150,6 @@ class ReproduceSettings:
         cli_default=False,
         always=True,
     )
-    h: float = setting(_PLANNER.h, help="sigmoid steepness of Alg. 3", low=0.0)
-    tau: float = setting(_PLANNER.tau, help="softmax temperature (eq. 4)", low=0.0, low_open=True)
-    w: float = setting(_PLANNER.w, help="MCTS-inflated's inflation factor", low=0.0)
-    c_uct: float = setting(
-        _PLANNER.c_uct, help="UCT exploration constant c of eq. 3, > 0", low=0.0, low_open=True
-    )
-    tolerance: float = setting(
-        PouringTaskConfig.tolerance,
-        help="the goal tolerance c of eq. 8-9: half width of the level's goal, %% level",
-        low=0.0,
-        high=50.0,
-        low_open=True,
-    )
-    n_max: int = setting(
-        PouringTaskConfig.n_max,
-        help="N_max of eq. 9: the depth after which every transition is terminal",
-        integer=True,
-        low=0,
-    )
-    x_ref_low: float = setting(
-        X_REF_RANGE[0],
-        help="the lowest target level, %% (targets are uniform in [low, high))",
-        low=0.0,
-        high=100.0,
-        low_open=True,
-    )
-    x_ref_high: float = setting(
-        X_REF_RANGE[1], help="the highest target level, %% (above --x-ref-low, below 100)"
-    )
     max_actions: int = setting(
         10,
         help="actions per episode at most; an episode that needs more fails",
@@ -213,12 +164,11 @@ class ReproduceSettings:
         ),
         choices=lambda: dict.fromkeys(k for t in _tasks() for k in t.mde_kinds),
     )
-    reward: str = setting(PouringTaskConfig.reward, help="reward of eq. 8", choices=lambda: REWARDS)
     measure: str = setting(
         "direct",
         help="camera: the pouring task's level, the mixing task's concentration from a "
         "simulated camera image (needs OpenCV); direct: a noisy direct reading",
-        choices=lambda: MEASURES,
+        choices=_measures,
     )
     model: str = setting(
         None,  # the task's default, set on creation
@@ -235,15 +185,6 @@ class ReproduceSettings:
         metavar="NAME|FILE",
         omit=lambda s: s.model_sha256 is not None,  # --model FILE (model_file) names it
     )
-    plant: str = setting(
-        DEFAULT_PLANT,
-        help=lambda: (
-            "the simulated plant: "
-            + "; ".join(f"{n}: {get_plant(n).help}" for n in plant_names()).replace("%", "%%")
-        ),
-        choices=plant_names,
-        metavar="NAME",
-    )
     mde_rho: float | None = setting(
         None,
         help="replace the model's MDE by one whose rank correlation with the mean's true "
@@ -254,66 +195,10 @@ class ReproduceSettings:
         metavar="RHO",
     )
     actions: str = setting(
-        PouringTaskConfig.actions,
+        "grid",
         help="the planners' actions: the paper's grid, or any action of the plant's limits "
         "by progressive widening (docs/planners.md)",
-        choices=lambda: ACTION_KINDS,
-    )
-    k_action: float = setting(
-        _PLANNER.k_action,
-        help="with --actions continuous: a node visited N times has at most "
-        f"ceil(k N^alpha) actions; k > 0 (default {_PLANNER.k_action:g})",
-        low=0.0,
-        high=MAX_K_ACTION,
-        low_open=True,
-        cli_default=False,
-        omit=lambda s: s.actions != "continuous",  # the grid's actions are fixed
-    )
-    alpha_action: float = setting(
-        _PLANNER.alpha_action,
-        help="with --actions continuous: the widening exponent alpha, in (0, 1) (default "
-        f"{_PLANNER.alpha_action:g})",
-        low=0.0,
-        high=1.0,
-        low_open=True,
-        high_open=True,
-        cli_default=False,
-        omit=lambda s: s.actions != "continuous",
-    )
-    task: str = setting(
-        DEFAULT_TASK,
-        help=lambda: "the task: " + "; ".join(f"{t.name}: {t.help}" for t in _tasks()),
-        choices=task_names,
-        always=True,  # the other defaults are the task's: written unless the default task
-        omit=lambda s: s.task == DEFAULT_TASK,
-    )
-    tolerance_y: float = setting(
-        MixingTaskConfig.tolerance_y,
-        help="--task mixing: half width of the concentration's goal, g/l",
-    )
-    inflation_signs: tuple[int, int] | None = setting(
-        None,
-        help="--task mixing: the direction MCTS-inflated pushes the level and the "
-        "concentration, each -1, 0 or 1 (docs/mixing.md); required with mcts-inflated",
-        kind=int,
-        nargs=2,
-        metavar=("S_LEVEL", "S_CONC"),
-    )
-    max_depth: int = setting(
-        _PLANNER.max_depth,
-        help="depth limit of the tree and the rollouts, >= 1",
-        integer=True,
-        low=1,
-    )
-    n_rollouts: int = setting(
-        _PLANNER.n_rollouts, help="UA-MCTS-0's rollouts per simulation, >= 1", integer=True, low=1
-    )
-    gamma: float = setting(
-        _PLANNER.gamma,
-        help="UA-MCTS-0's discount of the rollout uncertainty and of the backup, in (0, 1]",
-        low=0.0,
-        high=1.0,
-        low_open=True,
+        choices=lambda: dict.fromkeys(k for t in _tasks() for k in t.action_kinds),
     )
     data_sha256: str | None = setting(None, flag=None)  # the digest of --data's files
     model_sha256: str | None = setting(None, flag=None)  # the digest of --model's file
@@ -359,8 +244,6 @@ class ReproduceSettings:
                     f"model {self.model!r} needs at least {spec.min_rows} rows of data; "
                     f"sizes {', '.join(map(str, small))} are too small for it"
                 )
-        check_real("x_ref_high", self.x_ref_high, low=self.x_ref_low, high=100.0, high_open=True)
-        get_plant(self.plant, "plant")
         if self.mde_rho is not None:
             if not task.knob:
                 raise ValueError(
@@ -374,7 +257,6 @@ class ReproduceSettings:
         of = f" of task {task.name!r}"
         for name, allowed in (
             ("mde", task.mde_kinds),
-            ("reward", REWARDS),
             ("model", models),
             ("measure", task.measures),
             ("actions", task.action_kinds),
@@ -382,7 +264,6 @@ class ReproduceSettings:
             value = getattr(self, name)
             if value not in allowed:
                 raise ValueError(f"{name} must be one of {', '.join(allowed)}{of}; got {value!r}")
-        self._check_task_fields(task.name, task.settings)
         if self.actions == "continuous":
             if spec is not None and getattr(spec.make, "grid_only", False):
                 raise ValueError(
@@ -395,12 +276,124 @@ class ReproduceSettings:
                     "only; it cannot run with continuous actions"
                 )
 
+
+def _names(cls: type) -> tuple[str, ...]:
+    return tuple(f.name for f in fields(cls))
+
+
+def _owner(name: str) -> TaskSpec | None:
+    """The first registered task whose settings have the field ``name``."""
+    return next((t for t in _tasks() if name in _names(t.settings)), None)
+
+
+def _split(flat: Mapping[str, Any]) -> tuple[RunSettings, PlannerParameters, TaskSettings]:
+    """The three parts of settings given by field name (a field of another task's
+    settings at its default there is left out; off it, refused)."""
+    task = get_task(flat.get("task", DEFAULT_TASK), "task")
+    classes: tuple[type[Any], ...] = (RunSettings, PlannerParameters, task.settings)
+    kw: list[dict[str, Any]] = [{} for _ in classes]
+    for name, value in flat.items():
+        index = next((i for i, c in enumerate(classes) if name in _names(c)), None)
+        if index is not None:
+            kw[index][name] = value
+            continue
+        owner = _owner(name)
+        if owner is None:
+            raise TypeError(f"ReproduceSettings got an unknown field {name!r}")
+        if value != next(f.default for f in fields(owner.settings) if f.name == name):
+            raise ValueError(
+                f"{name} is a setting of the {owner.name} task, not of task {task.name!r}"
+            )
+    return RunSettings(**kw[0]), PlannerParameters(**kw[1]), task.settings(**kw[2])
+
+
+class _Parts:
+    """``ReproduceSettings.declared_parts``: the classes whose fields the options of
+    :mod:`uamcts.study.options` declare: on the class, every registered task's settings
+    besides the run's and the planners' (``uamcts reproduce``'s options); on an
+    instance, its own task's (its ``command_line``)."""
+
+    def __get__(self, obj: Any, owner: type) -> Any:
+        if obj is None:
+            return lambda: (RunSettings, PlannerParameters, *(t.settings for t in _tasks()))
+        return lambda: (RunSettings, PlannerParameters, type(obj.task_settings))
+
+
+class _Defaults(type):
+    """Read on the class, a field is its default (the default task's for a task field)."""
+
+    def __getattr__(cls, name: str) -> Any:
+        for part in (RunSettings, PlannerParameters, get_task(DEFAULT_TASK).settings):
+            for f in fields(part):
+                if f.name == name and not name.startswith("_"):
+                    return f.default
+        raise AttributeError(f"type object {cls.__name__!r} has no attribute {name!r}")
+
+
+@dataclass(frozen=True, init=False)
+class ReproduceSettings(metaclass=_Defaults):
+    """Everything that determines the results of a reproduction (``docs/defaults.md``):
+    ``run``, ``planner`` and ``task_settings``, the settings of the run's task (its
+    ``TaskSpec.settings``). Each field is declared with its help, ``uamcts reproduce``
+    flag and range (:func:`~uamcts.study.options.setting`): the command's options, the
+    range checks and the report's ``command_line`` are made from them.
+
+    Made from the three parts, or from fields by name (``ReproduceSettings(task="mixing",
+    trials=4)``: the others those of the parts given, else their defaults; so
+    :func:`dataclasses.replace` changes fields by name), and read by field name as well
+    (``settings.tolerance``). A field of another task's settings is refused unless it
+    holds its default there.
+    """
+
+    run: RunSettings
+    planner: PlannerParameters
+    task_settings: TaskSettings
+
+    declared_parts = _Parts()
+
+    def __init__(
+        self,
+        run: RunSettings | None = None,
+        planner: PlannerParameters | None = None,
+        task_settings: TaskSettings | None = None,
+        **flat: Any,
+    ) -> None:
+        if run is None or planner is None or task_settings is None or flat:
+            given = [p for p in (run, planner, task_settings) if p is not None]
+            base = {f.name: getattr(p, f.name) for p in given for f in fields(p)}
+            run, planner, task_settings = _split({**base, **flat})
+        if type(task_settings) is not get_task(run.task).settings:
+            raise TypeError(
+                f"task_settings must be the settings of task {run.task!r}, "
+                f"got {type(task_settings).__name__}"
+            )
+        object.__setattr__(self, "run", run)
+        object.__setattr__(self, "planner", planner)
+        object.__setattr__(self, "task_settings", task_settings)
+        task_settings.check(run)
+
+    def __getattr__(self, name: str) -> Any:
+        if name.startswith("__") or name in ("run", "planner", "task_settings"):
+            raise AttributeError(name)
+        for part in (self.run, self.planner, self.task_settings):
+            if name in _names(type(part)):
+                return getattr(part, name)
+        raise AttributeError(f"{type(self).__name__!r} has no field {name!r}")
+
+    def replace(self, **changes: Any) -> ReproduceSettings:
+        """A copy with the fields ``changes`` (by name) changed, checked again."""
+        return ReproduceSettings(self.run, self.planner, self.task_settings, **changes)
+
+    def parts(self) -> Iterator[Any]:
+        """The three parts, in order."""
+        yield from (self.run, self.planner, self.task_settings)
+
     @property
     def fitted_model(self) -> str:
         """The model fitted on each data set (or read from the model file): ``model``,
         or the task's default model for a model that needs no data."""
         if self.model_sha256 is not None or get_model_spec(self.model).fit is not None:
-            return self.model
+            return str(self.model)
         return get_task(self.task).default_model
 
     @property
@@ -410,29 +403,19 @@ class ReproduceSettings:
         spec = get_model_spec(self.model)
         return self.model_sha256 is not None or spec.make is None or spec.fit is not None
 
-    def _check_task_fields(self, task: str, own: Sequence[str]) -> None:
-        """Refuse a setting of another task away from its default; check the task's own."""
-        for name in ("tolerance_y", "inflation_signs"):
-            if name not in own and getattr(self, name) != ADDED[name]:
-                raise ValueError(f"{name} is a setting of the mixing task, not of task {task!r}")
-        if "tolerance_y" in own:
-            top = MixingPlantConfig.concentrate  # the concentrate of the study's plant
-            check_real("tolerance_y", self.tolerance_y, low=0.0, high=top, low_open=True)
-        object.__setattr__(self, "inflation_signs", check_inflation_signs(self.inflation_signs))
-        inflated = [p for p in self.planners if "w" in get_planner_spec(p).reads]
-        if "inflation_signs" in own and inflated and self.inflation_signs is None:
-            raise ValueError(
-                f"inflation_signs must be given for planner {inflated[0]} on task {task!r}: "
-                "(s_level, s_concentration), each -1, 0 or 1, the direction it inflates each "
-                f"component (docs/mixing.md); or leave {inflated[0]} out of planners"
-            )
-
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> ReproduceSettings:
-        """The settings of a ``settings.json`` document or of :meth:`to_dict` (old field
-        names accepted); an unknown field raises :class:`SettingsMismatchError`."""
-        kw = upgrade_record(d)
-        unknown = set(kw) - {f.name for f in fields(cls)}
+        """The settings of a ``settings.json`` document of any version
+        (:func:`~uamcts.study.migrate.migrate`) or of :meth:`to_dict`; an unknown field,
+        or another task's field off its default, raises :class:`SettingsMismatchError`."""
+        kw = migrate(d, "reproduce")
+        task = get_task(kw.get("task", DEFAULT_TASK), "task")
+        own = {*_names(RunSettings), *_names(PlannerParameters), *_names(task.settings)}
+        implied = migrate({}, "reproduce")  # what a document of any task may hold
+        for name in set(kw) - own:
+            if name in implied and kw[name] == implied[name]:
+                del kw[name]
+        unknown = {n for n in kw if n not in own and _owner(n) is None}
         if unknown:
             raise SettingsMismatchError(f"unknown settings {sorted(unknown)}")
         for name in ("planners", "sizes"):
@@ -442,45 +425,44 @@ class ReproduceSettings:
 
     @classmethod
     def from_args(cls, args: argparse.Namespace, **overrides: Any) -> ReproduceSettings:
-        """The settings named by a command line: every field that ``args`` has (lists
-        become tuples; ``None``, an option not given, keeps a default that is not
-        ``None``), then ``overrides``; the others keep their defaults."""
+        """The settings named by a command line: every field of the options that ``args``
+        has (lists become tuples; ``None``, an option not given, keeps a default that is
+        not ``None``), then ``overrides``; the others keep their defaults."""
         kw = {
             f.name: getattr(args, f.name)
-            for f in fields(cls)
+            for part in cls.declared_parts()
+            for f in fields(part)
             if hasattr(args, f.name) and (getattr(args, f.name) is not None or f.default is None)
         }
         kw.update(overrides)
         return cls.from_dict(kw)
 
     def identity(self) -> dict[str, Any]:
-        """The settings that must match for results to be combined (all but ``trials``)."""
-        d = asdict(self)
+        """The settings that must match for results to be combined (all but ``trials``),
+        one flat dict of the three parts' fields."""
+        d: dict[str, Any] = {}
+        for part in self.parts():
+            d.update(asdict(part))
         d.pop("trials")
         for name in LOCATIONS:
             d.pop(name)
-        d["planners"] = list(self.planners)
-        d["sizes"] = list(self.sizes)
-        if self.inflation_signs is not None:
-            d["inflation_signs"] = list(self.inflation_signs)
+        for name, value in d.items():
+            if isinstance(value, tuple):
+                d[name] = list(value)
         return d
 
     def identity_hash(self) -> str:
-        """The ``settings_id`` of the records: a hash of :meth:`identity` with every field
-        under the name it had when result folders were first written (``tolerance`` was
+        """The ``settings_id`` of the records: a hash of :meth:`identity` in the first
+        result folders' shape (:func:`~uamcts.study.migrate.first_form`: a field added
+        since left out at the value older folders had, ``tolerance`` under its old name
         ``c``), so that older folders resume."""
-        ident = self.identity()
-        for name, legacy in ADDED.items():
-            if ident[name] == legacy:
-                del ident[name]
-        for old, new in RENAMED.items():
-            ident[old] = ident.pop(new)
-        blob = json.dumps(ident, sort_keys=True).encode()
+        blob = json.dumps(first_form(self.identity(), "reproduce"), sort_keys=True).encode()
         return hashlib.sha256(blob).hexdigest()[:16]
 
     def to_dict(self) -> dict[str, Any]:
-        """The ``settings.json`` document: :meth:`identity` and ``trials``."""
-        d = self.identity()
+        """The ``settings.json`` document: :meth:`identity`, the fields the task's
+        documents carry (``TaskSettings.carried``) and ``trials``."""
+        d = {**type(self.task_settings).carried, **self.identity()}
         d["trials"] = self.trials
         return d
 

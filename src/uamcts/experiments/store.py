@@ -32,11 +32,10 @@ from typing import IO, Any
 from uamcts.experiments.folders import claim_folder, make_folder
 from uamcts.experiments.records import episode_key, record_problem
 from uamcts.experiments.settings import (
-    ADDED,
     ReproduceSettings,
     SettingsMismatchError,
-    upgrade_record,
 )
+from uamcts.study.migrate import migrate
 
 try:
     import fcntl
@@ -121,7 +120,7 @@ def _scan(
                 return _Scan(records, good, raw[good:], False)
             refuse(ValueError(f"{path}, line {i + 1}: not a JSON record ({exc})"))
             continue
-        rec = upgrade_record(rec)
+        rec = migrate(rec, "record")
         if settings_id is not None and rec.get("settings_id", settings_id) != settings_id:
             refuse(
                 SettingsMismatchError(
@@ -203,7 +202,7 @@ def _folder_settings(out: Path) -> dict[str, Any] | None:
             f"{path} is not a JSON object of settings (it holds a {type(doc).__name__}); "
             "choose another --out folder"
         )
-    return upgrade_record(doc)
+    return migrate(doc, "reproduce")
 
 
 def check_folder(out: Path, settings: ReproduceSettings) -> _Scan:
@@ -214,10 +213,9 @@ def check_folder(out: Path, settings: ReproduceSettings) -> _Scan:
     claim_folder(out, "reproduction")
     old = _folder_settings(out)
     if old is not None:
-        new = settings.identity()
+        new = migrate(settings.to_dict(), "reproduce")  # both at today's version
+        new.pop("trials")
         old_id = {k: v for k, v in old.items() if k != "trials"}
-        for key, legacy in ADDED.items():  # a folder from before the field existed
-            old_id.setdefault(key, legacy)
         if old_id != new:
             diffs = [
                 f"{k}: was {old_id.get(k)!r}, now {new.get(k)!r}"
@@ -237,13 +235,13 @@ def check_study_folder(
     current: Mapping[str, Any],
     *,
     ignore: Sequence[str] = (),
-    added: Mapping[str, Any] | None = None,
+    kind: str | None = None,
 ) -> None:
     """Refuse a study folder ``out`` (of ``uamcts tune``, ``uamcts knob``) that is a
     file, or whose settings file ``name`` is not valid JSON or holds other settings than
     ``current``. Keys of ``ignore`` (for example ``trials``, which a study may extend)
-    are not compared; a key of ``added`` missing from the file is not compared while
-    ``current`` holds its legacy value there (a folder from before the field existed)."""
+    are not compared; the file of a document ``kind`` is read at today's version first
+    (:func:`~uamcts.study.migrate.migrate`: a folder from before a field existed)."""
     if out.exists() and not out.is_dir():
         raise ValueError(f"out {str(out)!r} is a file, not a folder")
     path = out / name
@@ -253,11 +251,10 @@ def check_study_folder(
         old = json.loads(path.read_text())
     except ValueError as exc:
         raise ValueError(f"{path} is not valid JSON ({exc})") from exc
+    if kind is not None:
+        old = migrate(old, kind)
     new = {k: v for k, v in current.items() if k not in ignore}
     old = {k: v for k, v in old.items() if k not in ignore}
-    for key, legacy in (added or {}).items():
-        if key not in old and new.get(key) == legacy:
-            del new[key]
     if old != new:
         diffs = [f"{k}: was {old.get(k)!r}, now {v!r}" for k, v in new.items() if old.get(k) != v]
         raise ValueError(

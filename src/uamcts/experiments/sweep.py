@@ -15,7 +15,6 @@ import json
 import math
 import sys
 from collections.abc import Sequence
-from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -152,7 +151,7 @@ def run_sweep(
     say = on_message or (lambda m: print(m, file=sys.stderr))
     out = Path(out)
     claim_folder(out, "sweep")
-    runs = {b: (replace(base, seconds=b), out / _folder(b)) for b in budgets}
+    runs = {b: (base.replace(seconds=b), out / _folder(b)) for b in budgets}
     for settings, folder in runs.values():
         check_folder(folder, settings)
     backend_capacity(backend)  # a cluster that cannot be joined: refused before writing

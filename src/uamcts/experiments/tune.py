@@ -41,10 +41,6 @@ def tunable_planners() -> tuple[str, ...]:
     return tuple(n for n in planner_names() if get_planner_spec(n).search_space)
 
 
-#: Fields added since study folders were first written, with the value older folders had.
-TUNE_ADDED = {"plant": DEFAULT_PLANT}
-
-
 @dataclass(frozen=True)
 class TuneSettings:
     """What a study tunes and how (every field is part of the study's identity).
@@ -112,7 +108,7 @@ class TuneSettings:
 
 
 def _check_folder(out: Path, settings: TuneSettings) -> None:
-    check_study_folder(out, SETTINGS, settings.to_dict(), added=TUNE_ADDED)
+    check_study_folder(out, SETTINGS, settings.to_dict(), kind="tune")
 
 
 def _study(storage: Any, planner: str, size: int, sampler_seed: int) -> Any:

@@ -3,7 +3,7 @@
 :func:`run_one` takes only plain data (the settings dict, the model document, the
 episode's key and the plugin module names), so that any execution backend
 (:mod:`uamcts.experiments.backend`) can ship it to another process; the settings' task
-(:mod:`uamcts.experiments.tasks`) runs the episode. The seeds: ``docs/defaults.md``.
+(:mod:`uamcts.study.tasks`) runs the episode. The seeds: ``docs/defaults.md``.
 """
 
 from __future__ import annotations
@@ -14,8 +14,8 @@ from typing import Any
 
 from uamcts.environment import environment
 from uamcts.experiments.settings import ReproduceSettings
-from uamcts.experiments.tasks import get_task
 from uamcts.plugins import load_plugins
+from uamcts.study.tasks import get_task
 
 __all__ = ["run_one"]
 

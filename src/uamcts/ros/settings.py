@@ -19,17 +19,15 @@ from uamcts.engine.registry import get_planner_spec
 from uamcts.pouring.plant import DEFAULT_ALPHA_GRID, DEFAULT_D_GRID
 from uamcts.pouring.task import ACTION_KINDS, MDE_KINDS, PouringTaskConfig
 from uamcts.ros.protocol import LEVEL_MAX
+from uamcts.study.migrate import CHANGES
 
 __all__ = [
     "PLANNER_OPTIONS",
-    "RENAMED_PARAMETERS",
     "PlannerOption",
     "PlannerSettings",
     "planner_overrides",
 ]
 
-RENAMED_PARAMETERS = {"c": "tolerance"}
-"""Old parameter name -> new one; a node that finds an old name set refuses to start."""
 
 _UNSET = object()
 
@@ -218,8 +216,9 @@ class PlannerSettings:
     def from_params(cls, get: Callable[[str, Any], Any]) -> PlannerSettings:
         """Settings from a parameter getter ``get(name, default)`` (``rospy.get_param`` of
         the private names): the parameters that are set, by :meth:`from_values`. A renamed
-        parameter that is still set is refused (:class:`ValueError` naming the new name)."""
-        for old, new in RENAMED_PARAMETERS.items():
+        parameter (:data:`~uamcts.study.migrate.CHANGES`) that is still set is refused
+        (:class:`ValueError` naming the new name)."""
+        for old, new in CHANGES["ros"].renamed.items():
             if get(old, _UNSET) is not _UNSET:
                 raise ValueError(f"parameter ~{old} was renamed ~{new}")
         given = {name: get(name, _UNSET) for name in cls.names()}

@@ -1,37 +1,32 @@
-"""The tasks a reproduction can run (``uamcts reproduce --task``), registered once.
+"""The task protocol of a reproduction (``uamcts reproduce --task``) and its registry.
 
 A :class:`TaskSpec` names what the settings check (the models of the task, its MDE rules,
-action spaces and measurements, whether the MDE-quality knob applies) and where its study
-code lives: ``runner``, ``"module:attribute"`` of an object with the
-:class:`StudyTask` methods, imported on first use so that checking settings stays light.
-Every list of task names derives from this registry (``--task`` choices, the settings'
-check). The built-in tasks:
+action spaces and measurements, whether the MDE-quality knob applies), the frozen
+:class:`TaskSettings` class of the settings only the task reads, and where its study
+code lives: ``runner``, ``"module:attribute"`` of an object with the :class:`StudyTask`
+methods, imported on first use so that checking settings stays light. Every list of task
+names derives from this registry (``--task`` choices, the settings' check). The built-in
+tasks are registered by :mod:`uamcts.builtin_tasks`, a plugin's with one
+:func:`register_task` line; how to add one: ``docs/architecture.md``.
 
-- ``pouring``: the paper's task (:mod:`uamcts.experiments.pouring_study`);
-- ``mixing``: two bottles, water and a dye concentrate, to a target level and
-  concentration (:mod:`uamcts.experiments.mixing_study`, ``docs/mixing.md``).
-
-How to add one: ``docs/architecture.md``.
+The reproduction's settings (``Any``) and its outcome are typed ``Any``
+here: this layer lies below the experiments that define them.
 """
 
 from __future__ import annotations
 
 import importlib
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Protocol
+from typing import Any, ClassVar, Protocol
 
-from uamcts.mixing.task import MIXING_MDE_KINDS
-from uamcts.pouring.task import ACTION_KINDS, MDE_KINDS
-
-if TYPE_CHECKING:
-    from uamcts.experiments.outcome import ReproductionOutcome
-    from uamcts.experiments.settings import ReproduceSettings
+from uamcts.study.options import check_ranges
 
 __all__ = [
     "DEFAULT_TASK",
     "StudyTask",
+    "TaskSettings",
     "TaskSpec",
     "get_task",
     "register_task",
@@ -52,8 +47,8 @@ class StudyTask(Protocol):
     ``to_dict()``), ``format_table1`` prints them and
     ``report_table1`` gives them as Markdown lines; ``episode`` runs one episode and
     returns its record (every record has ``success``, ``success_measured``,
-    ``n_actions``, ``hit_action_limit``, ``x_ref``, ``tolerance``, ``final_true_level``
-    and ``steps``); ``success_rule`` says in one sentence what success means;
+    ``n_actions``, ``hit_action_limit`` and ``steps``; the rest is the task's, described
+    by ``TaskSpec.record``); ``success_rule`` says in one sentence what success means;
     ``figures`` draws the report's figures into the outcome's folder and returns
     ``(title, file name, caption or None)`` each; ``paper_table2`` holds the paper's
     Table II numbers of the task, ``{planner: {size: (success, actions mean, std)}}``,
@@ -62,10 +57,10 @@ class StudyTask(Protocol):
 
     paper_table2: Mapping[str, Mapping[int, tuple[float, float, float]]]
 
-    def check(self, settings: ReproduceSettings) -> None:
+    def check(self, settings: Any) -> None:
         """Refuse settings the task cannot run (before anything is written)."""
 
-    def fit(self, settings: ReproduceSettings) -> tuple[Any, dict[int, Any]]: ...
+    def fit(self, settings: Any) -> tuple[Any, dict[int, Any]]: ...
 
     def save_datasets(self, data: Any, folder: Path) -> None: ...
 
@@ -77,7 +72,7 @@ class StudyTask(Protocol):
 
     def episode(
         self,
-        settings: ReproduceSettings,
+        settings: Any,
         model_doc: dict[str, Any],
         planner: str,
         size: int,
@@ -87,8 +82,31 @@ class StudyTask(Protocol):
     def success_rule(self) -> str: ...
 
     def figures(
-        self, outcome: ReproductionOutcome, models: Mapping[int, Any]
+        self, outcome: Any, models: Mapping[int, Any]
     ) -> list[tuple[str, str, str | None]]: ...
+
+
+@dataclass(frozen=True)
+class TaskSettings:
+    """The settings of a reproduction that only its task reads: each task subclasses it
+    as a frozen dataclass whose fields are declared with
+    :func:`~uamcts.study.options.setting` (their help, ``uamcts reproduce`` flag and
+    range), so that the command's options, the range checks and the task's part of the
+    settings id come from the fields. :meth:`check` adds the checks that need the run's
+    other settings (``run``: the ``RunSettings`` part of the reproduction).
+
+    ``carried``: fields a ``settings.json`` of the task holds although the task does not
+    read them, with the one value they have there (the built-in tasks' documents hold
+    every built-in task's fields, as before each task had its own settings).
+    """
+
+    carried: ClassVar[Mapping[str, Any]] = {}
+
+    def __post_init__(self) -> None:
+        check_ranges(self)
+
+    def check(self, run: Any) -> None:
+        """Refuse these settings with the run's settings ``run`` (nothing by default)."""
 
 
 @dataclass(frozen=True)
@@ -103,7 +121,8 @@ class TaskSpec:
         action_kinds: the action spaces the task supports.
         measures: how its state can be measured; the first is the default.
         knob: whether ``mde_rho`` (the MDE-quality knob) applies.
-        settings: the names of the settings fields that only this task reads.
+        settings: the :class:`TaskSettings` subclass of the settings only this task
+            reads.
         runner: ``"module:attribute"`` of its :class:`StudyTask`.
         record: ``"module:attribute"`` of the dataclass whose ``to_dict()`` an episode
             record holds (its ``steps`` typed ``tuple[StepClass, ...]``); the records of
@@ -120,7 +139,7 @@ class TaskSpec:
     measures: tuple[str, ...]
     knob: bool
     runner: str
-    settings: tuple[str, ...] = field(default=())
+    settings: type[TaskSettings] = TaskSettings
     record: str = ""
 
     def __post_init__(self) -> None:
@@ -130,6 +149,8 @@ class TaskSpec:
             raise ValueError(f"task {self.name!r}: runner must be 'module:attribute'")
         if self.record and ":" not in self.record:
             raise ValueError(f"task {self.name!r}: record must be 'module:attribute'")
+        if not (isinstance(self.settings, type) and issubclass(self.settings, TaskSettings)):
+            raise ValueError(f"task {self.name!r}: settings must be a TaskSettings class")
         for attr in ("mde_kinds", "action_kinds", "measures"):
             if not getattr(self, attr):
                 raise ValueError(f"task {self.name!r}: {attr} must name at least one")
@@ -167,32 +188,3 @@ def get_task(name: str, what: str = "task") -> TaskSpec:
     if name not in _TASKS:
         raise ValueError(f"{what} must be one of {', '.join(_TASKS)}; got {name!r}")
     return _TASKS[name]
-
-
-register_task(
-    TaskSpec(
-        name=DEFAULT_TASK,
-        help="the paper's task: one bottle, a target level",
-        default_model="gp",
-        mde_kinds=MDE_KINDS,
-        action_kinds=ACTION_KINDS,
-        measures=("direct", "camera"),
-        knob=True,
-        runner="uamcts.experiments.pouring_study:POURING",
-        record="uamcts.experiments.episode:EpisodeResult",
-    )
-)
-register_task(
-    TaskSpec(
-        name="mixing",
-        help="two bottles (water, dye concentrate), a target level and concentration",
-        default_model="mixing-gp",
-        mde_kinds=MIXING_MDE_KINDS,
-        action_kinds=("grid",),
-        measures=("direct", "camera"),
-        knob=False,
-        runner="uamcts.experiments.mixing_study:MIXING",
-        settings=("tolerance_y", "inflation_signs"),
-        record="uamcts.mixing.episode:MixingEpisodeResult",
-    )
-)
