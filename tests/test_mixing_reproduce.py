@@ -228,7 +228,7 @@ def test_analyze_reads_a_mixing_folder(run, capsys) -> None:  # type: ignore[no-
     from uamcts.experiments.analysis import diagnose
 
     out, outcome = run
-    rows = diagnose(outcome.records)
+    rows = diagnose(outcome.records, "mixing")
     for r in rows:
         mine = [
             s

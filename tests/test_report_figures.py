@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from uamcts.cli import main
-from uamcts.experiments.analysis import COLUMNS_LEGEND, diagnose, format_diagnosis
+from uamcts.experiments.analysis import diagnose, format_diagnosis
 from uamcts.experiments.error_figures import (
     LEVEL_ERROR,
     error_bins,
@@ -34,6 +34,7 @@ from uamcts.experiments.reproduce import run_reproduction
 from uamcts.experiments.settings import ReproduceSettings
 from uamcts.experiments.stats import summarize
 from uamcts.experiments.sweep import budget_ticks
+from uamcts.pouring.diagnosis import COLUMNS_LEGEND
 
 PNG = b"\x89PNG\r\n\x1a\n"
 GRID = dict(iterations=50, seconds=None, planners=("mcts", "ua-mcts-1"), sizes=(40, 5))

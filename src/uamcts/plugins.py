@@ -48,8 +48,11 @@ def plugin_modules(extra: Iterable[str] = ()) -> tuple[str, ...]:
 def load_plugins(extra: Iterable[str] = ()) -> tuple[str, ...]:
     """Import every plugin module of :func:`plugin_modules` (once per process) and
     return their names. A module that cannot be imported raises :class:`ValueError`
-    naming it and the reason."""
+    naming it and the reason. The built-in tasks are registered first, so that a
+    plugin's task comes after them."""
     names = plugin_modules(extra)
+    if names:
+        importlib.import_module("uamcts.builtin_tasks")
     for name in names:
         if name in _LOADED:
             continue

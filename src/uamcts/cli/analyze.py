@@ -28,6 +28,7 @@ def run(args: argparse.Namespace) -> int:
         format_paired,
         load_run,
     )
+    from uamcts.study.tasks import DEFAULT_TASK
 
     if args.compare:
         print(compare_runs(args.folders))
@@ -46,7 +47,8 @@ def run(args: argparse.Namespace) -> int:
             f"{folder}: {len(records)} episodes{counted}, mde={settings.get('mde')}, "
             f"model={settings.get('model', 'gp')}"
         )
-        print(format_diagnosis(diagnose(records), str(settings.get("mde"))))
+        task = str(settings.get("task", DEFAULT_TASK))
+        print(format_diagnosis(diagnose(records, task), str(settings.get("mde")), task))
         paired = format_paired(records)
         if paired:
             print(f"\n{paired}")

@@ -1,11 +1,11 @@
 """Diagnostics of a reproduction: why planners succeed or fail.
 
-For each (planner, dataset size) of a ``results.jsonl``: how episodes fail
-(overshoot, undershoot, action limit), the search effort per decision, and how
-well the model's uncertainty predicted its actual error on the executed
-actions: the correlation between the predicted standard deviation and the
-absolute error, and the share of errors within two standard deviations. It reads
-the folders and writes nothing. What the diagnostics showed: ``docs/results.md``.
+For each (planner, dataset size) of a ``results.jsonl``: the success rate, the episodes
+that hit the action limit and the task's own diagnostics (its study's ``diagnose``;
+the pouring and mixing tasks': :mod:`uamcts.pouring.diagnosis`: how episodes fail, the
+search effort per decision, how well the model's uncertainty predicted its error).
+It reads the folders and writes nothing. What the diagnostics showed:
+``docs/results.md``.
 """
 
 from __future__ import annotations
@@ -24,10 +24,9 @@ from uamcts.experiments.settings import ReproduceSettings
 from uamcts.experiments.stats import counted_episodes, group_episodes, summarize, unique_episodes
 from uamcts.experiments.store import RESULTS, SETTINGS, load_results
 from uamcts.study.migrate import migrate
-from uamcts.study.tasks import DEFAULT_TASK
+from uamcts.study.tasks import DEFAULT_TASK, get_task
 
 __all__ = [
-    "COLUMNS_LEGEND",
     "Run",
     "compare_runs",
     "diagnose",
@@ -113,88 +112,45 @@ def _planner_rank(name: str) -> tuple[int, str]:
     return (names.index(name) if name in names else len(names), name)
 
 
-def diagnose(records: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
-    """One row of diagnostics per (planner, dataset size), each episode once."""
+def diagnose(records: Iterable[dict[str, Any]], task: str = DEFAULT_TASK) -> list[dict[str, Any]]:
+    """One row of diagnostics per (planner, dataset size), each episode once: the success
+    rate, the episodes that hit the action limit and, of a task whose study has a
+    ``diagnose`` (``StudyTask``), its own columns of the group's records."""
+    own = getattr(get_task(task).study(), "diagnose", None)
     groups = group_episodes(records)
     rows = []
     for (planner, size), recs in sorted(
         groups.items(), key=lambda kv: (-kv[0][1], _planner_rank(kv[0][0]))
     ):
-        steps = [s for r in recs for s in r["steps"]]
-        err = np.array([s["true_level"] - s["predicted_level"] for s in steps])
-        var = np.array([s["mde"] for s in steps])
-        final = [r["steps"][-1] for r in recs if r["steps"]]
-        std = np.sqrt(np.maximum(var, 0.0))
-        corr = (
-            float(np.corrcoef(std, np.abs(err))[0, 1])
-            if len(steps) > 2 and std.std() > 0 and np.abs(err).std() > 0
-            else float("nan")
-        )
         rows.append(
             {
                 "planner": planner,
                 "dataset_size": size,
                 "episodes": len(recs),
                 "success_rate": float(np.mean([r["success"] for r in recs])),
-                "overshoot": sum(r["final_true_level"] > r["x_ref"] + r["tolerance"] for r in recs),
-                "undershoot": sum(
-                    r["final_true_level"] < r["x_ref"] - r["tolerance"] for r in recs
-                ),
                 "action_limit": sum(bool(r["hit_action_limit"]) for r in recs),
-                "iterations_per_decision": float(np.mean([s["iterations"] for s in steps])),
-                "abs_error_mean": float(np.abs(err).mean()),
-                "abs_error_final": float(
-                    np.mean([abs(s["true_level"] - s["predicted_level"]) for s in final])
-                ),
-                "mde_mean": float(var.mean()),
-                "corr_mde_error": corr,
-                **_concentration(steps),
+                **(own(recs) if own is not None else {}),
             }
         )
     return rows
 
 
-def _concentration(steps: Sequence[dict[str, Any]]) -> dict[str, float]:
-    """For the mixing task's records: the mean |true - predicted concentration| of the
-    executed pours, g/l (nothing for a task without a concentration)."""
-    if not steps or "true_concentration" not in steps[0]:
-        return {}
-    err = [abs(s["true_concentration"] - s["predicted_concentration"]) for s in steps]
-    return {"abs_error_concentration_mean": float(np.mean(err))}
-
-
-#: What the failure columns of :func:`format_diagnosis` count (the rules of :func:`diagnose`).
-COLUMNS_LEGEND = (
-    "over / under: episodes whose true final level ended above x_ref + c / below x_ref - c\n"
-    "limit: episodes that used all max_actions actions with the measured level still below "
-    "x_ref - c (most also count as under); iter/dec: search iterations per decision"
-)
-
-
-def format_diagnosis(rows: Sequence[dict[str, Any]], mde_name: str = "variance") -> str:
-    """Plain-text table of :func:`diagnose` rows."""
-    head = (
-        f"{'size':>4} {'planner':<14} {'success':>7} {'over':>5} {'under':>5} {'limit':>5} "
-        f"{'iter/dec':>9} {'|err|':>6} {'|err| last':>10} {'mean MDE':>9} "
-        f"{'corr(sqrt MDE, |err|)':>21}"
-    )
-    conc = bool(rows) and all("abs_error_concentration_mean" in r for r in rows)
-    if conc:
-        head += f" {'|err| conc':>10}"
+def format_diagnosis(
+    rows: Sequence[dict[str, Any]], mde_name: str = "variance", task: str = DEFAULT_TASK
+) -> str:
+    """Plain-text table of :func:`diagnose` rows: the task study's ``format_diagnosis``
+    if it has one, else the success rate and the action limit."""
+    own = getattr(get_task(task).study(), "format_diagnosis", None)
+    if own is not None:
+        return str(own(rows, mde_name))
+    head = f"{'size':>4} {'planner':<14} {'success':>7} {'limit':>5}"
     lines = [head, "-" * len(head)]
     for r in rows:
         lines.append(
             f"{r['dataset_size']:>4} {r['planner']:<14} {100 * r['success_rate']:>6.0f}% "
-            f"{r['overshoot']:>5} {r['undershoot']:>5} {r['action_limit']:>5} "
-            f"{r['iterations_per_decision']:>9.0f} {r['abs_error_mean']:>6.2f} "
-            f"{r['abs_error_final']:>10.2f} {r['mde_mean']:>9.3g} {r['corr_mde_error']:>21.2f}"
-            + (f" {r['abs_error_concentration_mean']:>10.2f}" if conc else "")
+            f"{r['action_limit']:>5}"
         )
-    lines.append(COLUMNS_LEGEND)
-    lines.append(
-        f"|err|: |true level - predicted level| of the executed actions, % level; MDE: {mde_name}"
-        + ("; |err| conc: |true - predicted concentration|, g/l" if conc else "")
-    )
+    lines.append("limit: episodes that used all max_actions actions without ending")
     return "\n".join(lines)
 
 

@@ -31,6 +31,7 @@ from uamcts.mixing.plant import MixingPlant, MixingPlantConfig
 from uamcts.mixing.task import MixingTask, MixingTaskConfig, reachable_levels
 from uamcts.models import fit_model, load_model, model_from_dict
 from uamcts.pouring.data import CSV_LINE_END
+from uamcts.pouring.diagnosis import format_level_diagnosis, level_diagnosis
 from uamcts.pouring.plants import plant_config
 
 if TYPE_CHECKING:
@@ -94,6 +95,24 @@ class MixingStudy:
     paper_table2: Mapping[str, Mapping[int, tuple[float, float, float]]] = {}
     #: The model's features (:data:`~uamcts.mixing.data.FEATURE_NAMES`).
     n_features = len(FEATURE_NAMES)
+
+    def diagnose(self, recs: Sequence[dict[str, Any]]) -> dict[str, Any]:
+        """The level's diagnostics and the mean |true - predicted concentration| of the
+        executed pours, g/l."""
+        err = [
+            abs(s["true_concentration"] - s["predicted_concentration"])
+            for r in recs
+            for s in r["steps"]
+        ]
+        return {**level_diagnosis(recs), "abs_error_concentration_mean": float(np.mean(err))}
+
+    def format_diagnosis(self, rows: Sequence[dict[str, Any]], mde_name: str) -> str:
+        conc = (
+            "abs_error_concentration_mean",
+            "|err| conc",
+            "|true - predicted concentration|, g/l",
+        )
+        return format_level_diagnosis(rows, mde_name, conc)
 
     def check(self, settings: ReproduceSettings) -> None:
         """The targets' level range must lie within what the two bottles can reach."""

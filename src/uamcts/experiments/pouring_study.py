@@ -36,6 +36,7 @@ from uamcts.experiments.table1 import (
 )
 from uamcts.models import load_model, model_from_dict
 from uamcts.pouring.data import PaperDatasets, make_paper_datasets
+from uamcts.pouring.diagnosis import format_level_diagnosis, level_diagnosis
 from uamcts.pouring.knob import KnobMDE
 from uamcts.pouring.oracle import NominalPlantModel
 from uamcts.pouring.plant import PouringPlant
@@ -129,6 +130,9 @@ class PouringStudy:
 
     def check(self, settings: ReproduceSettings) -> None:
         """Nothing beyond :class:`ReproduceSettings`'s own checks."""
+
+    diagnose = staticmethod(level_diagnosis)
+    format_diagnosis = staticmethod(format_level_diagnosis)
 
     def fit(self, settings: ReproduceSettings) -> tuple[Any, dict[int, Any]]:
         """The data sets and one model per size: fitted (``settings.fitted_model``) on
