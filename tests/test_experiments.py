@@ -14,7 +14,6 @@ import pytest
 import uamcts
 from uamcts.experiments.analysis import read_run
 from uamcts.experiments.backend import WorkerDiedError
-from uamcts.experiments.episode import run_episode
 from uamcts.experiments.reproduce import (
     FolderLockedError,
     OutputFolderError,
@@ -29,6 +28,7 @@ from uamcts.experiments.reproduce import (
 )
 from uamcts.experiments.store import folder_lock
 from uamcts.models import VarianceMDEMixin
+from uamcts.pouring.episode import run_episode
 from uamcts.pouring.task import PouringTask, PouringTaskConfig
 
 

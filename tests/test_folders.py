@@ -271,8 +271,8 @@ def test_a_duplicated_line_is_refused(run, capsys):
 def test_record_fields_follow_the_writers_dataclasses():
     from dataclasses import fields
 
-    from uamcts.experiments.episode import EpisodeResult, StepRecord
     from uamcts.mixing.episode import MixingEpisodeResult, MixingStepRecord
+    from uamcts.pouring.episode import EpisodeResult, StepRecord
 
     for task, result, step in (
         ("pouring", EpisodeResult, StepRecord),

@@ -13,15 +13,21 @@ import pytest
 
 from uamcts.cli import main
 from uamcts.experiments.analysis import diagnose, format_diagnosis
-from uamcts.experiments.error_figures import (
+from uamcts.experiments.outcome import ReproductionOutcome
+from uamcts.experiments.report import applicable_settings, format_settings, write_report
+from uamcts.experiments.reproduce import run_reproduction
+from uamcts.experiments.settings import ReproduceSettings
+from uamcts.experiments.stats import summarize
+from uamcts.experiments.sweep import budget_ticks
+from uamcts.pouring.diagnosis import COLUMNS_LEGEND
+from uamcts.pouring.error_figures import (
     LEVEL_ERROR,
     error_bins,
     fig_final_errors,
     final_errors,
     final_errors_caption,
 )
-from uamcts.experiments.outcome import ReproductionOutcome
-from uamcts.experiments.pouring_figures import (
+from uamcts.pouring.figures import (
     FIG3_DODGE,
     dodge_note,
     fig4_caption,
@@ -29,12 +35,6 @@ from uamcts.experiments.pouring_figures import (
     mde_relation,
     path_styles,
 )
-from uamcts.experiments.report import applicable_settings, format_settings, write_report
-from uamcts.experiments.reproduce import run_reproduction
-from uamcts.experiments.settings import ReproduceSettings
-from uamcts.experiments.stats import summarize
-from uamcts.experiments.sweep import budget_ticks
-from uamcts.pouring.diagnosis import COLUMNS_LEGEND
 
 PNG = b"\x89PNG\r\n\x1a\n"
 GRID = dict(iterations=50, seconds=None, planners=("mcts", "ua-mcts-1"), sizes=(40, 5))

@@ -18,8 +18,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from uamcts.experiments.episode import run_episode
 from uamcts.models import VarianceMDEMixin
+from uamcts.pouring.episode import run_episode
 from uamcts.pouring.perception import NoLiquidFound
 from uamcts.pouring.plant import PouringPlant
 from uamcts.pouring.robot import FAULT_KINDS, PourCompletion, Robot, RobotFault, SimulatedRobot

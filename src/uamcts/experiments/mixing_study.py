@@ -262,20 +262,20 @@ class MixingStudy:
     ) -> list[tuple[str, str, str | None]]:
         """Fig. 3's analogue and Fig. 4's, one per dimension, for the smallest data set;
         the final-error histograms of every planner and size."""
-        from uamcts.experiments.error_figures import (
-            FINAL_ERRORS_FILE,
-            LEVEL_ERROR,
-            fig_final_errors,
-            final_errors_caption,
-        )
-        from uamcts.experiments.mixing_figures import (
+        from uamcts.mixing.figures import (
             CONCENTRATION_ERROR,
             DIMENSIONS,
             dimension_unit,
             fig_actions_dimension,
             fig_states,
         )
-        from uamcts.experiments.pouring_figures import fig4_caption
+        from uamcts.pouring.error_figures import (
+            FINAL_ERRORS_FILE,
+            LEVEL_ERROR,
+            fig_final_errors,
+            final_errors_caption,
+        )
+        from uamcts.pouring.figures import fig4_caption
 
         s, out, records = outcome.settings, outcome.out, outcome.records
         small = min(s.sizes)

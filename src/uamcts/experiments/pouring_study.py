@@ -14,7 +14,6 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from uamcts.experiments.episode import run_episode
 from uamcts.experiments.paper import TABLE1_MSE, TABLE2
 from uamcts.experiments.settings import (
     ReproduceSettings,
@@ -37,6 +36,7 @@ from uamcts.experiments.table1 import (
 from uamcts.models import load_model, model_from_dict
 from uamcts.pouring.data import PaperDatasets, make_paper_datasets
 from uamcts.pouring.diagnosis import format_level_diagnosis, level_diagnosis
+from uamcts.pouring.episode import run_episode
 from uamcts.pouring.knob import KnobMDE
 from uamcts.pouring.oracle import NominalPlantModel
 from uamcts.pouring.plant import PouringPlant
@@ -209,7 +209,7 @@ class PouringStudy:
         size: int,
         trial: int,
     ) -> dict[str, Any]:
-        """One closed-loop episode (:func:`~uamcts.experiments.episode.run_episode`)."""
+        """One closed-loop episode (:func:`~uamcts.pouring.episode.run_episode`)."""
         model = _model(settings, model_doc, size)
         x_ref = trial_x_ref(settings, trial)
         task = PouringTask(model, _task_config(settings, x_ref))
@@ -231,13 +231,13 @@ class PouringStudy:
     ) -> list[tuple[str, str, str | None]]:
         """Fig. 3 and Fig. 4 of the smallest data set's runs; the final-error histograms
         of every planner and size."""
-        from uamcts.experiments.error_figures import (
+        from uamcts.pouring.error_figures import (
             FINAL_ERRORS_FILE,
             LEVEL_ERROR,
             fig_final_errors,
             final_errors_caption,
         )
-        from uamcts.experiments.pouring_figures import fig4_caption, fig_actions, fig_levels
+        from uamcts.pouring.figures import fig4_caption, fig_actions, fig_levels
 
         s, out, records = outcome.settings, outcome.out, outcome.records
         small = min(s.sizes)

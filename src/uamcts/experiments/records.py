@@ -3,7 +3,7 @@
 A record is what the worker writes (:func:`uamcts.experiments.worker.run_one`): the
 episode's key (``settings_id``, ``planner``, ``dataset_size``, ``trial``), the study's
 ``wall_s`` and the ``to_dict()`` of the task's episode result (the dataclass named by
-``TaskSpec.record``: :class:`~uamcts.experiments.episode.EpisodeResult` for pouring,
+``TaskSpec.record``: :class:`~uamcts.pouring.episode.EpisodeResult` for pouring,
 :class:`~uamcts.mixing.episode.MixingEpisodeResult` for mixing), whose ``steps`` are
 its step dataclass's. :func:`record_problem` compares a record with those fields and
 types; the results store (:mod:`uamcts.experiments.store`) calls it on every line it

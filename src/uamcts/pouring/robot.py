@@ -4,8 +4,8 @@ A :class:`Robot` is what a closed pouring loop drives: it brings a full bottle a
 container (:meth:`Robot.reset`), reads the level (:meth:`Robot.measure`) and executes an action
 ``(alpha, d)`` (:meth:`Robot.execute`), which either returns a :class:`PourCompletion` or
 raises a :class:`RobotFault`. Every robot is also a
-:class:`~uamcts.experiments.episode.PourExecutor` (``pour`` is ``execute``), so
-:func:`~uamcts.experiments.episode.run_episode` drives any of them unchanged.
+:class:`~uamcts.pouring.episode.PourExecutor` (``pour`` is ``execute``), so
+:func:`~uamcts.pouring.episode.run_episode` drives any of them unchanged.
 
 Implementations:
 
@@ -152,7 +152,7 @@ class Robot(ABC):
         refused (``"rejected"``) before anything moves."""
 
     def pour(self, alpha: float, d: float) -> PourCompletion:
-        """Same as :meth:`execute` (the :class:`~uamcts.experiments.episode.PourExecutor`
+        """Same as :meth:`execute` (the :class:`~uamcts.pouring.episode.PourExecutor`
         method)."""
         return self.execute(alpha, d)
 

@@ -80,5 +80,5 @@ POURING_TASK = TaskSpec(
     knob=True,
     runner="uamcts.experiments.pouring_study:POURING",
     settings=PouringSettings,
-    record="uamcts.experiments.episode:EpisodeResult",
+    record="uamcts.pouring.episode:EpisodeResult",
 )

@@ -2,8 +2,8 @@
 
 :class:`RosRobot` publishes pour commands on ``pour_command`` and waits for the robot's report
 on ``pour_status`` and for the next measurement on ``level`` (``docs/ros.md``). It is a
-:class:`~uamcts.experiments.episode.PourExecutor`, so
-:func:`~uamcts.experiments.episode.run_episode` runs an episode through ROS unchanged::
+:class:`~uamcts.pouring.episode.PourExecutor`, so
+:func:`~uamcts.pouring.episode.run_episode` runs an episode through ROS unchanged::
 
     from uamcts.ros.client import RosRobot
     with RosRobot("/uamcts") as robot:

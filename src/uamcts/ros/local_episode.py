@@ -1,6 +1,6 @@
 """``ros-episode --local``: plan in this process, drive the robot node with ``RosRobot``.
 
-The episode runs through :func:`~uamcts.experiments.episode.run_episode`, the same as the
+The episode runs through :func:`~uamcts.pouring.episode.run_episode`, the same as the
 simulated experiments, with :class:`~uamcts.ros.client.RosRobot` as the robot and the
 planner that the planner node would build (:mod:`uamcts.ros.planning`). See
 ``docs/ros.md`` ("Running an episode").
@@ -32,7 +32,7 @@ def local_episode(
     """One episode planned here against the robot node in ``args.ns``; ``failed``: what
     stopped a launched loop before the robot answered
     (:class:`~uamcts.ros.launcher.LaunchFailed`)."""
-    from uamcts.experiments.episode import run_episode
+    from uamcts.pouring.episode import run_episode
     from uamcts.pouring.robot import RobotFault
     from uamcts.ros.client import RosRobot
     from uamcts.ros.planning import build_planner, build_task

@@ -15,7 +15,7 @@ from collections.abc import Callable
 from dataclasses import replace
 from typing import Any
 
-from uamcts.experiments.episode import EpisodeResult, StepRecord
+from uamcts.pouring.episode import EpisodeResult, StepRecord
 from uamcts.ros._node import finite_or_nan
 from uamcts.ros.client import join_name
 from uamcts.ros.launcher import LaunchFailed

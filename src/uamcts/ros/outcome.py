@@ -11,7 +11,7 @@ import sys
 from dataclasses import dataclass, field
 from typing import Any
 
-from uamcts.experiments.episode import EpisodeResult
+from uamcts.pouring.episode import EpisodeResult
 
 __all__ = ["EXIT_CODES", "Outcome", "record", "say", "summary", "verdict"]
 

@@ -12,8 +12,9 @@ from typing import Any
 
 import numpy as np
 
-from uamcts.experiments.error_figures import FinalError
-from uamcts.experiments.pouring_figures import (
+from uamcts.mixing.plant import BOTTLES
+from uamcts.pouring.error_figures import FinalError
+from uamcts.pouring.figures import (
     FIG3_BASELINE,
     FIG3_PLANNER,
     FIG3_XLABEL,
@@ -22,7 +23,6 @@ from uamcts.experiments.pouring_figures import (
     path_styles,
     plot_path,
 )
-from uamcts.mixing.plant import BOTTLES
 from uamcts.pouring.plant import default_alpha_grid, default_d_grid
 
 __all__ = [
