@@ -171,8 +171,8 @@ def test_every_csv_the_package_writes_has_one_line_ending(tmp_path, capsys):
     assert main(["reproduce", "--trials", "1", "--iterations", "20", "--planners", "mcts",
                  "--sizes", "5", "--quiet", "--out", str(out)]) == 0  # fmt: skip
     mixing = tmp_path / "mixing"
-    from uamcts.experiments.mixing_study import MixingStudy
     from uamcts.mixing.data import make_mixing_datasets
+    from uamcts.mixing.study import MixingStudy
 
     MixingStudy().save_datasets(make_mixing_datasets(0, sizes=(5,), n_test=3), mixing)
     assert main(["table1", "--out", str(tmp_path / "t1")]) == 0

@@ -20,12 +20,12 @@ from uamcts.engine.registry import planner_names
 from uamcts.experiments.options import option_of
 from uamcts.experiments.report import command_line
 from uamcts.experiments.settings import BUILTIN_POURS, MAX_TRIALS, ReproduceSettings
-from uamcts.experiments.sources import file_sha256
 from uamcts.experiments.table1 import data_digest
 from uamcts.models import fit_model, get_model_spec, model_names
 from uamcts.pouring.data import make_paper_datasets, write_csv
 from uamcts.pouring.plants import plant_names
 from uamcts.pouring.task import REWARDS
+from uamcts.study.model_files import file_sha256
 from uamcts.study.tasks import get_task
 
 PARSER = build_parser()

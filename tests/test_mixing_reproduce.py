@@ -10,10 +10,10 @@ from pathlib import Path
 import pytest
 
 from uamcts.cli import main
-from uamcts.experiments.mixing_study import trial_targets
 from uamcts.experiments.report import command_line
 from uamcts.experiments.reproduce import ReproduceSettings, run_reproduction
 from uamcts.experiments.settings import trial_x_ref
+from uamcts.mixing.study import trial_targets
 from uamcts.mixing.task import MIXING_MDE_KINDS, MixingTaskConfig
 from uamcts.models import model_names
 from uamcts.study.migrate import CHANGES

@@ -15,7 +15,6 @@ import pytest
 from uamcts.cli import main
 from uamcts.experiments.report import command_line
 from uamcts.experiments.settings import BUILTIN_POURS, ReproduceSettings
-from uamcts.experiments.sources import file_sha256, read_model_file, training_rows
 from uamcts.experiments.table1 import (
     data_digest,
     data_sizes,
@@ -24,6 +23,7 @@ from uamcts.experiments.table1 import (
 )
 from uamcts.models import fit_model
 from uamcts.pouring.data import make_paper_datasets, write_csv
+from uamcts.study.model_files import file_sha256, read_model_file, training_rows
 
 TINY = ["--trials", "2", "--iterations", "50", "--planners", "mcts", "--quiet"]
 DIGEST = "ab" * 32
@@ -242,8 +242,8 @@ def test_extra_sizes_are_nested_subsets_and_leave_the_paper_sets_alone():
 
 
 def test_mixing_takes_any_nested_size_too():
-    from uamcts.experiments.mixing_study import MIXING, mixing_plant_config
     from uamcts.mixing.data import make_mixing_datasets
+    from uamcts.mixing.study import MIXING, mixing_plant_config
 
     s = ReproduceSettings(task="mixing", planners=("mcts",), sizes=(7,))
     data, models = MIXING.fit(s)

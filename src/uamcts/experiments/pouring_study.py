@@ -21,7 +21,6 @@ from uamcts.experiments.settings import (
     trial_plant_seed,
     trial_x_ref,
 )
-from uamcts.experiments.sources import read_model_file
 from uamcts.experiments.table1 import (
     ModelRow,
     UserDatasets,
@@ -42,6 +41,7 @@ from uamcts.pouring.oracle import NominalPlantModel
 from uamcts.pouring.plant import PouringPlant
 from uamcts.pouring.plants import plant_config
 from uamcts.pouring.task import PouringTask, PouringTaskConfig
+from uamcts.study.model_files import read_model_file
 
 if TYPE_CHECKING:
     from uamcts.experiments.outcome import ReproductionOutcome

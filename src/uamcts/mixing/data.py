@@ -24,6 +24,7 @@ from uamcts.pouring.plant import SeedLike, default_alpha_grid, default_d_grid, m
 
 __all__ = [
     "FEATURE_NAMES",
+    "PAPER_SIZES",
     "TARGET_NAMES",
     "MixingDatasets",
     "MixingPours",
@@ -31,6 +32,8 @@ __all__ = [
     "make_mixing_datasets",
 ]
 
+#: The training-set sizes of the paper's data sets: nested subsets of the largest.
+PAPER_SIZES = (40, 20, 10, 5)
 FEATURE_NAMES = ("level_before_pct", "concentration_before", "bottle", "alpha_rad", "duration_s")
 TARGET_NAMES = ("level_after_pct", "concentration_after")
 
@@ -104,7 +107,7 @@ def make_mixing_datasets(
     seed: int,
     plant_config: MixingPlantConfig | None = None,
     *,
-    sizes: Sequence[int] = (40, 20, 10, 5),
+    sizes: Sequence[int] = PAPER_SIZES,
     n_test: int = 20,
 ) -> MixingDatasets:
     """The nested training sets and a separate test set, all from ``seed`` (split into

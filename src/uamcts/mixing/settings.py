@@ -4,7 +4,7 @@
 reads: the pouring task's (the level's tolerance and targets, the plant of the two
 bottles) and the concentration's tolerance and the inflation direction
 (``docs/mixing.md``). :data:`MIXING_TASK` is what the task registry knows of it; its
-study code is :mod:`uamcts.experiments.mixing_study`.
+study code is :mod:`uamcts.mixing.study`.
 """
 
 from __future__ import annotations
@@ -66,7 +66,7 @@ MIXING_TASK = TaskSpec(
     action_kinds=("grid",),
     measures=("direct", "camera"),
     knob=False,
-    runner="uamcts.experiments.mixing_study:MIXING",
+    runner="uamcts.mixing.study:MIXING",
     settings=MixingSettings,
     record="uamcts.mixing.episode:MixingEpisodeResult",
 )

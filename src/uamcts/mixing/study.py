@@ -18,14 +18,17 @@ import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
-from uamcts.experiments.paper import DATASET_SIZES
-from uamcts.experiments.settings import ReproduceSettings, episode_planner, trial_plant_seed
-from uamcts.experiments.sources import read_model_file
-from uamcts.mixing.data import FEATURE_NAMES, TARGET_NAMES, MixingDatasets, make_mixing_datasets
+from uamcts.mixing.data import (
+    FEATURE_NAMES,
+    PAPER_SIZES,
+    TARGET_NAMES,
+    MixingDatasets,
+    make_mixing_datasets,
+)
 from uamcts.mixing.episode import draw_mixing_targets, run_mixing_episode
 from uamcts.mixing.plant import MixingPlant, MixingPlantConfig
 from uamcts.mixing.task import MixingTask, MixingTaskConfig, reachable_levels
@@ -33,22 +36,24 @@ from uamcts.models import fit_model, load_model, model_from_dict
 from uamcts.pouring.data import CSV_LINE_END
 from uamcts.pouring.diagnosis import format_level_diagnosis, level_diagnosis
 from uamcts.pouring.plants import plant_config
+from uamcts.study.model_files import read_model_file
+from uamcts.study.seeds import episode_planner, trial_plant_seed
 
-if TYPE_CHECKING:
-    from uamcts.experiments.outcome import ReproductionOutcome
+#: A reproduction's ``ReproduceSettings`` (defined by the experiments, above this layer).
+Settings = Any
 
 __all__ = ["MIXING", "MixingModelRow", "MixingStudy", "mixing_plant_config", "trial_targets"]
 
 _MODEL_CACHE: dict[str, Any] = {}
 
 
-def mixing_plant_config(settings: ReproduceSettings) -> MixingPlantConfig:
+def mixing_plant_config(settings: Settings) -> MixingPlantConfig:
     """Two bottles of the settings' named plant: water and the concentrate."""
     pc = plant_config(settings.plant)
     return MixingPlantConfig(water=pc, dye=pc)
 
 
-def trial_targets(settings: ReproduceSettings, trial: int) -> tuple[float, float]:
+def trial_targets(settings: Settings, trial: int) -> tuple[float, float]:
     """The ``(x_ref, y_ref)`` of a trial, the same for every planner and model."""
     rng = np.random.default_rng(np.random.SeedSequence([settings.seed, trial, 1]))
     return draw_mixing_targets(
@@ -114,7 +119,7 @@ class MixingStudy:
         )
         return format_level_diagnosis(rows, mde_name, conc)
 
-    def check(self, settings: ReproduceSettings) -> None:
+    def check(self, settings: Settings) -> None:
         """The targets' level range must lie within what the two bottles can reach."""
         _, top = reachable_levels(mixing_plant_config(settings))
         if settings.x_ref_high > top:
@@ -123,7 +128,7 @@ class MixingStudy:
                 f"{settings.plant!r} (what its two bottles can reach); got {settings.x_ref_high:g}"
             )
 
-    def fit(self, settings: ReproduceSettings) -> tuple[MixingDatasets | None, dict[int, Any]]:
+    def fit(self, settings: Settings) -> tuple[MixingDatasets | None, dict[int, Any]]:
         """The mixing data sets of the data seed and the settings' model on each size
         (any size up to the largest paper size: a nested subset of the same pours), or
         the model of the model file (its Table I on the test pours); no data and no
@@ -132,7 +137,7 @@ class MixingStudy:
             return None, {}
         if settings.data_sha256 is not None:
             raise ValueError("data_sha256: the user's own pours are read for the pouring task only")
-        sizes = tuple(sorted(set(DATASET_SIZES) | set(settings.sizes)))
+        sizes = tuple(sorted(set(PAPER_SIZES) | set(settings.sizes)))
         data = make_mixing_datasets(settings.data_seed, mixing_plant_config(settings), sizes=sizes)
         if settings.model_sha256 is not None:
             if settings.model_file is None:
@@ -209,7 +214,7 @@ class MixingStudy:
 
     def episode(
         self,
-        settings: ReproduceSettings,
+        settings: Settings,
         model_doc: dict[str, Any],
         planner: str,
         size: int,
@@ -257,9 +262,7 @@ class MixingStudy:
         )
         return {"wall_s": time.perf_counter() - t0, **result.to_dict()}
 
-    def figures(
-        self, outcome: ReproductionOutcome, models: Mapping[int, Any]
-    ) -> list[tuple[str, str, str | None]]:
+    def figures(self, outcome: Any, models: Mapping[int, Any]) -> list[tuple[str, str, str | None]]:
         """Fig. 3's analogue and Fig. 4's, one per dimension, for the smallest data set;
         the final-error histograms of every planner and size."""
         from uamcts.mixing.figures import (
