@@ -89,7 +89,8 @@ def test_a_study_folder_from_before_the_plant_field_resumes(tmp_path):
     del old["plant"]  # written before --plant existed
     (tmp_path / SETTINGS).write_text(json.dumps(old))
     _check_folder(tmp_path, s)  # the same study: no error
-    with pytest.raises(ValueError, match="plant: was None, now 'table1-low'"):
+    # the folder's plant is the one of before the field (migrate), named in the message
+    with pytest.raises(ValueError, match="plant: was 'table1', now 'table1-low'"):
         _check_folder(tmp_path, TuneSettings(plant="table1-low"))
     assert s.base(1, 3, "ua-mcts-1", 40).plant == "table1"
     assert TuneSettings(plant="table1-low").base(1, 3, "ua-mcts-1", 40).plant == "table1-low"
