@@ -157,8 +157,16 @@ def option_of(f: Field[Any]) -> Option | None:
 
 
 def declarations(cls: Any) -> list[tuple[Field[Any], Option]]:
-    """The declared fields of a settings class (or object) and their options, in order."""
-    return [(f, o) for f in fields(cls) if (o := option_of(f)) is not None]
+    """The declared fields of a settings class (or object) and their options, in order;
+    of settings made of parts, those of the classes its ``declared_parts()`` names, each
+    name once."""
+    parts = getattr(cls, "declared_parts", None)
+    found: dict[str, tuple[Field[Any], Option]] = {}
+    for part in parts() if parts is not None else (cls,):
+        for f in fields(part):
+            if (o := option_of(f)) is not None:
+                found.setdefault(f.name, (f, o))
+    return list(found.values())
 
 
 def redeclare(cls: Any, name: str, default: Any = MISSING, **changes: Any) -> Any:

@@ -36,8 +36,8 @@ def _model_choice(names: Sequence[str]) -> Callable[[str], str]:
 
 def add_parser(sub: Any) -> argparse.ArgumentParser:
     """``reproduce``: one option per field of ``ReproduceSettings`` (declared there, with
-    its help and range; :mod:`uamcts.experiments.options`), the run's options between."""
-    from uamcts.experiments.options import add_options
+    its help and range; :mod:`uamcts._params`), the run's options between."""
+    from uamcts._params import add_options
     from uamcts.experiments.reproduce import ReproduceSettings
     from uamcts.models import model_names
 
@@ -72,7 +72,7 @@ def run(args: argparse.Namespace) -> int:
     import logging
 
     from uamcts.experiments.reproduce import format_table2, run_reproduction
-    from uamcts.experiments.tasks import get_task
+    from uamcts.study.tasks import get_task
 
     logging.getLogger("uamcts").setLevel(logging.ERROR)  # fit warnings go to the report
     check_output_folder(args.out, "--out", "reproduction")
@@ -100,10 +100,10 @@ def _sources(args: argparse.Namespace) -> tuple[dict[str, Any], list[str]]:
     the data's digest, the widening parameters) and what to tell the user about them;
     a flag that does not apply is a :class:`UsageError` naming it."""
     from uamcts.experiments.settings import NO_DATA_SIZE, ReproduceSettings
-    from uamcts.experiments.sources import read_model_file
     from uamcts.experiments.table1 import load_user_datasets
-    from uamcts.experiments.tasks import get_task
     from uamcts.models import get_model_spec, model_names
+    from uamcts.study.model_files import read_model_file
+    from uamcts.study.tasks import get_task
 
     d = ReproduceSettings()
     widening = (("--k-action", args.k_action), ("--alpha-action", args.alpha_action))

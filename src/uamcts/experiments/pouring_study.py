@@ -1,5 +1,5 @@
 """The pouring task's study code for the reproduction (:class:`PouringStudy`, registered
-as task ``pouring`` in :mod:`uamcts.experiments.tasks`): the paper's data sets and GPs,
+as task ``pouring`` in :mod:`uamcts.study.tasks`): the paper's data sets and GPs,
 Table I, one closed-loop episode, and Figs. 3 and 4. The fitted models and the oracle are
 built once per worker process. The seeds: ``docs/defaults.md``.
 """
@@ -14,7 +14,6 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from uamcts.experiments.episode import run_episode
 from uamcts.experiments.paper import TABLE1_MSE, TABLE2
 from uamcts.experiments.settings import (
     ReproduceSettings,
@@ -22,7 +21,6 @@ from uamcts.experiments.settings import (
     trial_plant_seed,
     trial_x_ref,
 )
-from uamcts.experiments.sources import read_model_file
 from uamcts.experiments.table1 import (
     ModelRow,
     UserDatasets,
@@ -36,11 +34,14 @@ from uamcts.experiments.table1 import (
 )
 from uamcts.models import load_model, model_from_dict
 from uamcts.pouring.data import PaperDatasets, make_paper_datasets
+from uamcts.pouring.diagnosis import format_level_diagnosis, level_diagnosis
+from uamcts.pouring.episode import run_episode
 from uamcts.pouring.knob import KnobMDE
 from uamcts.pouring.oracle import NominalPlantModel
 from uamcts.pouring.plant import PouringPlant
 from uamcts.pouring.plants import plant_config
 from uamcts.pouring.task import PouringTask, PouringTaskConfig
+from uamcts.study.model_files import read_model_file
 
 if TYPE_CHECKING:
     from uamcts.experiments.outcome import ReproductionOutcome
@@ -121,7 +122,7 @@ def _planned_mde(settings: ReproduceSettings) -> str | None:
 
 
 class PouringStudy:
-    """The pouring task of the reproduction (:class:`~uamcts.experiments.tasks.StudyTask`)."""
+    """The pouring task of the reproduction (:class:`~uamcts.study.tasks.StudyTask`)."""
 
     paper_table2 = TABLE2
     #: The model's features: level before, tilt, duration.
@@ -129,6 +130,9 @@ class PouringStudy:
 
     def check(self, settings: ReproduceSettings) -> None:
         """Nothing beyond :class:`ReproduceSettings`'s own checks."""
+
+    diagnose = staticmethod(level_diagnosis)
+    format_diagnosis = staticmethod(format_level_diagnosis)
 
     def fit(self, settings: ReproduceSettings) -> tuple[Any, dict[int, Any]]:
         """The data sets and one model per size: fitted (``settings.fitted_model``) on
@@ -205,7 +209,7 @@ class PouringStudy:
         size: int,
         trial: int,
     ) -> dict[str, Any]:
-        """One closed-loop episode (:func:`~uamcts.experiments.episode.run_episode`)."""
+        """One closed-loop episode (:func:`~uamcts.pouring.episode.run_episode`)."""
         model = _model(settings, model_doc, size)
         x_ref = trial_x_ref(settings, trial)
         task = PouringTask(model, _task_config(settings, x_ref))
@@ -227,13 +231,13 @@ class PouringStudy:
     ) -> list[tuple[str, str, str | None]]:
         """Fig. 3 and Fig. 4 of the smallest data set's runs; the final-error histograms
         of every planner and size."""
-        from uamcts.experiments.error_figures import (
+        from uamcts.pouring.error_figures import (
             FINAL_ERRORS_FILE,
             LEVEL_ERROR,
             fig_final_errors,
             final_errors_caption,
         )
-        from uamcts.experiments.pouring_figures import fig4_caption, fig_actions, fig_levels
+        from uamcts.pouring.figures import fig4_caption, fig_actions, fig_levels
 
         s, out, records = outcome.settings, outcome.out, outcome.records
         small = min(s.sizes)
@@ -259,5 +263,5 @@ class PouringStudy:
         return figures
 
 
-#: The pouring task's study object (registered in :mod:`uamcts.experiments.tasks`).
+#: The pouring task's study object (registered in :mod:`uamcts.study.tasks`).
 POURING = PouringStudy()

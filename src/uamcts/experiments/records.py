@@ -3,7 +3,7 @@
 A record is what the worker writes (:func:`uamcts.experiments.worker.run_one`): the
 episode's key (``settings_id``, ``planner``, ``dataset_size``, ``trial``), the study's
 ``wall_s`` and the ``to_dict()`` of the task's episode result (the dataclass named by
-``TaskSpec.record``: :class:`~uamcts.experiments.episode.EpisodeResult` for pouring,
+``TaskSpec.record``: :class:`~uamcts.pouring.episode.EpisodeResult` for pouring,
 :class:`~uamcts.mixing.episode.MixingEpisodeResult` for mixing), whose ``steps`` are
 its step dataclass's. :func:`record_problem` compares a record with those fields and
 types; the results store (:mod:`uamcts.experiments.store`) calls it on every line it
@@ -20,7 +20,7 @@ import typing
 from collections.abc import Mapping
 from typing import Any
 
-from uamcts.experiments.tasks import get_task, task_names
+from uamcts.study.tasks import get_task, task_names
 
 __all__ = ["COMMON_FIELDS", "episode_key", "record_fields", "record_problem"]
 
@@ -35,9 +35,6 @@ COMMON_FIELDS: dict[str, type] = {
     "success_measured": bool,
     "n_actions": int,
     "hit_action_limit": bool,
-    "x_ref": float,
-    "tolerance": float,
-    "final_true_level": float,
     "steps": list,
 }
 #: Fields a record may lack (the study adds ``wall_s``; the worker adds ``environment``,

@@ -1,5 +1,5 @@
 """The mixing task's study code for the reproduction (:class:`MixingStudy`, registered as
-task ``mixing`` in :mod:`uamcts.experiments.tasks`; ``docs/mixing.md``).
+task ``mixing`` in :mod:`uamcts.study.tasks`; ``docs/mixing.md``).
 
 The plant is two bottles of the settings' named plant (:mod:`uamcts.pouring.plants`), one
 of water and one of the concentrate; the data sets are
@@ -18,36 +18,42 @@ import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
-from uamcts.experiments.paper import DATASET_SIZES
-from uamcts.experiments.settings import ReproduceSettings, episode_planner, trial_plant_seed
-from uamcts.experiments.sources import read_model_file
-from uamcts.mixing.data import FEATURE_NAMES, TARGET_NAMES, MixingDatasets, make_mixing_datasets
+from uamcts.mixing.data import (
+    FEATURE_NAMES,
+    PAPER_SIZES,
+    TARGET_NAMES,
+    MixingDatasets,
+    make_mixing_datasets,
+)
 from uamcts.mixing.episode import draw_mixing_targets, run_mixing_episode
 from uamcts.mixing.plant import MixingPlant, MixingPlantConfig
 from uamcts.mixing.task import MixingTask, MixingTaskConfig, reachable_levels
 from uamcts.models import fit_model, load_model, model_from_dict
 from uamcts.pouring.data import CSV_LINE_END
+from uamcts.pouring.diagnosis import format_level_diagnosis, level_diagnosis
 from uamcts.pouring.plants import plant_config
+from uamcts.study.model_files import read_model_file
+from uamcts.study.seeds import episode_planner, trial_plant_seed
 
-if TYPE_CHECKING:
-    from uamcts.experiments.outcome import ReproductionOutcome
+#: A reproduction's ``ReproduceSettings`` (defined by the experiments, above this layer).
+Settings = Any
 
 __all__ = ["MIXING", "MixingModelRow", "MixingStudy", "mixing_plant_config", "trial_targets"]
 
 _MODEL_CACHE: dict[str, Any] = {}
 
 
-def mixing_plant_config(settings: ReproduceSettings) -> MixingPlantConfig:
+def mixing_plant_config(settings: Settings) -> MixingPlantConfig:
     """Two bottles of the settings' named plant: water and the concentrate."""
     pc = plant_config(settings.plant)
     return MixingPlantConfig(water=pc, dye=pc)
 
 
-def trial_targets(settings: ReproduceSettings, trial: int) -> tuple[float, float]:
+def trial_targets(settings: Settings, trial: int) -> tuple[float, float]:
     """The ``(x_ref, y_ref)`` of a trial, the same for every planner and model."""
     rng = np.random.default_rng(np.random.SeedSequence([settings.seed, trial, 1]))
     return draw_mixing_targets(
@@ -89,13 +95,31 @@ def _write_pours(pours: Any, path: Path) -> None:
 
 
 class MixingStudy:
-    """The mixing task of the reproduction (:class:`~uamcts.experiments.tasks.StudyTask`)."""
+    """The mixing task of the reproduction (:class:`~uamcts.study.tasks.StudyTask`)."""
 
     paper_table2: Mapping[str, Mapping[int, tuple[float, float, float]]] = {}
     #: The model's features (:data:`~uamcts.mixing.data.FEATURE_NAMES`).
     n_features = len(FEATURE_NAMES)
 
-    def check(self, settings: ReproduceSettings) -> None:
+    def diagnose(self, recs: Sequence[dict[str, Any]]) -> dict[str, Any]:
+        """The level's diagnostics and the mean |true - predicted concentration| of the
+        executed pours, g/l."""
+        err = [
+            abs(s["true_concentration"] - s["predicted_concentration"])
+            for r in recs
+            for s in r["steps"]
+        ]
+        return {**level_diagnosis(recs), "abs_error_concentration_mean": float(np.mean(err))}
+
+    def format_diagnosis(self, rows: Sequence[dict[str, Any]], mde_name: str) -> str:
+        conc = (
+            "abs_error_concentration_mean",
+            "|err| conc",
+            "|true - predicted concentration|, g/l",
+        )
+        return format_level_diagnosis(rows, mde_name, conc)
+
+    def check(self, settings: Settings) -> None:
         """The targets' level range must lie within what the two bottles can reach."""
         _, top = reachable_levels(mixing_plant_config(settings))
         if settings.x_ref_high > top:
@@ -104,7 +128,7 @@ class MixingStudy:
                 f"{settings.plant!r} (what its two bottles can reach); got {settings.x_ref_high:g}"
             )
 
-    def fit(self, settings: ReproduceSettings) -> tuple[MixingDatasets | None, dict[int, Any]]:
+    def fit(self, settings: Settings) -> tuple[MixingDatasets | None, dict[int, Any]]:
         """The mixing data sets of the data seed and the settings' model on each size
         (any size up to the largest paper size: a nested subset of the same pours), or
         the model of the model file (its Table I on the test pours); no data and no
@@ -113,7 +137,7 @@ class MixingStudy:
             return None, {}
         if settings.data_sha256 is not None:
             raise ValueError("data_sha256: the user's own pours are read for the pouring task only")
-        sizes = tuple(sorted(set(DATASET_SIZES) | set(settings.sizes)))
+        sizes = tuple(sorted(set(PAPER_SIZES) | set(settings.sizes)))
         data = make_mixing_datasets(settings.data_seed, mixing_plant_config(settings), sizes=sizes)
         if settings.model_sha256 is not None:
             if settings.model_file is None:
@@ -190,7 +214,7 @@ class MixingStudy:
 
     def episode(
         self,
-        settings: ReproduceSettings,
+        settings: Settings,
         model_doc: dict[str, Any],
         planner: str,
         size: int,
@@ -238,25 +262,23 @@ class MixingStudy:
         )
         return {"wall_s": time.perf_counter() - t0, **result.to_dict()}
 
-    def figures(
-        self, outcome: ReproductionOutcome, models: Mapping[int, Any]
-    ) -> list[tuple[str, str, str | None]]:
+    def figures(self, outcome: Any, models: Mapping[int, Any]) -> list[tuple[str, str, str | None]]:
         """Fig. 3's analogue and Fig. 4's, one per dimension, for the smallest data set;
         the final-error histograms of every planner and size."""
-        from uamcts.experiments.error_figures import (
-            FINAL_ERRORS_FILE,
-            LEVEL_ERROR,
-            fig_final_errors,
-            final_errors_caption,
-        )
-        from uamcts.experiments.mixing_figures import (
+        from uamcts.mixing.figures import (
             CONCENTRATION_ERROR,
             DIMENSIONS,
             dimension_unit,
             fig_actions_dimension,
             fig_states,
         )
-        from uamcts.experiments.pouring_figures import fig4_caption
+        from uamcts.pouring.error_figures import (
+            FINAL_ERRORS_FILE,
+            LEVEL_ERROR,
+            fig_final_errors,
+            final_errors_caption,
+        )
+        from uamcts.pouring.figures import fig4_caption
 
         s, out, records = outcome.settings, outcome.out, outcome.records
         small = min(s.sizes)
@@ -287,5 +309,5 @@ class MixingStudy:
         return figures
 
 
-#: The mixing task's study object (registered in :mod:`uamcts.experiments.tasks`).
+#: The mixing task's study object (registered in :mod:`uamcts.study.tasks`).
 MIXING = MixingStudy()
