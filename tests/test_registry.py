@@ -14,10 +14,11 @@ import pytest
 
 from uamcts import plugins
 from uamcts._registry import Registry
+from uamcts.engine.config import PlannerConfig
 from uamcts.engine.registry import PLANNERS, get_planner_spec, planner_names
-from uamcts.experiments.tasks import TASKS
 from uamcts.models.registry import MODELS, model_names
 from uamcts.pouring.plants import PLANTS
+from uamcts.study.tasks import TASKS
 
 PLUGINS = Path(__file__).parent / "plugins"
 
@@ -133,7 +134,8 @@ def test_an_entry_point_plugin_is_loaded_with_the_others(monkeypatch) -> None:  
         assert "ua-select-only" not in planner_names()
         assert plugins.load_plugins() == ()  # the entry points' modules are not recorded
         assert "ua-select-only" in planner_names() and "toy-knn" in model_names()
-        assert get_planner_spec("ua-select-only").kernel == "ua1"
+        phases = get_planner_spec("ua-select-only").phases(PlannerConfig())
+        assert phases.selection.kernel() is not None and phases.backup.kernel() is not None
         assert plugins._LOADED == ["toy_uamcts_plugin"]
         # once per process: --plugin of the same module imports nothing again
         assert plugins.load_plugins(["toy_uamcts_plugin"]) == ("toy_uamcts_plugin",)
