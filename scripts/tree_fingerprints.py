@@ -55,8 +55,8 @@ def fingerprints(compiled: bool) -> dict[str, str]:
         fit_mixing_models,
         mixing_decisions,
     )
-    from uamcts.mixing.task import MixingTask, MixingTaskConfig
-    from uamcts.pouring.task import PouringTask, PouringTaskConfig
+    from uamcts.mixing.problem import MixingProblem, MixingProblemConfig
+    from uamcts.pouring.problem import PouringProblem, PouringProblemConfig
 
     _kernels.set_enabled(compiled)
     out = {}
@@ -65,7 +65,9 @@ def fingerprints(compiled: bool) -> dict[str, str]:
         for name in uamcts.planner_names(paper=True):
             for seed in range(3):
                 for x_ref, level in _STARTS:
-                    task = PouringTask(model, PouringTaskConfig(x_ref=x_ref, actions="continuous"))
+                    task = PouringProblem(
+                        model, PouringProblemConfig(x_ref=x_ref, actions="continuous")
+                    )
                     planner = uamcts.make_planner(
                         name, task, rng=seed, seconds=None, keep_tree=True,
                         iterations=200 if name == "ua-mcts-0" else 1000,
@@ -77,11 +79,11 @@ def fingerprints(compiled: bool) -> dict[str, str]:
         for name in uamcts.planner_names(paper=True):
             for seed in range(2):
                 for x_ref, y_ref, level, conc in mixing_decisions(seed, 3):
-                    cfg = MixingTaskConfig(
+                    cfg = MixingProblemConfig(
                         x_ref=x_ref, y_ref=y_ref, inflation_signs=MIXING_INFLATION_SIGNS
                     )
                     planner = uamcts.make_planner(
-                        name, MixingTask(model, cfg), rng=seed, seconds=None, keep_tree=True,
+                        name, MixingProblem(model, cfg), rng=seed, seconds=None, keep_tree=True,
                         iterations=200 if name == "ua-mcts-0" else 1000,
                     )  # fmt: skip
                     out[f"mixing/{size}/{name}/seed {seed}/{x_ref:.3f}/{y_ref:.3f}/{level}"] = (
@@ -92,7 +94,7 @@ def fingerprints(compiled: bool) -> dict[str, str]:
             for seed in range(3):
                 for x_ref, level in _STARTS:
                     for mde in ("variance", "normalized"):
-                        task = PouringTask(model, PouringTaskConfig(x_ref=x_ref, mde=mde))
+                        task = PouringProblem(model, PouringProblemConfig(x_ref=x_ref, mde=mde))
                         planner = uamcts.make_planner(
                             name, task, rng=seed, seconds=None, keep_tree=True,
                             iterations=400 if name == "ua-mcts-0" else 3000,

@@ -15,7 +15,7 @@ from uamcts.experiments.bench import BenchSettings, NaivePouringPlanner, format_
 from uamcts.experiments.bench import runner as bench_runner
 from uamcts.experiments.sweep import format_sweep, matching_budget, plot_sweep, summarize_sweep
 from uamcts.models.gp import GPModel
-from uamcts.pouring.task import PouringTaskConfig
+from uamcts.pouring.problem import PouringProblemConfig
 
 ROW_KEYS = {
     "planner",
@@ -263,7 +263,7 @@ def test_mcts_package_search_runs(model):
 
 
 def test_naive_planner_budget_and_decision(model):
-    cfg = PouringTaskConfig(x_ref=40.0)
+    cfg = PouringProblemConfig(x_ref=40.0)
     planner = NaivePouringPlanner("ua-mcts-1", model, cfg, rng=0)
     info = planner.plan(0.0, iterations=30)
     assert info.iterations == 30 and 0 <= info.action_index < 60
@@ -387,11 +387,11 @@ def test_bench_task_settings():
 
 def test_mixing_decisions_are_reachable_and_seeded():
     from uamcts.experiments.bench.mixing import mixing_decisions
-    from uamcts.mixing import MixingTaskConfig
+    from uamcts.mixing import MixingProblemConfig
 
     rows = mixing_decisions(0, 3)
     assert rows == mixing_decisions(0, 3) and rows != mixing_decisions(1, 3)
     assert len(rows) == 6
     for x_ref, y_ref, level, conc in rows:
-        MixingTaskConfig(x_ref=x_ref, y_ref=y_ref)
+        MixingProblemConfig(x_ref=x_ref, y_ref=y_ref)
         assert level in (0.0, round(0.5 * (x_ref - 2.5), 2)) and 0.0 <= conc <= 10.0

@@ -24,7 +24,7 @@ from uamcts.experiments.table1 import data_digest
 from uamcts.models import fit_model, get_model_spec, model_names
 from uamcts.pouring.data import make_paper_datasets, write_csv
 from uamcts.pouring.plants import plant_names
-from uamcts.pouring.task import REWARDS
+from uamcts.pouring.problem import REWARDS
 from uamcts.study.model_files import file_sha256
 from uamcts.study.tasks import get_task
 

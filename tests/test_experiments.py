@@ -29,7 +29,7 @@ from uamcts.experiments.reproduce import (
 from uamcts.experiments.store import folder_lock
 from uamcts.models import VarianceMDEMixin
 from uamcts.pouring.episode import run_episode
-from uamcts.pouring.task import PouringTask, PouringTaskConfig
+from uamcts.pouring.problem import PouringProblem, PouringProblemConfig
 
 
 def test_wilson_interval_hand_computed():
@@ -73,9 +73,9 @@ class FakePlant:
 
 
 def _task(x_ref):
-    return PouringTask(
+    return PouringProblem(
         StepModel(),
-        PouringTaskConfig(x_ref=x_ref, alphas=(1.5,), durations=(1.0, 2.0)),
+        PouringProblemConfig(x_ref=x_ref, alphas=(1.5,), durations=(1.0, 2.0)),
     )
 
 

@@ -24,7 +24,7 @@ from uamcts.engine.registry import planner_names
 from uamcts.engine.tree import Tree
 from uamcts.experiments.bench.naive import NaivePouringPlanner, naive_tree_arrays
 from uamcts.models.gp import GPModel
-from uamcts.pouring.task import PouringTask, PouringTaskConfig
+from uamcts.pouring.problem import PouringProblem, PouringProblemConfig
 
 
 @pytest.fixture(scope="module")
@@ -41,7 +41,7 @@ def model():
 
 
 def _engine_tree(model, cfg, name, seed, level, iterations, compiled):
-    task = PouringTask(model, cfg)
+    task = PouringProblem(model, cfg)
     previous = _kernels.set_enabled(compiled)
     try:
         planner = uamcts.make_planner(
@@ -59,7 +59,7 @@ def _engine_tree(model, cfg, name, seed, level, iterations, compiled):
     [(0, 0.0, 45.0, "variance"), (1, 20.0, 70.0, "std"), (2, 5.0, 30.0, "variance")],
 )
 def test_fast_tree_equals_naive_tree(model, name, seed, level, x_ref, mde):
-    cfg = PouringTaskConfig(x_ref=x_ref, mde=mde)
+    cfg = PouringProblemConfig(x_ref=x_ref, mde=mde)
     iterations = 60 if name == "ua-mcts-0" else 150
     info = _engine_tree(model, cfg, name, seed, level, iterations, compiled=False)
     tree = info.tree
@@ -81,7 +81,7 @@ def test_fast_tree_equals_naive_tree(model, name, seed, level, x_ref, mde):
 @pytest.mark.parametrize("name", planner_names(paper=True))
 @pytest.mark.parametrize("seed", [0, 1])
 def test_compiled_tree_is_bit_identical_to_numpy_tree(model, name, seed):
-    cfg = PouringTaskConfig(x_ref=40.0 + 10 * seed)
+    cfg = PouringProblemConfig(x_ref=40.0 + 10 * seed)
     a = _engine_tree(model, cfg, name, seed, 2.0, 3000, compiled=False)
     b = _engine_tree(model, cfg, name, seed, 2.0, 3000, compiled=True)
     assert a.tree.size == b.tree.size
@@ -209,7 +209,7 @@ def test_a_new_pair_of_kernels_builds_the_numpy_tree(model, pair):
     for compiled in (False, True):
         previous = _kernels.set_enabled(compiled)
         try:
-            task = PouringTask(model, PouringTaskConfig(x_ref=50.0))
+            task = PouringProblem(model, PouringProblemConfig(x_ref=50.0))
             trees.append(Planner(task, config, phases, rng=3).plan(np.array([2.0]))[1].tree)
         finally:
             _kernels.set_enabled(previous)

@@ -34,7 +34,7 @@ from uamcts.models._support import bootstrap_indices
 from uamcts.models.ensemble import GPMeans
 from uamcts.models.fileformat import document_text, make_document
 from uamcts.pouring.data import make_paper_datasets
-from uamcts.pouring.task import PouringTask, PouringTaskConfig
+from uamcts.pouring.problem import PouringProblem, PouringProblemConfig
 
 NEW = ("gp-paper", "gp-ensemble", "gbr-ensemble", "gp-error", "gp-hetero")
 CLASSES = {
@@ -229,7 +229,7 @@ def test_gp_hetero_adds_a_noise_of_the_predicted_step(models: dict[str, Any], Z)
 
 @pytest.mark.parametrize("name", NEW)
 def test_a_planner_runs_on_each_model(name: str, models: dict[str, Any]) -> None:
-    task = PouringTask(models[name], PouringTaskConfig(x_ref=50))
+    task = PouringProblem(models[name], PouringProblemConfig(x_ref=50))
     planner = uamcts.make_planner("ua-mcts-1", task, iterations=200, seconds=None, rng=0)
     action = planner.plan([0.0])
     assert action is not None

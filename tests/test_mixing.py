@@ -9,10 +9,10 @@ from uamcts.mixing import (
     EmptyBottleError,
     MixingPlant,
     MixingPlantConfig,
-    MixingTask,
-    MixingTaskConfig,
+    MixingProblem,
+    MixingProblemConfig,
 )
-from uamcts.mixing.task import (
+from uamcts.mixing.problem import (
     mixing_action_table,
     mixing_mde,
     reachable_concentrations,
@@ -94,26 +94,26 @@ def test_bad_actions_name_the_parameter():
 def test_targets_outside_reach_are_refused_with_the_range():
     assert reachable_levels(MixingPlantConfig()) == (0.0, pytest.approx(100.0))
     with pytest.raises(ValueError, match="y_ref must be in \\[0, 10\\]"):
-        MixingTaskConfig(x_ref=50.0, y_ref=12.0)
+        MixingProblemConfig(x_ref=50.0, y_ref=12.0)
     small = MixingPlantConfig(
         water=PlantConfig(initial_volume_ml=200.0), dye=PlantConfig(initial_volume_ml=200.0)
     )
     _, hi = reachable_levels(small)
     assert 0 < hi < 100
     with pytest.raises(ValueError, match="x_ref must be in"):
-        MixingTaskConfig(x_ref=hi + 1.0, y_ref=1.0, plant=small)
+        MixingProblemConfig(x_ref=hi + 1.0, y_ref=1.0, plant=small)
     c_lo, c_hi = reachable_concentrations(small, hi - 1.0)
     assert 0 < c_lo < c_hi < 10
     with pytest.raises(ValueError, match="y_ref"):
-        MixingTaskConfig(x_ref=hi - 1.0, y_ref=c_lo / 2, plant=small)
-    MixingTaskConfig(x_ref=hi - 1.0, y_ref=0.5 * (c_lo + c_hi), plant=small)
+        MixingProblemConfig(x_ref=hi - 1.0, y_ref=c_lo / 2, plant=small)
+    MixingProblemConfig(x_ref=hi - 1.0, y_ref=0.5 * (c_lo + c_hi), plant=small)
 
 
 def test_task_config_checks():
     with pytest.raises(ValueError, match="mde must be one of normalized-variance"):
-        MixingTaskConfig(x_ref=50.0, y_ref=2.0, mde="variance")
+        MixingProblemConfig(x_ref=50.0, y_ref=2.0, mde="variance")
     with pytest.raises(ValueError, match="inflation_signs"):
-        MixingTaskConfig(x_ref=50.0, y_ref=2.0, inflation_signs=(2, 0))
+        MixingProblemConfig(x_ref=50.0, y_ref=2.0, inflation_signs=(2, 0))
 
 
 class _Linear2:
@@ -132,7 +132,7 @@ class _Linear2:
 
 
 def test_action_table_is_two_bottles_times_the_pouring_grid():
-    task = MixingTask(_Linear2(), MixingTaskConfig(x_ref=50.0, y_ref=2.0))
+    task = MixingProblem(_Linear2(), MixingProblemConfig(x_ref=50.0, y_ref=2.0))
     assert task.actions.shape == (120, 3)
     assert (task.actions[:60, 0] == 0).all() and (task.actions[60:, 0] == 1).all()
     np.testing.assert_array_equal(task.actions[:60, 1:], task.actions[60:, 1:])
@@ -145,7 +145,7 @@ def test_action_table_is_two_bottles_times_the_pouring_grid():
 
 
 def test_step_and_goal_box_reward():
-    task = MixingTask(_Linear2(), MixingTaskConfig(x_ref=50.0, y_ref=2.0))
+    task = MixingProblem(_Linear2(), MixingProblemConfig(x_ref=50.0, y_ref=2.0))
     states = np.array([[40.0, 1.0], [40.0, 1.0], [40.0, 1.0], [10.0, 2.0]])
     acts = task.actions[[0, 60, 60, 60]]
     nxt, mde = task.step(states, acts)
@@ -178,15 +178,15 @@ def test_the_task_refuses_a_one_output_model():
     from uamcts.models import GPModel
 
     with pytest.raises(ValueError, match="5 features"):
-        MixingTask(GPModel(), MixingTaskConfig(x_ref=50.0, y_ref=2.0))
+        MixingProblem(GPModel(), MixingProblemConfig(x_ref=50.0, y_ref=2.0))
 
 
 def test_inflation_direction_must_be_chosen():
-    task = MixingTask(_Linear2(), MixingTaskConfig(x_ref=50.0, y_ref=2.0))
+    task = MixingProblem(_Linear2(), MixingProblemConfig(x_ref=50.0, y_ref=2.0))
     with pytest.raises(ValueError, match="needs inflation_signs"):
         _ = task.inflation_direction
-    signed = MixingTask(
-        _Linear2(), MixingTaskConfig(x_ref=50.0, y_ref=2.0, inflation_signs=(1, -1))
+    signed = MixingProblem(
+        _Linear2(), MixingProblemConfig(x_ref=50.0, y_ref=2.0, inflation_signs=(1, -1))
     )
     np.testing.assert_allclose(signed.inflation_direction, [2.5, -0.25])
 
@@ -199,12 +199,14 @@ def test_directed_inflation_in_the_engine():
     assert (
         plain.for_problem(ToyFillProblem([1.0], [0.0], 5.0, 6.0)) is plain
     )  # the 1-d path is unchanged
-    task = MixingTask(_Linear2(), MixingTaskConfig(x_ref=50.0, y_ref=2.0, inflation_signs=(1, -1)))
+    task = MixingProblem(
+        _Linear2(), MixingProblemConfig(x_ref=50.0, y_ref=2.0, inflation_signs=(1, -1))
+    )
     step = plain.for_problem(task)
     assert isinstance(step, DirectedInflatedModelStep)
     out = step.next_states(np.array([[10.0, 1.0]]), np.array([2.0]))
     np.testing.assert_allclose(out, [[10.0 + 0.5 * 2 * 2.5, 1.0 - 0.5 * 2 * 0.25]])
-    unsigned = MixingTask(_Linear2(), MixingTaskConfig(x_ref=50.0, y_ref=2.0))
+    unsigned = MixingProblem(_Linear2(), MixingProblemConfig(x_ref=50.0, y_ref=2.0))
     with pytest.raises(ValueError, match="needs inflation_signs"):
         plain.for_problem(unsigned)
 
@@ -213,8 +215,8 @@ def test_directed_inflation_in_the_engine():
 def test_every_planner_plans_on_the_mixing_task(name):
     from uamcts.engine.planner import make_planner
 
-    cfg = MixingTaskConfig(x_ref=50.0, y_ref=2.0, inflation_signs=(1, 0))
-    planner = make_planner(name, MixingTask(_Linear2(), cfg), rng=0, w=0.1, iterations=50)
+    cfg = MixingProblemConfig(x_ref=50.0, y_ref=2.0, inflation_signs=(1, 0))
+    planner = make_planner(name, MixingProblem(_Linear2(), cfg), rng=0, w=0.1, iterations=50)
     action, _ = planner.plan(np.array([0.0, 0.0]))
     assert any((row == action).all() for row in planner.problem.actions)
 
@@ -222,8 +224,8 @@ def test_every_planner_plans_on_the_mixing_task(name):
 def test_the_other_mde_rule_through_the_task_and_a_planner():
     from uamcts.engine.planner import make_planner
 
-    cfg = MixingTaskConfig(x_ref=50.0, y_ref=2.0, mde="exceed-tolerance")
-    task = MixingTask(_Linear2(var=(2.5**2, 0.0)), cfg)
+    cfg = MixingProblemConfig(x_ref=50.0, y_ref=2.0, mde="exceed-tolerance")
+    task = MixingProblem(_Linear2(var=(2.5**2, 0.0)), cfg)
     _, mde = task.step(np.zeros((3, 2)), task.actions[:3])
     np.testing.assert_allclose(mde, 0.31731, atol=1e-4)
     action, _ = make_planner("ua-mcts-1", task, rng=0, iterations=30).plan(np.zeros(2))
@@ -232,7 +234,7 @@ def test_the_other_mde_rule_through_the_task_and_a_planner():
 
 @pytest.mark.parametrize("reward", ["paper", "goal-only"])
 def test_reward_of_one_row_is_the_batch_rule(reward):
-    task = MixingTask(_Linear2(), MixingTaskConfig(x_ref=50.0, y_ref=2.0, reward=reward))
+    task = MixingProblem(_Linear2(), MixingProblemConfig(x_ref=50.0, y_ref=2.0, reward=reward))
     rng = np.random.default_rng(0)
     nxt = np.column_stack([rng.uniform(40.0, 60.0, 400), rng.uniform(1.0, 3.0, 400)])
     nxt[:4] = [[47.5, 1.75], [52.5, 2.25], [47.4999, 2.0], [50.0, 2.2501]]  # the edges

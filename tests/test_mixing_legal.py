@@ -7,8 +7,8 @@ import pytest
 
 from uamcts import planner_names
 from uamcts.engine.planner import make_planner
-from uamcts.mixing import MixingPlant, MixingPlantConfig, MixingTask, MixingTaskConfig
-from uamcts.mixing.task import reachable_concentrations, reachable_levels
+from uamcts.mixing import MixingPlant, MixingPlantConfig, MixingProblem, MixingProblemConfig
+from uamcts.mixing.problem import reachable_concentrations, reachable_levels
 from uamcts.pouring.plant import PlantConfig
 
 C = 10.0  # the default concentrate, g/l
@@ -37,8 +37,8 @@ def _task(water_ml=150.0, dye_ml=750.0, **kw):
     )
     kw.setdefault("x_ref", 60.0)
     kw.setdefault("y_ref", 7.0)
-    cfg = MixingTaskConfig(plant=plant, inflation_signs=(1, 0), **kw)
-    return MixingTask(_Volumes(plant.water.receiver), cfg)
+    cfg = MixingProblemConfig(plant=plant, inflation_signs=(1, 0), **kw)
+    return MixingProblem(_Volumes(plant.water.receiver), cfg)
 
 
 def _state(task, water_ml, dye_ml):
@@ -53,7 +53,7 @@ def test_full_bottles_keep_the_fast_path():
     assert task.legal_mask(states) is None
     assert task.legal_mask(states[:1]) is None and task.legal_mask(states[:0]) is None
     # the default bottles (750 ml) cannot empty into the 578 ml receiver
-    dflt = MixingTask(task.model, MixingTaskConfig(x_ref=50.0, y_ref=2.0))
+    dflt = MixingProblem(task.model, MixingProblemConfig(x_ref=50.0, y_ref=2.0))
     assert dflt.legal_mask(np.array([[115.0, 5.0], [200.0, 20.0]])) is None
 
 
@@ -95,8 +95,8 @@ def _plant_and_task(water: PlantConfig, dye: PlantConfig):
     _, top = reachable_levels(plant_cfg)
     x_ref = 0.5 * top
     c_lo, c_hi = reachable_concentrations(plant_cfg, x_ref)
-    cfg = MixingTaskConfig(x_ref=x_ref, y_ref=0.5 * (c_lo + c_hi), plant=plant_cfg)
-    return MixingPlant(plant_cfg, seed=0), MixingTask(_Volumes(plant_cfg.water.receiver), cfg)
+    cfg = MixingProblemConfig(x_ref=x_ref, y_ref=0.5 * (c_lo + c_hi), plant=plant_cfg)
+    return MixingPlant(plant_cfg, seed=0), MixingProblem(_Volumes(plant_cfg.water.receiver), cfg)
 
 
 def _flags(task, plant):
@@ -141,7 +141,7 @@ def test_the_rule_counts_the_retained_volume_at_alpha_max():
         assert _flags(task, plant) == [False, False] and not plant.is_empty(0)
 
 
-class _NeverEnds(MixingTask):
+class _NeverEnds(MixingProblem):
     """Only the depth limit ends a plan: rollouts reach states with no legal action."""
 
     def reward_and_terminal(self, states, actions, next_states, k):
@@ -153,8 +153,8 @@ def test_a_state_with_both_bottles_empty_has_no_legal_action():
     plant_cfg = MixingPlantConfig(
         water=PlantConfig(initial_volume_ml=100.0), dye=PlantConfig(initial_volume_ml=100.0)
     )
-    cfg = MixingTaskConfig(x_ref=30.0, y_ref=5.0, plant=plant_cfg, inflation_signs=(1, 0))
-    task = MixingTask(_Volumes(plant_cfg.water.receiver), cfg)
+    cfg = MixingProblemConfig(x_ref=30.0, y_ref=5.0, plant=plant_cfg, inflation_signs=(1, 0))
+    task = MixingProblem(_Volumes(plant_cfg.water.receiver), cfg)
     both = _state(task, 100.0, 100.0)
     assert not task.legal_mask(both[None, :]).any()
     for name in planner_names():

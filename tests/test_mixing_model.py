@@ -7,7 +7,7 @@ import warnings
 import numpy as np
 import pytest
 
-from uamcts.mixing import MixingPlant, MixingPlantConfig, MixingTask, MixingTaskConfig
+from uamcts.mixing import MixingPlant, MixingPlantConfig, MixingProblem, MixingProblemConfig
 from uamcts.mixing.data import collect_mixing_pours, make_mixing_datasets
 from uamcts.mixing.model import MIXING_GP_NAME, PerOutputGP
 from uamcts.models import GPModel, fit_model, load_model, model_names
@@ -90,8 +90,8 @@ def test_a_planner_plans_on_the_fitted_model(model):
     from uamcts import planner_names
     from uamcts.engine.planner import make_planner
 
-    cfg = MixingTaskConfig(x_ref=60.0, y_ref=3.0, inflation_signs=(1, 0))
-    task = MixingTask(model, cfg)
+    cfg = MixingProblemConfig(x_ref=60.0, y_ref=3.0, inflation_signs=(1, 0))
+    task = MixingProblem(model, cfg)
     for name in planner_names():
         action, _ = make_planner(name, task, rng=0, iterations=30).plan(np.array([0.0, 0.0]))
         assert action.shape == (3,)
@@ -104,7 +104,7 @@ def test_targets_are_drawn_reachable_and_seeded():
     draws = [draw_mixing_targets(s, cfg) for s in range(20)]
     assert draws[3] == draw_mixing_targets(3, cfg)
     for x, y in draws:
-        MixingTaskConfig(x_ref=x, y_ref=y, plant=cfg)  # reachable: not refused
+        MixingProblemConfig(x_ref=x, y_ref=y, plant=cfg)  # reachable: not refused
         assert 20.0 <= x <= 80.0
 
 
@@ -113,8 +113,8 @@ def test_closed_loop_episodes_on_the_plant(model):
     from uamcts.engine.planner import make_planner
     from uamcts.mixing.episode import run_mixing_episode
 
-    cfg = MixingTaskConfig(x_ref=60.0, y_ref=4.0, inflation_signs=(1, 0))
-    task = MixingTask(model, cfg)
+    cfg = MixingProblemConfig(x_ref=60.0, y_ref=4.0, inflation_signs=(1, 0))
+    task = MixingProblem(model, cfg)
     wins = 0
     for name in planner_names():
         planner = make_planner(name, task, rng=0, iterations=100, w=0.05)
@@ -134,8 +134,8 @@ def test_an_episode_reports_a_planned_pour_from_an_empty_bottle():
             return np.array([1.0, 2.25, 1.5]), None
 
     plant_cfg = MixingPlantConfig(dye=PlantConfig(initial_volume_ml=120.0))
-    cfg = MixingTaskConfig(x_ref=30.0, y_ref=5.0, plant=plant_cfg)
-    task = MixingTask(_Stub(), cfg)
+    cfg = MixingProblemConfig(x_ref=30.0, y_ref=5.0, plant=plant_cfg)
+    task = MixingProblem(_Stub(), cfg)
     res = run_mixing_episode(_AlwaysDye(), task, MixingPlant(plant_cfg), plant_seed=0)
     # the first pour drains the 120 ml bottle (about 24 % level), the second finds it empty
     assert res.empty_bottle and not res.success and res.n_actions == 1
@@ -198,7 +198,7 @@ def test_the_joint_prediction_is_each_gps_bit_for_bit(model, data):
 def test_an_episode_stops_when_the_measured_state_leaves_no_bottle():
     from uamcts.mixing.episode import run_mixing_episode
 
-    class _NoBottle(MixingTask):
+    class _NoBottle(MixingProblem):
         def legal_mask(self, states):
             return np.zeros((states.shape[0], self.actions.shape[0]), dtype=bool)
 
@@ -206,7 +206,7 @@ def test_an_episode_stops_when_the_measured_state_leaves_no_bottle():
         def plan(self, state):
             raise AssertionError("the episode must not plan without a legal action")
 
-    cfg = MixingTaskConfig(x_ref=40.0, y_ref=5.0)
+    cfg = MixingProblemConfig(x_ref=40.0, y_ref=5.0)
     res = run_mixing_episode(_NeverAsked(), _NoBottle(_Stub(), cfg), MixingPlant(cfg.plant))
     assert res.no_legal_action and not res.empty_bottle and not res.success
     assert res.n_actions == 0 and res.to_dict()["steps"] == []

@@ -13,8 +13,8 @@ from uamcts.cli import main
 from uamcts.experiments.report import command_line
 from uamcts.experiments.reproduce import ReproduceSettings, run_reproduction
 from uamcts.experiments.settings import trial_x_ref
+from uamcts.mixing.problem import MIXING_MDE_KINDS, MixingProblemConfig
 from uamcts.mixing.study import trial_targets
-from uamcts.mixing.task import MIXING_MDE_KINDS, MixingTaskConfig
 from uamcts.models import model_names
 from uamcts.study.migrate import CHANGES
 from uamcts.study.tasks import TaskSpec, get_task, register_task, task_names
@@ -87,7 +87,7 @@ def test_a_trial_has_the_same_targets_for_every_planner_and_the_pouring_x_ref() 
     for trial in range(5):
         x_ref, y_ref = trial_targets(s, trial)
         assert x_ref == pytest.approx(trial_x_ref(s, trial))
-        MixingTaskConfig(x_ref=x_ref, y_ref=y_ref)  # reachable
+        MixingProblemConfig(x_ref=x_ref, y_ref=y_ref)  # reachable
 
 
 def test_the_run_writes_the_folder_of_a_reproduction(run) -> None:  # type: ignore[no-untyped-def]

@@ -22,8 +22,8 @@ from uamcts.models import VarianceMDEMixin
 from uamcts.pouring.episode import run_episode
 from uamcts.pouring.perception import NoLiquidFound
 from uamcts.pouring.plant import PouringPlant
+from uamcts.pouring.problem import PouringProblem, PouringProblemConfig
 from uamcts.pouring.robot import FAULT_KINDS, PourCompletion, Robot, RobotFault, SimulatedRobot
-from uamcts.pouring.task import PouringTask, PouringTaskConfig
 from uamcts.ros import images, protocol, runtime
 from uamcts.ros.perception_core import PerceptionCore
 from uamcts.ros.planner_core import PlannerCore, PlanOutcome
@@ -71,11 +71,11 @@ class LinearModel(VarianceMDEMixin):
         return Z[:, 0] + 25.0 * Z[:, 2] * (Z[:, 1] - 1.2), np.full(n, 0.5), np.ones(n)
 
 
-def _task(x_ref: float = 50.0) -> PouringTask:
-    return PouringTask(LinearModel(), PouringTaskConfig(x_ref=x_ref))
+def _task(x_ref: float = 50.0) -> PouringProblem:
+    return PouringProblem(LinearModel(), PouringProblemConfig(x_ref=x_ref))
 
 
-def _planner(task: PouringTask, seed: int = 0):
+def _planner(task: PouringProblem, seed: int = 0):
     import uamcts
 
     return uamcts.make_planner("ua-mcts-1", task, iterations=200, seconds=None, rng=seed)

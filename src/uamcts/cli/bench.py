@@ -19,7 +19,7 @@ __all__ = ["add_parser", "run"]
 
 def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     """Add the ``bench`` subcommand to an ``argparse`` subparsers object."""
-    from uamcts.pouring.task import ACTION_KINDS
+    from uamcts.pouring.problem import ACTION_KINDS
 
     p = add_command(subparsers, "bench", "search speed of the planners against a naive reference")
     p.set_defaults(func=run)

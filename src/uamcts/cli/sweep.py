@@ -51,7 +51,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     add("--data-seed", type=int, default=d.data_seed, help="seed of the GP training data")
     add_backend_options(p, jobs=DEFAULT_JOBS)
     from uamcts.models import get_model_spec, model_names
-    from uamcts.pouring.task import MDE_KINDS
+    from uamcts.pouring.problem import MDE_KINDS
 
     add(
         "--model",

@@ -28,7 +28,7 @@ from uamcts.pouring.data import PourDataset, collect_pours, make_paper_datasets
 from uamcts.pouring.oracle import NominalPlantModel
 from uamcts.pouring.plant import PlantConfig, PlantState, PouringPlant
 from uamcts.pouring.plants import DEFAULT_PLANT, get_plant, plant_config
-from uamcts.pouring.task import TOLERANCE
+from uamcts.pouring.problem import TOLERANCE
 
 __all__ = [
     "EVAL_SPAWN_KEY",

@@ -40,7 +40,7 @@ from uamcts.pouring.knob import KnobMDE
 from uamcts.pouring.oracle import NominalPlantModel
 from uamcts.pouring.plant import PouringPlant
 from uamcts.pouring.plants import plant_config
-from uamcts.pouring.task import PouringTask, PouringTaskConfig
+from uamcts.pouring.problem import PouringProblem, PouringProblemConfig
 from uamcts.study.model_files import read_model_file
 
 if TYPE_CHECKING:
@@ -95,9 +95,9 @@ def _model(settings: ReproduceSettings, doc: dict[str, Any], size: int) -> Any:
     return _MODEL_CACHE[knob_key]
 
 
-def _task_config(settings: ReproduceSettings, x_ref: float) -> PouringTaskConfig:
+def _task_config(settings: ReproduceSettings, x_ref: float) -> PouringProblemConfig:
     """The episode's task; continuous actions span the limits of the settings' plant."""
-    cfg = PouringTaskConfig.from_settings(settings, x_ref)
+    cfg = PouringProblemConfig.from_settings(settings, x_ref)
     if cfg.actions != "continuous":
         return cfg
     pc = plant_config(settings.plant)
@@ -212,13 +212,13 @@ class PouringStudy:
         """One closed-loop episode (:func:`~uamcts.pouring.episode.run_episode`)."""
         model = _model(settings, model_doc, size)
         x_ref = trial_x_ref(settings, trial)
-        task = PouringTask(model, _task_config(settings, x_ref))
-        p = episode_planner(settings, task, planner, trial, size)
+        problem = PouringProblem(model, _task_config(settings, x_ref))
+        p = episode_planner(settings, problem, planner, trial, size)
         plant_seed, camera_seed = trial_plant_seed(settings, trial).spawn(2)
         t0 = time.perf_counter()
         result = run_episode(
             p,
-            task,
+            problem,
             PouringPlant(plant_config(settings.plant)),
             max_actions=settings.max_actions,
             plant_seed=np.random.default_rng(plant_seed),

@@ -2,7 +2,7 @@
 state level and concentration (``docs/mixing.md``). Imports engine, models and pouring's
 physics only.
 
-- :mod:`uamcts.mixing.plant`, :mod:`uamcts.mixing.task`, :mod:`uamcts.mixing.data`,
+- :mod:`uamcts.mixing.plant`, :mod:`uamcts.mixing.problem`, :mod:`uamcts.mixing.data`,
   :mod:`uamcts.mixing.episode`; :mod:`uamcts.mixing.env` (``uamcts/Mixing-v0``, imported
   on demand as the pouring environment is).
 - :mod:`uamcts.mixing.model`: ``PerOutputGP``, registered as ``"mixing-gp"``, and
@@ -19,7 +19,7 @@ from uamcts.mixing.plant import (
     MixingPlantConfig,
     MixingPourResult,
 )
-from uamcts.mixing.task import MIXING_MDE_KINDS, MixingTask, MixingTaskConfig
+from uamcts.mixing.problem import MIXING_MDE_KINDS, MixingProblem, MixingProblemConfig
 
 __all__ = [
     "BOTTLES",
@@ -28,6 +28,6 @@ __all__ = [
     "MixingPlant",
     "MixingPlantConfig",
     "MixingPourResult",
-    "MixingTask",
-    "MixingTaskConfig",
+    "MixingProblem",
+    "MixingProblemConfig",
 ]

@@ -5,7 +5,7 @@
 * Reset: full bottles, empty receiver; ``x_ref`` uniform on ``x_ref_range``, then ``y_ref``
   uniform on the concentrations the two bottles can mix at that level (or
   ``options={"x_ref": ..., "y_ref": ...}``, checked for reachability as
-  :class:`~uamcts.mixing.task.MixingTaskConfig` does).
+  :class:`~uamcts.mixing.problem.MixingProblemConfig` does).
 * Termination on the measured level reaching ``x_ref - tolerance``; reward 1 when the
   measured state is then inside the goal box, else 0. Truncation after ``max_actions``.
 * A pour from an empty bottle ends the episode (``terminated``, reward 0,
@@ -22,8 +22,8 @@ from gymnasium import spaces
 
 from uamcts._validation import check_int, check_real
 from uamcts.mixing.plant import BOTTLES, MixingPlant, MixingPlantConfig
-from uamcts.mixing.task import MixingTaskConfig, reachable_concentrations, reachable_levels
-from uamcts.pouring.task import TOLERANCE, X_REF_RANGE
+from uamcts.mixing.problem import MixingProblemConfig, reachable_concentrations, reachable_levels
+from uamcts.pouring.problem import TOLERANCE, X_REF_RANGE
 
 __all__ = ["MIXING_ENV_ID", "MixingEnv", "register_mixing_env"]
 
@@ -99,7 +99,7 @@ class MixingEnv(gym.Env[np.ndarray, Any]):
         else:
             c_lo, c_hi = reachable_concentrations(cfg, float(x_ref))
             y_ref = float(self.np_random.uniform(c_lo, c_hi))
-        task = MixingTaskConfig(
+        task = MixingProblemConfig(
             x_ref=x_ref,
             y_ref=y_ref,
             tolerance=self.tolerance,

@@ -19,9 +19,9 @@ import numpy as np
 from uamcts._validation import check_int, check_real
 from uamcts.engine.planner import Planner
 from uamcts.mixing.plant import EmptyBottleError, MixingPlant, MixingPlantConfig
-from uamcts.mixing.task import MixingTask, reachable_concentrations, reachable_levels
+from uamcts.mixing.problem import MixingProblem, reachable_concentrations, reachable_levels
 from uamcts.pouring.plant import SeedLike, make_rng
-from uamcts.pouring.task import X_REF_RANGE
+from uamcts.pouring.problem import X_REF_RANGE
 
 __all__ = [
     "MixingEpisodeResult",
@@ -118,7 +118,7 @@ def _in_box(cfg: Any, level: float, conc: float) -> bool:
 
 def run_mixing_episode(
     planner: Planner,
-    task: MixingTask,
+    task: MixingProblem,
     plant: MixingPlant,
     *,
     max_actions: int = 10,

@@ -16,7 +16,7 @@ from uamcts._params import setting
 from uamcts._validation import check_real
 from uamcts.engine.registry import get_planner_spec
 from uamcts.mixing.plant import MixingPlantConfig
-from uamcts.mixing.task import MIXING_MDE_KINDS, MixingTaskConfig, check_inflation_signs
+from uamcts.mixing.problem import MIXING_MDE_KINDS, MixingProblemConfig, check_inflation_signs
 from uamcts.pouring.settings import PouringSettings
 from uamcts.study.tasks import TaskSpec
 
@@ -25,12 +25,13 @@ __all__ = ["MIXING_TASK", "MixingSettings"]
 
 @dataclass(frozen=True)
 class MixingSettings(PouringSettings):
-    """The mixing task's settings (defaults: :class:`~uamcts.mixing.task.MixingTaskConfig`)."""
+    """The mixing task's settings (defaults:
+    :class:`~uamcts.mixing.problem.MixingProblemConfig`)."""
 
     carried: ClassVar[dict[str, Any]] = {}
 
     tolerance_y: float = setting(
-        MixingTaskConfig.tolerance_y,
+        MixingProblemConfig.tolerance_y,
         help="--task mixing: half width of the concentration's goal, g/l",
     )
     inflation_signs: tuple[int, int] | None = setting(

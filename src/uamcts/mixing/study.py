@@ -31,7 +31,7 @@ from uamcts.mixing.data import (
 )
 from uamcts.mixing.episode import draw_mixing_targets, run_mixing_episode
 from uamcts.mixing.plant import MixingPlant, MixingPlantConfig
-from uamcts.mixing.task import MixingTask, MixingTaskConfig, reachable_levels
+from uamcts.mixing.problem import MixingProblem, MixingProblemConfig, reachable_levels
 from uamcts.models import fit_model, load_model, model_from_dict
 from uamcts.pouring.data import CSV_LINE_END
 from uamcts.pouring.diagnosis import format_level_diagnosis, level_diagnosis
@@ -231,9 +231,9 @@ class MixingStudy:
             if key not in _MODEL_CACHE:
                 _MODEL_CACHE[key] = model_from_dict(model_doc, "<reproduction model>")
         x_ref, y_ref = trial_targets(settings, trial)
-        task = MixingTask(
+        problem = MixingProblem(
             _MODEL_CACHE[key],
-            MixingTaskConfig(
+            MixingProblemConfig(
                 x_ref=x_ref,
                 y_ref=y_ref,
                 tolerance=settings.tolerance,
@@ -245,7 +245,7 @@ class MixingStudy:
                 inflation_signs=settings.inflation_signs,
             ),
         )
-        p = episode_planner(settings, task, planner, trial, size)
+        p = episode_planner(settings, problem, planner, trial, size)
         plant_seed, camera_seed = trial_plant_seed(settings, trial).spawn(2)
         sensor = None
         if settings.measure == "camera":  # the concentration by Beer-Lambert; needs OpenCV
@@ -255,7 +255,7 @@ class MixingStudy:
         t0 = time.perf_counter()
         result = run_mixing_episode(
             p,
-            task,
+            problem,
             MixingPlant(plant_cfg, concentration_sensor=sensor),
             max_actions=settings.max_actions,
             plant_seed=np.random.default_rng(plant_seed),

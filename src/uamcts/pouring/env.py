@@ -31,7 +31,7 @@ from gymnasium import spaces
 
 from uamcts._validation import check_int, check_real
 from uamcts.pouring.plant import PlantConfig, PouringPlant
-from uamcts.pouring.task import TOLERANCE, X_REF_RANGE
+from uamcts.pouring.problem import TOLERANCE, X_REF_RANGE
 
 __all__ = ["ENV_ID", "PouringEnv", "register_envs"]
 

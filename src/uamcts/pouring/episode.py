@@ -17,7 +17,7 @@ import numpy as np
 
 from uamcts._validation import check_int, check_real
 from uamcts.engine.planner import Planner
-from uamcts.pouring.task import PouringTask
+from uamcts.pouring.problem import PouringProblem
 
 __all__ = ["EpisodeResult", "PourExecutor", "StepRecord", "run_episode"]
 
@@ -105,7 +105,7 @@ class EpisodeResult:
 
 def run_episode(
     planner: Planner,
-    task: PouringTask,
+    task: PouringProblem,
     plant: PourExecutor,
     *,
     max_actions: int = 10,

@@ -15,7 +15,13 @@ from typing import Any, ClassVar
 from uamcts._params import setting
 from uamcts._validation import check_real
 from uamcts.pouring.plants import DEFAULT_PLANT, get_plant, plant_names
-from uamcts.pouring.task import ACTION_KINDS, MDE_KINDS, REWARDS, X_REF_RANGE, PouringTaskConfig
+from uamcts.pouring.problem import (
+    ACTION_KINDS,
+    MDE_KINDS,
+    REWARDS,
+    X_REF_RANGE,
+    PouringProblemConfig,
+)
 from uamcts.study.tasks import DEFAULT_TASK, TaskSettings, TaskSpec
 
 __all__ = ["POURING_TASK", "PouringSettings"]
@@ -23,20 +29,21 @@ __all__ = ["POURING_TASK", "PouringSettings"]
 
 @dataclass(frozen=True)
 class PouringSettings(TaskSettings):
-    """The pouring task's settings (defaults: :class:`~uamcts.pouring.task.PouringTaskConfig`)."""
+    """The pouring task's settings (defaults:
+    :class:`~uamcts.pouring.problem.PouringProblemConfig`)."""
 
     #: The mixing task's fields, which a pouring ``settings.json`` holds at their defaults.
     carried: ClassVar[dict[str, Any]] = {"tolerance_y": 0.25, "inflation_signs": None}
 
     tolerance: float = setting(
-        PouringTaskConfig.tolerance,
+        PouringProblemConfig.tolerance,
         help="the goal tolerance c of eq. 8-9: half width of the level's goal, %% level",
         low=0.0,
         high=50.0,
         low_open=True,
     )
     n_max: int = setting(
-        PouringTaskConfig.n_max,
+        PouringProblemConfig.n_max,
         help="N_max of eq. 9: the depth after which every transition is terminal",
         integer=True,
         low=0,
@@ -51,7 +58,9 @@ class PouringSettings(TaskSettings):
     x_ref_high: float = setting(
         X_REF_RANGE[1], help="the highest target level, %% (above --x-ref-low, below 100)"
     )
-    reward: str = setting(PouringTaskConfig.reward, help="reward of eq. 8", choices=lambda: REWARDS)
+    reward: str = setting(
+        PouringProblemConfig.reward, help="reward of eq. 8", choices=lambda: REWARDS
+    )
     plant: str = setting(
         DEFAULT_PLANT,
         help=lambda: (

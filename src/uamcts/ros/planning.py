@@ -17,7 +17,7 @@ import numpy as np
 
 from uamcts.engine.config import PlannerConfig
 from uamcts.engine.planner import Planner, make_planner
-from uamcts.pouring.task import PouringTask, PouringTaskConfig
+from uamcts.pouring.problem import PouringProblem, PouringProblemConfig
 from uamcts.ros.planner_core import PlanFn, PlanOutcome
 from uamcts.ros.settings import PlannerSettings
 
@@ -74,15 +74,15 @@ def load_model(settings: PlannerSettings) -> Any:
     return _MODELS[key]
 
 
-def build_task(settings: PlannerSettings, x_ref: float, model: Any = None) -> PouringTask:
+def build_task(settings: PlannerSettings, x_ref: float, model: Any = None) -> PouringProblem:
     """The pouring task for target ``x_ref`` on the grid inside the configured limits."""
-    return PouringTask(
+    return PouringProblem(
         load_model(settings) if model is None else model,
-        PouringTaskConfig.from_settings(settings, x_ref),
+        PouringProblemConfig.from_settings(settings, x_ref),
     )
 
 
-def build_planner(settings: PlannerSettings, task: PouringTask, episode: int) -> Planner:
+def build_planner(settings: PlannerSettings, task: PouringProblem, episode: int) -> Planner:
     """The configured planner on ``task``; its generator is seeded by ``(seed, episode)``."""
     return make_planner(
         settings.planner,

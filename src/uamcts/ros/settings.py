@@ -17,7 +17,7 @@ from uamcts._params import check_fields, declarations, setting
 from uamcts.engine.config import PlannerConfig, check_budget
 from uamcts.engine.registry import get_planner_spec
 from uamcts.pouring.plant import DEFAULT_ALPHA_GRID, DEFAULT_D_GRID
-from uamcts.pouring.task import ACTION_KINDS, MDE_KINDS, PouringTaskConfig
+from uamcts.pouring.problem import ACTION_KINDS, MDE_KINDS, PouringProblemConfig
 from uamcts.ros.protocol import LEVEL_MAX
 from uamcts.study.migrate import CHANGES
 
@@ -86,16 +86,16 @@ class PlannerSettings:
     data_seed: int = _node(0, help="data seed of that fit", integer=True, low=0)
     train_size: int = _node(40, help="pours of that fit", integer=True, low=2, high=1000)
     tolerance: float = _node(
-        PouringTaskConfig.tolerance,
+        PouringProblemConfig.tolerance,
         help="goal tolerance, % level: done at `level >= target - tolerance`",
         low=0.0,
         high=50.0,
         low_open=True,
     )
     n_max: int = _node(
-        PouringTaskConfig.n_max, help="`N_max` of the reward (eq. 9)", integer=True, low=0
+        PouringProblemConfig.n_max, help="`N_max` of the reward (eq. 9)", integer=True, low=0
     )
-    mde: str = _node(PouringTaskConfig.mde, help="the MDE", choices=lambda: MDE_KINDS)
+    mde: str = _node(PouringProblemConfig.mde, help="the MDE", choices=lambda: MDE_KINDS)
     max_actions: int = _node(10, help="pours per episode at most", integer=True, low=1)
     alpha_min: float = _node(
         DEFAULT_ALPHA_GRID[0],
@@ -128,7 +128,7 @@ class PlannerSettings:
         3, help="refused commands in a row before the planner pauses", integer=True, low=1
     )
     actions: str = _node(
-        PouringTaskConfig.actions,
+        PouringProblemConfig.actions,
         help="`grid`: the grid actions inside the limits; `continuous`: any action inside "
         "them, by progressive widening ([planners.md](planners.md))",
         choices=lambda: ACTION_KINDS,

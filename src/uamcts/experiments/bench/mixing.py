@@ -35,10 +35,10 @@ def mixing_decisions(seed: int, targets: int) -> list[tuple[float, float, float,
     target concentration. Rows ``(x_ref, y_ref, level, concentration)``."""
     from uamcts.mixing.episode import draw_mixing_targets
     from uamcts.mixing.plant import MixingPlantConfig
-    from uamcts.mixing.task import MixingTaskConfig, reachable_concentrations
+    from uamcts.mixing.problem import MixingProblemConfig, reachable_concentrations
 
     plant = MixingPlantConfig()
-    tol = MixingTaskConfig.tolerance
+    tol = MixingProblemConfig.tolerance
     rng = np.random.default_rng(np.random.SeedSequence([seed, _TARGET_STREAM]))
     out = []
     for _ in range(targets):
@@ -69,7 +69,7 @@ def fit_mixing_models(data_seed: int, sizes: Sequence[int]) -> dict[int, Any]:
 
 def mixing_task(model: Any, x_ref: float, y_ref: float) -> Any:
     """The mixing task (target ``(x_ref, y_ref)``) with a stopwatch on its model call."""
-    from uamcts.mixing.task import MixingTask, MixingTaskConfig
+    from uamcts.mixing.problem import MixingProblem, MixingProblemConfig
 
-    cfg = MixingTaskConfig(x_ref=x_ref, y_ref=y_ref, inflation_signs=MIXING_INFLATION_SIGNS)
-    return timed_class(MixingTask)(model, cfg)
+    cfg = MixingProblemConfig(x_ref=x_ref, y_ref=y_ref, inflation_signs=MIXING_INFLATION_SIGNS)
+    return timed_class(MixingProblem)(model, cfg)

@@ -28,7 +28,7 @@ import numpy as np
 
 from uamcts.engine.config import PlannerConfig
 from uamcts.engine.registry import planner_names
-from uamcts.pouring.task import PouringTaskConfig, action_grid
+from uamcts.pouring.problem import PouringProblemConfig, action_grid
 
 if TYPE_CHECKING:
     from uamcts.models.gp import GPModel
@@ -137,7 +137,7 @@ class NaivePouringPlanner:
         self,
         name: str,
         model: GPModel,
-        task: PouringTaskConfig,
+        task: PouringProblemConfig,
         config: PlannerConfig | None = None,
         rng: np.random.Generator | int | None = None,
     ) -> None:

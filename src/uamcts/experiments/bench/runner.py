@@ -39,7 +39,7 @@ from uamcts.experiments.bench.package import mcts_package_version, package_searc
 from uamcts.experiments.bench.timed import Tally, timed_plan, timed_search, timed_task
 from uamcts.experiments.settings import ReproduceSettings, check_sizes, trial_x_ref
 from uamcts.plugins import load_plugins
-from uamcts.pouring.task import ACTION_KINDS, PouringTaskConfig
+from uamcts.pouring.problem import ACTION_KINDS, PouringProblemConfig
 
 if TYPE_CHECKING:
     from uamcts.models.gp import GPModel
@@ -303,7 +303,7 @@ def _measure(
             say(f"{size}-point GP, decision {i + 1}/{len(decisions)}, {name}, {c.label}")
             if c.implementation == NAIVE:
                 planner = NaivePouringPlanner(
-                    name, model, PouringTaskConfig(x_ref=x_ref), rng=_seed(settings, *seed)
+                    name, model, PouringProblemConfig(x_ref=x_ref), rng=_seed(settings, *seed)
                 )
                 info = planner.plan(level, **budget)
                 t.add(info.iterations, info.elapsed_s, info.model_s, info.model_calls,

@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 if TYPE_CHECKING:
-    from uamcts.pouring.task import PouringTask
+    from uamcts.pouring.problem import PouringProblem
 
 __all__ = [
     "Tally",
@@ -54,14 +54,14 @@ def timed_class(cls: Any) -> Any:
     return timed
 
 
-def timed_task(model: Any, x_ref: float, actions: str = "grid") -> PouringTask:
+def timed_task(model: Any, x_ref: float, actions: str = "grid") -> PouringProblem:
     """The pouring task (default settings, target ``x_ref``, the ``actions`` space) with a
     stopwatch on its model call (:func:`timed_class`). (The pouring package is imported
     on first use, so that building the command line stays quick.)"""
-    from uamcts.pouring.task import PouringTask, PouringTaskConfig
+    from uamcts.pouring.problem import PouringProblem, PouringProblemConfig
 
-    task: PouringTask = timed_class(PouringTask)(
-        model, PouringTaskConfig(x_ref=x_ref, actions=actions)
+    task: PouringProblem = timed_class(PouringProblem)(
+        model, PouringProblemConfig(x_ref=x_ref, actions=actions)
     )
     return task
 

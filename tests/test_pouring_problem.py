@@ -5,7 +5,7 @@ import pytest
 
 import uamcts
 from uamcts.models import VarianceMDEMixin
-from uamcts.pouring.task import PouringTask, PouringTaskConfig, action_grid
+from uamcts.pouring.problem import PouringProblem, PouringProblemConfig, action_grid
 
 ALPHAS = (1.0, 1.25, 1.5)
 DURATIONS = (0.1, 0.2)
@@ -24,7 +24,7 @@ class LinearModel(VarianceMDEMixin):
 def _task(**kw):
     cfg = dict(x_ref=50.0, alphas=ALPHAS, durations=DURATIONS)
     cfg.update(kw)
-    return PouringTask(LinearModel(), PouringTaskConfig(**cfg))
+    return PouringProblem(LinearModel(), PouringProblemConfig(**cfg))
 
 
 def test_action_grid_alpha_major():
@@ -63,10 +63,12 @@ def test_step_uses_model_and_monotone_option():
             m, v, p = super().predict_mean_var_prior(Z)
             return m - 5.0, v, p
 
-    raw = PouringTask(Backflow(), PouringTaskConfig(x_ref=50.0, alphas=ALPHAS, durations=DURATIONS))
-    clip = PouringTask(
+    raw = PouringProblem(
+        Backflow(), PouringProblemConfig(x_ref=50.0, alphas=ALPHAS, durations=DURATIONS)
+    )
+    clip = PouringProblem(
         Backflow(),
-        PouringTaskConfig(x_ref=50.0, alphas=ALPHAS, durations=DURATIONS, monotone=True),
+        PouringProblemConfig(x_ref=50.0, alphas=ALPHAS, durations=DURATIONS, monotone=True),
     )
     assert raw.step(s, a)[0][0, 0] == pytest.approx(26.0)
     assert clip.step(s, a)[0][0, 0] == pytest.approx(30.0)
@@ -80,7 +82,7 @@ def test_mde_kind_needs_capable_model():
         [np.sqrt(2.0)]
     )
     with pytest.raises(ValueError, match="mde='normalized' is not offered by NoPrior"):
-        PouringTask(NoPrior(), PouringTaskConfig(x_ref=50.0, mde="normalized"))
+        PouringProblem(NoPrior(), PouringProblemConfig(x_ref=50.0, mde="normalized"))
 
 
 @pytest.mark.parametrize(
@@ -104,13 +106,15 @@ def test_config_validation(kw, match):
 
 def test_model_validation():
     with pytest.raises(TypeError, match=r"model must be a uamcts\.models\.UncertainRegressor"):
-        PouringTask(object(), PouringTaskConfig(x_ref=50, alphas=ALPHAS, durations=DURATIONS))
+        PouringProblem(object(), PouringProblemConfig(x_ref=50, alphas=ALPHAS, durations=DURATIONS))
 
     class TwoFeatures(LinearModel):
         n_features = 2
 
     with pytest.raises(ValueError, match="model must take 3 features"):
-        PouringTask(TwoFeatures(), PouringTaskConfig(x_ref=50, alphas=ALPHAS, durations=DURATIONS))
+        PouringProblem(
+            TwoFeatures(), PouringProblemConfig(x_ref=50, alphas=ALPHAS, durations=DURATIONS)
+        )
 
 
 @pytest.mark.parametrize("name", uamcts.planner_names(paper=True))
@@ -141,13 +145,13 @@ def test_continuous_task_takes_a_sampler_and_refuses_one_on_the_grid():
         return np.column_stack([np.full(len(states), 2.0), rng.uniform(0.4, 0.6, len(states))])
 
     task = _task(actions="continuous")
-    task = PouringTask(task.model, task.config, sampler=near_data)
+    task = PouringProblem(task.model, task.config, sampler=near_data)
     planner = uamcts.make_planner("ua-mcts-1", task, rng=0, iterations=100, seconds=None)
     action, _ = planner.plan(np.array([0.0]))
     assert action[0] == 2.0 and 0.4 <= action[1] <= 0.6
     assert task.with_target(40.0).action_sampler is near_data
     with pytest.raises(ValueError, match="sampler proposes continuous actions"):
-        PouringTask(LinearModel(), PouringTaskConfig(x_ref=50.0), sampler=near_data)
+        PouringProblem(LinearModel(), PouringProblemConfig(x_ref=50.0), sampler=near_data)
 
 
 @pytest.mark.parametrize(
@@ -160,7 +164,7 @@ def test_continuous_task_takes_a_sampler_and_refuses_one_on_the_grid():
 )
 def test_continuous_config_validation(kw, match):
     with pytest.raises(ValueError, match=match):
-        PouringTaskConfig(x_ref=50.0, **kw)
+        PouringProblemConfig(x_ref=50.0, **kw)
 
 
 def test_the_oracle_refuses_continuous_actions():
@@ -168,4 +172,4 @@ def test_the_oracle_refuses_continuous_actions():
 
     oracle = NominalPlantModel.__new__(NominalPlantModel)  # the check needs no table
     with pytest.raises(ValueError, match="NominalPlantModel predicts the actions of its grid"):
-        PouringTask(oracle, PouringTaskConfig(x_ref=50.0, actions="continuous"))
+        PouringProblem(oracle, PouringProblemConfig(x_ref=50.0, actions="continuous"))

@@ -36,8 +36,8 @@ __all__ = [
     "REWARDS",
     "TOLERANCE",
     "X_REF_RANGE",
-    "PouringTask",
-    "PouringTaskConfig",
+    "PouringProblem",
+    "PouringProblemConfig",
     "action_grid",
 ]
 
@@ -61,7 +61,7 @@ def action_grid(alphas: Sequence[float], durations: Sequence[float]) -> np.ndarr
 
 
 @dataclass(frozen=True)
-class PouringTaskConfig:
+class PouringProblemConfig:
     """Settings of the pouring task (Sec. V-A); see ``docs/defaults.md``.
 
     Attributes:
@@ -121,14 +121,14 @@ class PouringTaskConfig:
         )
 
     @classmethod
-    def from_settings(cls, settings: Any, x_ref: float) -> PouringTaskConfig:
+    def from_settings(cls, settings: Any, x_ref: float) -> PouringProblemConfig:
         """The task for target ``x_ref`` with every other field that a settings object
         (of an experiment, a node) carries under its own name; the rest at defaults."""
         names = [f.name for f in fields(cls) if f.name != "x_ref"]
         return cls(x_ref=x_ref, **{n: getattr(settings, n) for n in names if hasattr(settings, n)})
 
 
-class PouringTask(Problem):
+class PouringProblem(Problem):
     """The pouring MDP on a fitted model of ``x_{k+1}`` from ``(x_k, alpha_k, d_k)``.
 
     With ``config.actions == "continuous"`` the task has an ``action_space`` (the box of
@@ -140,7 +140,7 @@ class PouringTask(Problem):
     action_names = ("alpha", "d")
 
     def __init__(
-        self, model: UncertainRegressor, config: PouringTaskConfig, sampler: Any = None
+        self, model: UncertainRegressor, config: PouringProblemConfig, sampler: Any = None
     ) -> None:
         if not isinstance(model, UncertainRegressor):
             raise TypeError(
@@ -222,8 +222,8 @@ class PouringTask(Problem):
             ok &= x >= self.lower
         return np.where(ok, 1.0 + 1.0 / (k + 1.0), 0.0), terminal
 
-    def with_target(self, x_ref: float) -> PouringTask:
+    def with_target(self, x_ref: float) -> PouringProblem:
         """The same task and model with another target level."""
         from dataclasses import replace
 
-        return PouringTask(self.model, replace(self.config, x_ref=x_ref), self.action_sampler)
+        return PouringProblem(self.model, replace(self.config, x_ref=x_ref), self.action_sampler)

@@ -8,7 +8,7 @@ at depth ``k`` is terminal when the predicted level reaches ``x_ref - tolerance`
 ``k > N_max``; a terminal transition earns ``1 + 1/(k+1)`` if the predicted level is at
 most ``x_ref + tolerance`` and the predicted concentration lies in ``y_ref +-
 tolerance_y``, else 0. Legal actions: a bottle the state says is empty (its fill follows
-from the state, :meth:`MixingTask.empty_bottles`) cannot be chosen.
+from the state, :meth:`MixingProblem.empty_bottles`) cannot be chosen.
 """
 
 from __future__ import annotations
@@ -27,12 +27,12 @@ from uamcts.engine.problem import Problem
 from uamcts.mixing.plant import MixingPlantConfig
 from uamcts.pouring.containers import retention_table
 from uamcts.pouring.plant import DEFAULT_ALPHA_GRID, DEFAULT_D_GRID
-from uamcts.pouring.task import REWARDS, TOLERANCE, action_grid
+from uamcts.pouring.problem import REWARDS, TOLERANCE, action_grid
 
 __all__ = [
     "MIXING_MDE_KINDS",
-    "MixingTask",
-    "MixingTaskConfig",
+    "MixingProblem",
+    "MixingProblemConfig",
     "check_inflation_signs",
     "mixing_action_table",
     "mixing_mde",
@@ -118,7 +118,7 @@ def reachable_concentrations(plant: MixingPlantConfig, level_pct: float) -> tupl
 
 
 @dataclass(frozen=True)
-class MixingTaskConfig:
+class MixingProblemConfig:
     """Settings of the mixing task.
 
     Attributes:
@@ -127,7 +127,7 @@ class MixingTaskConfig:
         plant: the :class:`MixingPlantConfig` the targets must be reachable on: a level
             above what both bottles can pour, or a concentration the two cannot mix at
             ``x_ref``, is refused here with the reachable range.
-        n_max, alphas, durations, reward: as :class:`~uamcts.pouring.task.PouringTaskConfig`.
+        n_max, alphas, durations, reward: as :class:`~uamcts.pouring.problem.PouringProblemConfig`.
         mde: one of :data:`MIXING_MDE_KINDS` (default ``"normalized-variance"``).
         inflation_signs: ``(s_level, s_concentration)``, each -1, 0 or +1, the direction
             MCTS-inflated pushes each component (``f_i + w * MDE * s_i * tol_i``); ``None``
@@ -170,7 +170,7 @@ class MixingTaskConfig:
         return np.array([self.tolerance, self.tolerance_y])
 
 
-class MixingTask(Problem):
+class MixingProblem(Problem):
     """The mixing MDP on a fitted 2-output model (``predict_mean_var(Z)`` returning
     ``(B, 2)`` means and variances on ``Z = (level, concentration, bottle, alpha, d)``)."""
 
@@ -178,14 +178,14 @@ class MixingTask(Problem):
     state_names = ("level", "concentration")
     action_names = ("bottle", "alpha", "d")
 
-    def __init__(self, model: Any, config: MixingTaskConfig) -> None:
+    def __init__(self, model: Any, config: MixingProblemConfig) -> None:
         if getattr(model, "n_features", None) != 5 or getattr(model, "n_outputs", None) != 2:
             raise ValueError(
                 "model must take 5 features (level, concentration, bottle, alpha, d) and "
                 f"predict 2 outputs; got {type(model).__name__}"
             )
-        if not isinstance(config, MixingTaskConfig):
-            raise TypeError(f"config must be a MixingTaskConfig, got {config!r}")
+        if not isinstance(config, MixingProblemConfig):
+            raise TypeError(f"config must be a MixingProblemConfig, got {config!r}")
         self.model = model
         self.config = config
         self.actions = mixing_action_table(config.alphas, config.durations)
