@@ -13,6 +13,7 @@ build the same tree.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -120,6 +121,14 @@ class Planner:
         rng: np.random.Generator | int | None = None,
     ) -> None:
         _check_problem(problem)
+        #: the dimension of the states :meth:`plan` takes (those of ``problem``)
+        self.state_dim = problem.state_dim
+        self._lift: Callable[[np.ndarray], np.ndarray] | None = None
+        if phases.view is not None:  # the search runs on a view of the problem
+            view = phases.view(problem)
+            _check_problem(view)
+            self._lift = view.lift
+            problem = view
         self.problem = problem
         self.config = config
         self.phases = phases
@@ -160,7 +169,8 @@ class Planner:
         check_budget(iterations, seconds)
         gen = self.rng if rng is None else _as_generator(rng)
         exp = self.expander
-        exp.start(check_array("state", state, shape=(self.problem.state_dim,)))
+        start = check_array("state", state, shape=(self.state_dim,))
+        exp.start(start if self._lift is None else self._lift(start))
         max_iter = iterations if iterations is not None else np.iinfo(np.int64).max
         t0 = time.perf_counter()
         growth_s = 0.0

@@ -100,6 +100,30 @@ class Problem(ABC):
             self.is_terminal(states, actions, next_states, k),
         )
 
+    def predictive(
+        self, states: np.ndarray, actions: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The one-step predictive distribution of a batch of transitions, for planning on
+        beliefs (:mod:`uamcts.engine.risk`): ``(loc, var_low, var_high)``, each
+        ``(B, state_dim)``: per component a two-piece normal with mode ``loc`` and the
+        variances of its spread below and above it (equal for a normal)."""
+        raise NotImplementedError(
+            f"{type(self).__name__} offers no predictive distribution: planning on beliefs "
+            "(the planner ua-risk) needs Problem.predictive and Problem.risk_terms"
+        )
+
+    def risk_terms(
+        self, loc: np.ndarray, var_low: np.ndarray, var_high: np.ndarray, k: int
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """For beliefs after a terminal transition at depth ``k`` (``(B, state_dim)`` each):
+        ``(value, p_over)``, the expected goal reward and the probability of an excess no
+        later action can undo (:func:`uamcts.engine.risk.box_probabilities` computes both
+        for a goal box)."""
+        raise NotImplementedError(
+            f"{type(self).__name__} defines no goal probabilities: planning on beliefs "
+            "(the planner ua-risk) needs Problem.predictive and Problem.risk_terms"
+        )
+
     def legal_mask(self, states: np.ndarray) -> np.ndarray | None:
         """Boolean array ``(B, A)`` of the legal actions of each state, or ``None`` when
         every action is legal in every state (the default, and the fast path)."""

@@ -14,12 +14,13 @@ import warnings
 import zlib
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from uamcts._registry import Registry
 
 if TYPE_CHECKING:
     from uamcts.engine.config import PlannerConfig
+    from uamcts.engine.problem import Problem
     from uamcts.engine.strategies import (
         Backup,
         Expansion,
@@ -46,7 +47,9 @@ class Phases:
     """One strategy per phase of Alg. 1; ``expand_root_first`` expands the root before
     the first iteration (the UA-MCTS-0 reference does). ``widening`` is the expansion's
     counterpart on a continuous action space (:mod:`uamcts.engine.widening`); a planner
-    without one plans on finite action tables only."""
+    without one plans on finite action tables only. ``view`` builds the problem the
+    search runs on from the user's (``ua-risk``'s :class:`~uamcts.engine.risk.RiskView`);
+    it has a method ``lift(state)`` taking a state of the user's problem to its own."""
 
     model_step: ModelStep
     selection: Selection
@@ -55,6 +58,7 @@ class Phases:
     backup: Backup
     expand_root_first: bool = False
     widening: Widening | None = None
+    view: Callable[[Problem], Any] | None = None
 
 
 @dataclass(frozen=True)

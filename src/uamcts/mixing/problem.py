@@ -24,6 +24,7 @@ from scipy.special import erf
 from uamcts._params import check_fields, setting
 from uamcts._validation import check_real
 from uamcts.engine.problem import Problem
+from uamcts.engine.risk import box_probabilities
 from uamcts.mixing.plant import MixingPlantConfig
 from uamcts.pouring.containers import retention_table
 from uamcts.pouring.plant import DEFAULT_ALPHA_GRID, DEFAULT_D_GRID
@@ -170,6 +171,9 @@ class MixingProblemConfig:
         return np.array([self.tolerance, self.tolerance_y])
 
 
+_LEVEL_OVER = np.array([True, False])  # which components' excess is irreversible
+
+
 class MixingProblem(Problem):
     """The mixing MDP on a fitted 2-output model (``predict_mean_var(Z)`` returning
     ``(B, 2)`` means and variances on ``Z = (level, concentration, bottle, alpha, d)``)."""
@@ -193,6 +197,8 @@ class MixingProblem(Problem):
         self.upper = config.x_ref + config.tolerance
         self.y_lower = config.y_ref - config.tolerance_y
         self.y_upper = config.y_ref + config.tolerance_y
+        self._goal_low = np.array([self.lower, self.y_lower])
+        self._goal_high = np.array([self.upper, self.y_upper])
         self._tol = config.tolerances
         # the normalised MDE's units, squared once (mixing_mde's arithmetic, in step)
         self._tol2 = self._tol**2 if config.mde == MIXING_MDE_KINDS[0] else None
@@ -273,6 +279,23 @@ class MixingProblem(Problem):
         mean, var = self.model.predict_mean_var(Z, check_input=False)
         mean = np.clip(np.asarray(mean, dtype=np.float64), self._low, self._high)
         return mean, np.asarray(var, dtype=np.float64)
+
+    def predictive(
+        self, states: np.ndarray, actions: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Per output the normal ``N(mean, var)`` of :meth:`predict`."""
+        mean, var = self.predict(states, actions)
+        return mean, var, var
+
+    def risk_terms(
+        self, loc: np.ndarray, var_low: np.ndarray, var_high: np.ndarray, k: int
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """``(1 + 1/(k+1)) P(state in the goal box)`` and the probability of a level above
+        ``x_ref + tolerance`` (the concentration can still be corrected; the level not)."""
+        p_goal, p_over = box_probabilities(
+            loc, var_low, var_high, self._goal_low, self._goal_high, _LEVEL_OVER
+        )
+        return (1.0 + 1.0 / (k + 1.0)) * p_goal, p_over
 
     def step(self, states: np.ndarray, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         mean, var = self.predict(states, actions)

@@ -26,6 +26,7 @@ from uamcts._params import check_fields, setting
 from uamcts._validation import check_array
 from uamcts.engine.actions import ActionBox
 from uamcts.engine.problem import Problem
+from uamcts.engine.risk import box_probabilities
 from uamcts.models import UncertainRegressor
 from uamcts.models.mde import MDE_KINDS
 from uamcts.pouring.plant import DEFAULT_ALPHA_GRID, DEFAULT_D_GRID, PlantConfig
@@ -48,6 +49,9 @@ TOLERANCE = 2.5
 X_REF_RANGE = (20.0, 80.0)
 #: The action spaces of the task: the paper's grid, or the continuous box.
 ACTION_KINDS = ("grid", "continuous")
+
+
+_OVER = np.array([True])  # the level's excess is irreversible
 
 
 def action_grid(alphas: Sequence[float], durations: Sequence[float]) -> np.ndarray:
@@ -167,6 +171,7 @@ class PouringProblem(Problem):
             raise ValueError("sampler proposes continuous actions: it needs actions='continuous'")
         self.lower = config.x_ref - config.tolerance
         self.upper = config.x_ref + config.tolerance
+        self._goal_low, self._goal_high = np.array([self.lower]), np.array([self.upper])
         if config.mde not in model.mde_kinds:
             raise ValueError(
                 f"mde={config.mde!r} is not offered by {type(model).__name__}, which reports "
@@ -180,6 +185,36 @@ class PouringProblem(Problem):
         Z[:, 1:] = actions
         mean, mde = self.model.predict_mean_mde(Z, self.config.mde, check_input=False)
         return np.asarray(mean, dtype=np.float64), np.asarray(mde, dtype=np.float64)
+
+    def predictive(
+        self, states: np.ndarray, actions: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The model's predictive distribution of the next level: a calibrated model's
+        two-piece normal (``predict_dist``), else the normal ``N(mean, var)``."""
+        Z = np.empty((states.shape[0], 3))
+        Z[:, 0] = states[:, 0]
+        Z[:, 1:] = actions
+        dist = getattr(self.model, "predict_dist", None)
+        if dist is not None:
+            mean, sd_low, sd_high = dist(Z, check_input=False)
+            v_low, v_high = np.square(sd_low), np.square(sd_high)
+        else:
+            mean, var = self.model.predict_mean_var(Z, check_input=False)
+            v_low = v_high = np.asarray(var, dtype=np.float64)
+        mean = np.asarray(mean, dtype=np.float64)
+        if self.config.monotone:
+            mean = np.maximum(mean, states[:, 0])
+        return mean[:, None], np.reshape(v_low, (-1, 1)), np.reshape(v_high, (-1, 1))
+
+    def risk_terms(
+        self, loc: np.ndarray, var_low: np.ndarray, var_high: np.ndarray, k: int
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """``(1 + 1/(k+1)) P(x in X_goal)`` (eq. 8 in expectation) and ``P(x > x_ref +
+        tolerance)`` (liquid cannot be taken out)."""
+        p_goal, p_over = box_probabilities(
+            loc, var_low, var_high, self._goal_low, self._goal_high, _OVER
+        )
+        return (1.0 + 1.0 / (k + 1.0)) * p_goal, p_over
 
     def step(self, states: np.ndarray, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         mean, mde = self.predict(states, actions)
