@@ -26,7 +26,7 @@ import numpy as np
 
 def fit(out: Path, data_seeds: int) -> None:
     from uamcts.environment import environment
-    from uamcts.experiments.table1 import fit_paper_models
+    from uamcts.pouring.model_fit import fit_paper_models
 
     logging.disable(logging.WARNING)
     level, alpha, d = np.meshgrid(

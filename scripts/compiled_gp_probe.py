@@ -76,7 +76,7 @@ def main(argv: list[str] | None = None) -> int:
     except ImportError:
         print("scripts/compiled_gp_probe.py needs numba: pip install numba", file=sys.stderr)
         return 2
-    from uamcts.experiments.bench import BenchSettings, fit_bench_models
+    from uamcts.bench import BenchSettings, fit_bench_models
     from uamcts.pouring.plant import default_action_grid
 
     model = fit_bench_models(BenchSettings(sizes=(args.size,)))[args.size]

@@ -272,8 +272,8 @@ def main(argv: list[str] | None = None) -> int:
     logging.getLogger("uamcts").setLevel(logging.ERROR)
 
     from uamcts.engine.registry import planner_names
-    from uamcts.experiments.paper import DATASET_SIZES
     from uamcts.experiments.reproduce import ReproduceSettings
+    from uamcts.pouring.paper import DATASET_SIZES
 
     planners = planner_names(paper=True)
     sizes = tuple(DATASET_SIZES)

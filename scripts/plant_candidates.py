@@ -2,7 +2,7 @@
 
 Registers each candidate of a small grid over the plausible parameters that the paper's
 evidence constrains (pour-to-pour variability, glug-limited flow, wrist speed), measures
-its evidence with `uamcts.experiments.plants.plant_evidence` and prints one line per
+its evidence with `uamcts.studies.plant_comparison.plant_evidence` and prints one line per
 candidate with the selection rule's verdict. The rule was fixed before any candidate ran:
 
 1. the oracle ceiling (MCTS on the noise-free plant) succeeds in at least 29 of 30 trials
@@ -25,9 +25,9 @@ import math
 import warnings
 from dataclasses import replace
 
-from uamcts.experiments.paper import TABLE1_MSE
-from uamcts.experiments.plants import EvidenceSettings, plant_evidence
+from uamcts.pouring.paper import TABLE1_MSE
 from uamcts.pouring.plants import PlantSpec, plant_config, register_plant, with_variability
+from uamcts.studies.plant_comparison import EvidenceSettings, plant_evidence
 
 SCALES = (0.0, 0.15, 0.3)  # of table1's pour-to-pour variability
 GLUG_CAPS = (75.0, 110.0)  # ml/s

@@ -19,15 +19,15 @@ import numpy as np
 
 
 def main(argv: list[str] | None = None) -> int:
-    from uamcts.engine import _kernels
-    from uamcts.engine.planner import make_planner
-    from uamcts.engine.registry import planner_names
-    from uamcts.experiments.bench import (
+    from uamcts.bench import (
         BenchSettings,
         bench_decisions,
         fit_bench_models,
         timed_task,
     )
+    from uamcts.engine import _kernels
+    from uamcts.engine.planner import make_planner
+    from uamcts.engine.registry import planner_names
 
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("planner", choices=planner_names())

@@ -48,13 +48,13 @@ def _digest(planner, level) -> str:
 
 def fingerprints(compiled: bool) -> dict[str, str]:
     import uamcts
-    from uamcts.engine import _kernels
-    from uamcts.experiments.bench import BenchSettings, fit_bench_models
-    from uamcts.experiments.bench.mixing import (
+    from uamcts.bench import BenchSettings, fit_bench_models
+    from uamcts.bench.mixing import (
         MIXING_INFLATION_SIGNS,
         fit_mixing_models,
         mixing_decisions,
     )
+    from uamcts.engine import _kernels
     from uamcts.mixing.problem import MixingProblem, MixingProblemConfig
     from uamcts.pouring.problem import PouringProblem, PouringProblemConfig
 

@@ -20,9 +20,21 @@ ALLOWED = {
     "study": {"engine", "models"},
     "pouring": {"engine", "models", "study"},
     "mixing": {"engine", "models", "study", "pouring"},
-    "experiments": {"engine", "models", "study", "pouring", "mixing"},
+    "experiments": {"engine", "models", "study", "pouring", "mixing", "studies"},
+    "studies": {"engine", "models", "study", "pouring", "mixing", "experiments"},
+    "bench": {"engine", "models", "study", "pouring", "mixing", "experiments"},
     "ros": {"engine", "models", "study", "pouring", "mixing", "experiments"},
-    "cli": {"engine", "models", "study", "pouring", "mixing", "experiments", "ros"},
+    "cli": {
+        "engine",
+        "models",
+        "study",
+        "pouring",
+        "mixing",
+        "experiments",
+        "studies",
+        "bench",
+        "ros",
+    },
 }
 SHARED = {"_validation", "_registry", "_params", "plugins", "environment"}
 

@@ -10,12 +10,12 @@ from dataclasses import asdict, replace
 import numpy as np
 import pytest
 
-from uamcts.experiments import bench
-from uamcts.experiments.bench import BenchSettings, NaivePouringPlanner, format_bench, run_bench
-from uamcts.experiments.bench import runner as bench_runner
-from uamcts.experiments.sweep import format_sweep, matching_budget, plot_sweep, summarize_sweep
+from uamcts import bench
+from uamcts.bench import BenchSettings, NaivePouringPlanner, format_bench, run_bench
+from uamcts.bench import runner as bench_runner
 from uamcts.models.gp import GPModel
 from uamcts.pouring.problem import PouringProblemConfig
+from uamcts.studies.sweep import format_sweep, matching_budget, plot_sweep, summarize_sweep
 
 ROW_KEYS = {
     "planner",
@@ -324,7 +324,7 @@ def test_sweep_checks_every_budget_folder_before_running(tmp_path):
     from dataclasses import replace
 
     from uamcts.experiments.reproduce import ReproduceSettings, SettingsMismatchError
-    from uamcts.experiments.sweep import run_sweep
+    from uamcts.studies.sweep import run_sweep
 
     base = ReproduceSettings(trials=1, planners=("mcts",), sizes=(5,))
     later = tmp_path / "sweep" / "seconds_0.002"
@@ -386,7 +386,7 @@ def test_bench_task_settings():
 
 
 def test_mixing_decisions_are_reachable_and_seeded():
-    from uamcts.experiments.bench.mixing import mixing_decisions
+    from uamcts.bench.mixing import mixing_decisions
     from uamcts.mixing import MixingProblemConfig
 
     rows = mixing_decisions(0, 3)

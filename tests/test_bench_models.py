@@ -8,9 +8,9 @@ import math
 import numpy as np
 import pytest
 
+from uamcts.bench import BenchSettings, format_bench, model_cost, run_bench, timed_task
+from uamcts.bench import runner as bench_runner
 from uamcts.cli import main
-from uamcts.experiments.bench import BenchSettings, format_bench, model_cost, run_bench, timed_task
-from uamcts.experiments.bench import runner as bench_runner
 from uamcts.models import fit_model, get_model_spec, load_model
 from uamcts.models.gp import GPModel
 
@@ -127,7 +127,7 @@ def test_only_the_gp_adds_nothing(gp):
 
 
 def test_a_size_too_small_is_noted_not_fitted(gp, monkeypatch, capsys):
-    from uamcts.experiments import table1
+    from uamcts.pouring import model_fit as table1
 
     fitted = []
     real = table1.fit_models

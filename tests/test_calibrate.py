@@ -14,7 +14,10 @@ from scipy.stats import spearmanr
 from sklearn.metrics import roc_auc_score
 
 from uamcts.cli import main
-from uamcts.experiments.calibrate import (
+from uamcts.models import GPModel, VarianceMDEMixin
+from uamcts.pouring.data import make_paper_datasets
+from uamcts.pouring.model_fit import save_datasets
+from uamcts.studies.calibrate import (
     EVAL_LEVEL_PCT,
     CalibrateSettings,
     auroc,
@@ -25,9 +28,6 @@ from uamcts.experiments.calibrate import (
     repeated_pours,
     spearman,
 )
-from uamcts.experiments.table1 import save_datasets
-from uamcts.models import GPModel, VarianceMDEMixin
-from uamcts.pouring.data import make_paper_datasets
 
 ROW_KEYS = {"model", "dataset_size", "mse", "spearman", "auroc", "nll"}
 

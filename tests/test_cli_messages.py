@@ -142,7 +142,7 @@ def pours() -> object:
 
 
 def test_a_binary_csv_is_named_with_its_line(tmp_path, pours, capsys):
-    from uamcts.experiments.table1 import save_datasets
+    from uamcts.pouring.model_fit import save_datasets
 
     save_datasets(pours, tmp_path)
     bad = tmp_path / "train_5.csv"

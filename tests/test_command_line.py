@@ -20,9 +20,9 @@ from uamcts.engine.config import MAX_ITERATIONS, MAX_K_ACTION, MAX_SECONDS, Plan
 from uamcts.engine.registry import planner_names
 from uamcts.experiments.report import command_line
 from uamcts.experiments.settings import BUILTIN_POURS, MAX_TRIALS, ReproduceSettings
-from uamcts.experiments.table1 import data_digest
 from uamcts.models import fit_model, get_model_spec, model_names
 from uamcts.pouring.data import make_paper_datasets, write_csv
+from uamcts.pouring.model_fit import data_digest
 from uamcts.pouring.plants import plant_names
 from uamcts.pouring.problem import REWARDS
 from uamcts.study.model_files import file_sha256

@@ -3,7 +3,7 @@
 Three implementations of each planner on the pouring task, for the same seed and
 iteration budget:
 
-* the naive reference (:mod:`uamcts.experiments.bench.naive`): node objects, scores with
+* the naive reference (:mod:`uamcts.bench.naive`): node objects, scores with
   ``math``, one scikit-learn ``predict`` per child and per rollout step;
 * the engine with its numpy strategies (``_kernels.set_enabled(False)``);
 * the engine with its compiled kernels (when numba is installed).
@@ -19,10 +19,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import uamcts
+from uamcts.bench.naive import NaivePouringPlanner, naive_tree_arrays
 from uamcts.engine import _kernels
 from uamcts.engine.registry import planner_names
 from uamcts.engine.tree import Tree
-from uamcts.experiments.bench.naive import NaivePouringPlanner, naive_tree_arrays
 from uamcts.models.gp import GPModel
 from uamcts.pouring.problem import PouringProblem, PouringProblemConfig
 

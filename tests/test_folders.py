@@ -182,7 +182,7 @@ def test_a_folder_from_before_the_marker_resumes(run):
 
 
 def test_a_sweep_folder_is_marked_and_its_runs_are_reproductions(tmp_path):
-    from uamcts.experiments.sweep import run_sweep
+    from uamcts.studies.sweep import run_sweep
 
     base = ReproduceSettings(trials=1, planners=("mcts",), sizes=(5,))
     run_sweep(base, tmp_path / "sweep", [0.002], progress=False)
@@ -195,7 +195,7 @@ def test_a_sweep_folder_is_marked_and_its_runs_are_reproductions(tmp_path):
 
 # ------------------------------------------------------------ one counting rule
 def test_report_and_analyze_count_the_trials_of_the_settings(run, capsys, monkeypatch):
-    from uamcts.experiments.pouring_study import PouringStudy
+    from uamcts.pouring.study import PouringStudy
 
     monkeypatch.setattr(PouringStudy, "figures", lambda self, outcome, models: [])
     s3 = ReproduceSettings(trials=3, **SMALL)

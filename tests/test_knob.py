@@ -1,4 +1,4 @@
-"""The MDE-quality knob (``uamcts.pouring.knob``), named plants and the ``knob`` and
+"""The MDE-quality knob (``uamcts.pouring.ranked_mde``), named plants and the ``knob`` and
 ``plants`` commands on small runs (``docs/model.md``, ``docs/plant.md``)."""
 
 from __future__ import annotations
@@ -13,11 +13,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from uamcts.cli import main
-from uamcts.experiments.knob import KnobSettings, knob_summary, run_knob
 from uamcts.experiments.reproduce import ReproduceSettings
 from uamcts.models import fit_model
 from uamcts.pouring.data import make_paper_datasets
-from uamcts.pouring.knob import KnobMDE, knob_spearman, noise_field
 from uamcts.pouring.oracle import NominalPlantModel
 from uamcts.pouring.plants import (
     DEFAULT_PLANT,
@@ -28,6 +26,8 @@ from uamcts.pouring.plants import (
     register_plant,
     with_variability,
 )
+from uamcts.pouring.ranked_mde import KnobMDE, knob_spearman, noise_field
+from uamcts.studies.knob import KnobSettings, knob_summary, run_knob
 
 
 @pytest.fixture(scope="module")

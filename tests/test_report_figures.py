@@ -18,7 +18,6 @@ from uamcts.experiments.report import applicable_settings, format_settings, writ
 from uamcts.experiments.reproduce import run_reproduction
 from uamcts.experiments.settings import ReproduceSettings
 from uamcts.experiments.stats import summarize
-from uamcts.experiments.sweep import budget_ticks
 from uamcts.pouring.diagnosis import COLUMNS_LEGEND
 from uamcts.pouring.error_figures import (
     LEVEL_ERROR,
@@ -35,6 +34,7 @@ from uamcts.pouring.figures import (
     mde_relation,
     path_styles,
 )
+from uamcts.studies.sweep import budget_ticks
 
 PNG = b"\x89PNG\r\n\x1a\n"
 GRID = dict(iterations=50, seconds=None, planners=("mcts", "ua-mcts-1"), sizes=(40, 5))
@@ -277,7 +277,7 @@ def test_the_sweep_axis_has_no_minor_labels() -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from uamcts.experiments.sweep import set_budget_ticks
+    from uamcts.studies.sweep import set_budget_ticks
 
     fig, ax = plt.subplots()
     ax.plot([0.01, 2.0], [1, 2])
@@ -314,7 +314,7 @@ def test_uamcts_analyze_prints_the_legend(
 
 
 def test_fig4_caption_says_when_the_planners_used_another_mde() -> None:
-    from uamcts.experiments.pouring_study import _planned_mde
+    from uamcts.pouring.study import _planned_mde
 
     assert _planned_mde(ReproduceSettings()) is None
     knob = fig4_caption("variance", other=_planned_mde(ReproduceSettings(mde_rho=0.5)))

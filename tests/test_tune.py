@@ -43,7 +43,7 @@ def test_paired_successes_align_trials():
 
 
 def test_tune_runs_resumes_and_keeps_held_out_trials_apart(tmp_path):
-    from uamcts.experiments.tune import TuneSettings, run_tune
+    from uamcts.studies.tune import TuneSettings, run_tune
 
     settings = TuneSettings(
         planners=("mcts", "ua-mcts-1"), sizes=(5,), candidates=2, tuning_trials=2,
@@ -69,7 +69,7 @@ def test_tune_runs_resumes_and_keeps_held_out_trials_apart(tmp_path):
 
 
 def test_tune_settings_validate():
-    from uamcts.experiments.tune import TuneSettings
+    from uamcts.studies.tune import TuneSettings
 
     with pytest.raises(ValueError, match="held_out_seed must differ from seed"):
         TuneSettings(seed=3, held_out_seed=3)
@@ -82,7 +82,7 @@ def test_tune_settings_validate():
 def test_a_study_folder_from_before_the_plant_field_resumes(tmp_path):
     import json
 
-    from uamcts.experiments.tune import SETTINGS, TuneSettings, _check_folder
+    from uamcts.studies.tune import SETTINGS, TuneSettings, _check_folder
 
     s = TuneSettings()
     old = s.to_dict()

@@ -15,14 +15,14 @@ import pytest
 from uamcts.cli import main
 from uamcts.experiments.report import command_line
 from uamcts.experiments.settings import BUILTIN_POURS, ReproduceSettings
-from uamcts.experiments.table1 import (
+from uamcts.models import fit_model
+from uamcts.pouring.data import make_paper_datasets, write_csv
+from uamcts.pouring.model_fit import (
     data_digest,
     data_sizes,
     fit_paper_models,
     load_user_datasets,
 )
-from uamcts.models import fit_model
-from uamcts.pouring.data import make_paper_datasets, write_csv
 from uamcts.study.model_files import file_sha256, read_model_file, training_rows
 
 TINY = ["--trials", "2", "--iterations", "50", "--planners", "mcts", "--quiet"]

@@ -8,11 +8,11 @@ import json
 import sys
 from typing import Any
 
+from uamcts.bench.model_cost import ALL_MODELS, bench_model_names
+from uamcts.bench.runner import BENCH_TASKS, BenchSettings, run_bench
+from uamcts.bench.table import format_bench
 from uamcts.cli._common import add_command, check_output_file
 from uamcts.engine.registry import planner_names
-from uamcts.experiments.bench.model_cost import ALL_MODELS, bench_model_names
-from uamcts.experiments.bench.runner import BENCH_TASKS, BenchSettings, run_bench
-from uamcts.experiments.bench.table import format_bench
 
 __all__ = ["add_parser", "run"]
 

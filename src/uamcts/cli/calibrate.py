@@ -10,7 +10,7 @@ import sys
 from typing import Any
 
 from uamcts.cli._common import add_command, add_plant_option
-from uamcts.experiments import calibrate as study
+from uamcts.studies import calibrate as study
 
 __all__ = ["add_parser", "run"]
 

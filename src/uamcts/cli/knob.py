@@ -1,5 +1,5 @@
 """``uamcts knob``: the planners with an MDE of known quality rho, across plants;
-options default to :class:`~uamcts.experiments.knob.KnobSettings` (``docs/results.md``)."""
+options default to :class:`~uamcts.studies.knob.KnobSettings` (``docs/results.md``)."""
 
 from __future__ import annotations
 
@@ -18,9 +18,9 @@ __all__ = ["add_parser", "run"]
 
 
 def add_parser(sub: Any) -> argparse.ArgumentParser:
-    from uamcts.experiments.calibrate import fittable_models
-    from uamcts.experiments.knob import KnobSettings
     from uamcts.pouring.plants import plant_names
+    from uamcts.studies.calibrate import fittable_models
+    from uamcts.studies.knob import KnobSettings
 
     d = KnobSettings()
     p = add_command(
@@ -67,7 +67,7 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
 def run(args: argparse.Namespace) -> int:
     import logging
 
-    from uamcts.experiments.knob import run_knob, settings_from_args
+    from uamcts.studies.knob import run_knob, settings_from_args
 
     logging.getLogger("uamcts").setLevel(logging.ERROR)
     check_output_folder(args.out, "--out", "knob")
@@ -85,7 +85,7 @@ def run(args: argparse.Namespace) -> int:
         )
     except KeyboardInterrupt:
         return 130  # the reproduction said what it recorded and how to resume
-    from uamcts.experiments.knob_report import format_knob
+    from uamcts.studies.knob_report import format_knob
 
     print(format_knob(summary))
     print(f"wrote {args.out}/knob.md, knob.png and knob_summary.json")

@@ -1,6 +1,6 @@
 """``uamcts plants``: Table I, the pour spread and the oracle ceiling of each named plant
 beside the paper's evidence; options default to
-:class:`~uamcts.experiments.plants.EvidenceSettings` (``docs/plant.md``)."""
+:class:`~uamcts.studies.plant_comparison.EvidenceSettings` (``docs/plant.md``)."""
 
 from __future__ import annotations
 
@@ -15,8 +15,8 @@ __all__ = ["add_parser", "run"]
 
 
 def add_parser(sub: Any) -> argparse.ArgumentParser:
-    from uamcts.experiments.plants import EvidenceSettings
     from uamcts.pouring.plants import plant_names
+    from uamcts.studies.plant_comparison import EvidenceSettings
 
     d = EvidenceSettings()
     p = add_command(
@@ -49,7 +49,7 @@ def run(args: argparse.Namespace) -> int:
     import warnings
 
     from uamcts.cli._common import UsageError
-    from uamcts.experiments.plants import EvidenceSettings, format_evidence, plant_evidence
+    from uamcts.studies.plant_comparison import EvidenceSettings, format_evidence, plant_evidence
 
     logging.getLogger("uamcts").setLevel(logging.ERROR)
     if args.jobs < 1:

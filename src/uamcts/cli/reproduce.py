@@ -100,8 +100,8 @@ def _sources(args: argparse.Namespace) -> tuple[dict[str, Any], list[str]]:
     the data's digest, the widening parameters) and what to tell the user about them;
     a flag that does not apply is a :class:`UsageError` naming it."""
     from uamcts.experiments.settings import NO_DATA_SIZE, ReproduceSettings
-    from uamcts.experiments.table1 import load_user_datasets
     from uamcts.models import get_model_spec, model_names
+    from uamcts.pouring.model_fit import load_user_datasets
     from uamcts.study.model_files import read_model_file
     from uamcts.study.tasks import get_task
 

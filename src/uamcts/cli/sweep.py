@@ -17,7 +17,7 @@ from uamcts.cli._common import (
 from uamcts.engine.registry import planner_names
 from uamcts.experiments.backend import DEFAULT_JOBS
 from uamcts.experiments.settings import ReproduceSettings
-from uamcts.experiments.sweep import (
+from uamcts.studies.sweep import (
     DEFAULT_BUDGETS,
     REFERENCE_BUDGET,
     format_sweep,

@@ -39,7 +39,9 @@ def run(args: argparse.Namespace) -> int:
     import sys
 
     from uamcts.experiments.folders import make_folder
-    from uamcts.experiments.table1 import (
+    from uamcts.models.gp.estimator import explain_fit_warnings
+    from uamcts.pouring.data import make_paper_datasets
+    from uamcts.pouring.model_fit import (
         fit_models,
         format_table1,
         load_datasets,
@@ -47,8 +49,6 @@ def run(args: argparse.Namespace) -> int:
         table1,
         table1_over_seeds,
     )
-    from uamcts.models.gp.estimator import explain_fit_warnings
-    from uamcts.pouring.data import make_paper_datasets
 
     logging.getLogger("uamcts").setLevel(logging.ERROR)  # warnings are listed below
     check_output_folder(args.out, "--out", "table1")

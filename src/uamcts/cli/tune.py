@@ -1,6 +1,6 @@
 """``uamcts tune``: the hyperparameter study (TPE per planner and model size, then
 held-out trials against the paper's values); options default to
-:class:`~uamcts.experiments.tune.TuneSettings` (``docs/results.md``)."""
+:class:`~uamcts.studies.tune.TuneSettings` (``docs/results.md``)."""
 
 from __future__ import annotations
 
@@ -20,7 +20,7 @@ __all__ = ["add_parser", "run"]
 
 def add_parser(sub: Any) -> argparse.ArgumentParser:
     from uamcts.engine.registry import planner_names
-    from uamcts.experiments.tune import TuneSettings, tunable_planners
+    from uamcts.studies.tune import TuneSettings, tunable_planners
 
     d = TuneSettings()
     p = add_command(
@@ -62,7 +62,7 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
 def run(args: argparse.Namespace) -> int:
     import logging
 
-    from uamcts.experiments.tune import run_tune, settings_from_args
+    from uamcts.studies.tune import run_tune, settings_from_args
 
     logging.getLogger("uamcts").setLevel(logging.ERROR)
     check_output_folder(args.out, "--out", "tune")

@@ -1,5 +1,6 @@
-"""Experiments and reports: Table I, closed-loop episodes, the reproduction, the budget
-sweep and the benchmark.
+"""The run framework: the reproduction of any registered task (closed-loop episodes,
+Table I and Table II, reports); the tasks live in their packages, the studies built on it
+in :mod:`uamcts.studies`, the benchmark in :mod:`uamcts.bench`.
 
 The reproduction (:mod:`~uamcts.experiments.reproduce`) is split by concern: settings
 and seeds (``settings``), one episode in a worker (``worker``), parallel execution

@@ -208,14 +208,14 @@ def _check_study(folder: Path, check: FolderCheck, settings_file: str, cls: Any)
 
 
 def _check_tune(folder: Path, check: FolderCheck) -> None:
-    from uamcts.experiments.tune import SETTINGS, TuneSettings
+    from uamcts.studies.tune import SETTINGS, TuneSettings
 
     _check_study(folder, check, SETTINGS, TuneSettings)
 
 
 def _check_knob(folder: Path, check: FolderCheck) -> None:
-    from uamcts.experiments.knob import KnobSettings
     from uamcts.experiments.store import SETTINGS
+    from uamcts.studies.knob import KnobSettings
 
     _check_study(folder, check, SETTINGS, KnobSettings)
 

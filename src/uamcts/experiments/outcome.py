@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
     from uamcts.experiments.settings import ReproduceSettings
-    from uamcts.experiments.table1 import ModelRow
+    from uamcts.pouring.model_fit import ModelRow
 
 __all__ = ["ReproductionOutcome"]
 

@@ -29,10 +29,10 @@ from uamcts.engine.config import (
     check_budget,
 )
 from uamcts.engine.registry import get_planner_spec, planner_names
-from uamcts.experiments.paper import DATASET_SIZES
 from uamcts.experiments.planner_parameters import PlannerParameters
 from uamcts.experiments.sources import BUILTIN_POURS, NO_DATA_SIZE, check_sources
 from uamcts.models import get_model_spec, model_names
+from uamcts.pouring.paper import DATASET_SIZES
 from uamcts.study.migrate import first_form, migrate
 from uamcts.study.seeds import episode_planner, planner_seed, trial_plant_seed, trial_x_ref
 from uamcts.study.tasks import DEFAULT_TASK, TaskSettings, TaskSpec, get_task, task_names
@@ -87,7 +87,7 @@ class RunSettings:
     more trials, whose episodes get their own seeds.
 
     A run on the user's own pours has ``data_sha256``, the digest of the data files
-    (:func:`~uamcts.experiments.table1.data_digest`), and ``data_dir``, the folder; a run
+    (:func:`~uamcts.pouring.model_fit.data_digest`), and ``data_dir``, the folder; a run
     with a saved model file has ``model_sha256``, the SHA-256 of the file, and
     ``model_file``, its path; ``model`` is then the registered name of the file's format
     and ``sizes`` the one size it is labelled with. The digests are part of the identity,

@@ -1,5 +1,5 @@
 """Where a reproduction's models come from: the built-in data, the user's pours
-(:func:`~uamcts.experiments.table1.load_user_datasets`), a saved model file
+(:func:`~uamcts.pouring.model_fit.load_user_datasets`), a saved model file
 (:mod:`uamcts.study.model_files`) or no data at all; :func:`check_sources` checks the
 sizes against it.
 """
@@ -9,7 +9,7 @@ from __future__ import annotations
 from typing import Any
 
 from uamcts._validation import check_int
-from uamcts.experiments.paper import DATASET_SIZES
+from uamcts.pouring.paper import DATASET_SIZES
 
 __all__ = ["BUILTIN_POURS", "NO_DATA_SIZE", "check_sources"]
 

@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from uamcts.experiments.paper import TABLE2
+from uamcts.pouring.paper import TABLE2
 
 if TYPE_CHECKING:
     from uamcts.experiments.outcome import ReproductionOutcome

@@ -4,7 +4,7 @@
 reads (eq. 8-9's tolerance, depth and reward, the targets' range, the plant); its
 fields declare their options. :data:`POURING_TASK` is what the task registry
 (:mod:`uamcts.study.tasks`) knows of it; its study code is
-:mod:`uamcts.experiments.pouring_study`.
+:mod:`uamcts.pouring.study`.
 """
 
 from __future__ import annotations
@@ -87,7 +87,7 @@ POURING_TASK = TaskSpec(
     action_kinds=ACTION_KINDS,
     measures=("direct", "camera"),
     knob=True,
-    runner="uamcts.experiments.pouring_study:POURING",
+    runner="uamcts.pouring.study:POURING",
     settings=PouringSettings,
     record="uamcts.pouring.episode:EpisodeResult",
 )

@@ -1,5 +1,5 @@
 """``uamcts knob``: how good must the MDE be? The planners on a model's mean with an MDE
-of known quality ``rho`` (:class:`~uamcts.pouring.knob.KnobMDE`), across plants.
+of known quality ``rho`` (:class:`~uamcts.pouring.ranked_mde.KnobMDE`), across plants.
 
 For each plant of :attr:`KnobSettings.plants` and each ``rho`` the study runs one
 reproduction (``reproduce --plant P --mde-rho RHO``, iteration budget) into
@@ -28,7 +28,6 @@ from uamcts.engine.registry import get_planner_spec, planner_names
 from uamcts.experiments.backend import Backend
 from uamcts.experiments.folders import claim_folder, make_folder
 from uamcts.experiments.paired import paired_difference, paired_successes
-from uamcts.experiments.paper import DATASET_SIZES
 from uamcts.experiments.reproduce import ReproduceSettings, run_reproduction
 from uamcts.experiments.settings import MAX_TRIALS, check_sizes
 from uamcts.experiments.stats import counted_episodes
@@ -39,6 +38,7 @@ from uamcts.experiments.store import (
     folder_lock,
     load_results,
 )
+from uamcts.pouring.paper import DATASET_SIZES
 from uamcts.pouring.plants import get_plant
 
 __all__ = ["BASELINE", "KnobSettings", "knob_summary", "run_knob"]
@@ -143,7 +143,7 @@ def run_knob(
                 raise KeyboardInterrupt
         summary = knob_summary(settings, out)
         (out / SUMMARY).write_text(json.dumps(summary, indent=2) + "\n")
-        from uamcts.experiments.knob_report import write_knob_report
+        from uamcts.studies.knob_report import write_knob_report
 
         write_knob_report(summary, out)
     return summary
@@ -163,11 +163,11 @@ def _episode_key(r: dict[str, Any]) -> tuple[Any, ...]:
 def measured_rho(settings: KnobSettings, plant: str, size: int, rho: float) -> dict[str, float]:
     """The Spearman correlation the knob reaches with the true error on the reference set
     and on the held-out pours of ``uamcts calibrate`` (the states the planners visit)."""
-    from uamcts.experiments.calibrate import evaluation_pours
-    from uamcts.experiments.pouring_study import knob_seed
-    from uamcts.experiments.table1 import fit_paper_models
-    from uamcts.pouring.knob import KnobMDE, knob_spearman
+    from uamcts.pouring.model_fit import fit_paper_models
     from uamcts.pouring.oracle import NominalPlantModel
+    from uamcts.pouring.ranked_mde import KnobMDE, knob_spearman
+    from uamcts.pouring.study import knob_seed
+    from uamcts.studies.calibrate import evaluation_pours
 
     cfg = get_plant(plant).config
     key = (plant, size, settings.model, settings.data_seed)
@@ -194,10 +194,10 @@ def model_placements(settings: KnobSettings) -> list[dict[str, Any]]:
     its ``"variance"`` MDE with its mean's true error (against the noise-free plant) on
     the 500 held-out pours, per plant and size (the ``true rho`` of ``uamcts
     calibrate``). Models that cannot be fitted on a size are left out."""
-    from uamcts.experiments.calibrate import evaluation_pours, fittable_models, spearman
     from uamcts.models import fit_model
     from uamcts.pouring.data import make_paper_datasets
     from uamcts.pouring.oracle import NominalPlantModel
+    from uamcts.studies.calibrate import evaluation_pours, fittable_models, spearman
 
     out: list[dict[str, Any]] = []
     for plant in settings.plants:

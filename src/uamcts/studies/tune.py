@@ -189,7 +189,7 @@ def run_tune(
         summary = _held_out(settings, out, cells, common, tell)
         summary["settings"] = settings.to_dict()
         (out / "tune_summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-        from uamcts.experiments.tune_report import write_tune_report
+        from uamcts.studies.tune_report import write_tune_report
 
         write_tune_report(summary, {(p, s): st for p, s, st, _, _ in cells}, out)
     return summary

@@ -15,7 +15,6 @@ from typing import Any
 
 import numpy as np
 
-from uamcts.experiments.paper import DATASET_SIZES, TABLE1_MSE
 from uamcts.models import fit_model, get_model_spec
 from uamcts.models.gp import GPModel
 from uamcts.pouring.data import (
@@ -25,6 +24,7 @@ from uamcts.pouring.data import (
     make_paper_datasets,
     write_csv,
 )
+from uamcts.pouring.paper import DATASET_SIZES, TABLE1_MSE
 from uamcts.pouring.plant import PlantConfig
 
 __all__ = [

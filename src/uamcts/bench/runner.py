@@ -6,14 +6,14 @@ one right after the other from the same seed (in reverse order on every other de
 so that the ratios compare runs made side by side. The first column, our search on the
 pouring task on the grid with the GP, is the reference; the others are the choices of
 the matrix's axes: ``task`` ``"mixing"`` adds the mixing task
-(:mod:`~uamcts.experiments.bench.mixing`), ``actions`` ``"continuous"`` progressive
+(:mod:`~uamcts.bench.mixing`), ``actions`` ``"continuous"`` progressive
 widening on the continuous box, ``models`` other models
-(:mod:`~uamcts.experiments.bench.model_cost`, which also gives their prediction cost),
+(:mod:`~uamcts.bench.model_cost`, which also gives their prediction cost),
 ``naive`` the naive reference of the paper's planners
-(:mod:`~uamcts.experiments.bench.naive`) and ``mcts_package`` plain UCT from the ``mcts``
-package (:mod:`~uamcts.experiments.bench.package`, one per GP and decision, beside our
+(:mod:`~uamcts.bench.naive`) and ``mcts_package`` plain UCT from the ``mcts``
+package (:mod:`~uamcts.bench.package`, one per GP and decision, beside our
 ``mcts``). Each cell is one row of the one row shape (:func:`bench_row`); the table is
-:func:`~uamcts.experiments.bench.table.format_bench`. What the fields mean and the
+:func:`~uamcts.bench.table.format_bench`. What the fields mean and the
 numbers measured: ``docs/performance.md``. Nothing here asserts a speed.
 """
 
@@ -29,14 +29,14 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from uamcts.bench import model_cost
+from uamcts.bench.mixing import MIXING_INFLATION_SIGNS, mixing_task
+from uamcts.bench.naive import NaivePouringPlanner, has_naive_reference
+from uamcts.bench.package import mcts_package_version, package_search
+from uamcts.bench.timed import Tally, timed_plan, timed_search, timed_task
 from uamcts.engine import _kernels
 from uamcts.engine.config import check_budget
 from uamcts.engine.registry import get_planner_spec, planner_names
-from uamcts.experiments.bench import model_cost
-from uamcts.experiments.bench.mixing import MIXING_INFLATION_SIGNS, mixing_task
-from uamcts.experiments.bench.naive import NaivePouringPlanner, has_naive_reference
-from uamcts.experiments.bench.package import mcts_package_version, package_search
-from uamcts.experiments.bench.timed import Tally, timed_plan, timed_search, timed_task
 from uamcts.experiments.settings import ReproduceSettings, check_sizes, trial_x_ref
 from uamcts.plugins import load_plugins
 from uamcts.pouring.problem import ACTION_KINDS, PouringProblemConfig
@@ -76,7 +76,7 @@ class BenchSettings:
     to the goal. ``seconds``: the budget per decision (the paper's); ``iterations``: an
     iteration budget per decision instead. The matrix's axes: ``planners``, ``sizes``
     (the GPs), ``models``: the registered models to plan with beside the GP, on the
-    grid (:mod:`~uamcts.experiments.bench.model_cost`; the GP alone adds nothing),
+    grid (:mod:`~uamcts.bench.model_cost`; the GP alone adds nothing),
     ``actions``: ``"continuous"`` adds the continuous action box (with the GP),
     ``task``: one of :data:`BENCH_TASKS`, ``"mixing"`` adds the mixing task beside the
     pouring task (grid actions and the GP only). ``naive`` and ``mcts_package`` (both
@@ -190,7 +190,7 @@ def fit_bench_models(settings: BenchSettings) -> dict[int, GPModel]:
     import logging
 
     # imported on first use, so that building the command line stays quick
-    from uamcts.experiments.table1 import fit_paper_models
+    from uamcts.pouring.model_fit import fit_paper_models
 
     logging.getLogger("uamcts").setLevel(logging.ERROR)
     return fit_paper_models(settings.data_seed, settings.sizes)[1]
@@ -210,11 +210,11 @@ def run_bench(
 ) -> dict[str, Any]:
     """Run the matrix; return ``{"settings": ..., "rows": [...], "models_not_fitted":
     [...]}`` (see the module; ``models_not_fitted`` as
-    :func:`~uamcts.experiments.bench.model_cost.unfitted_sizes`). ``plugins``: plugin
+    :func:`~uamcts.bench.model_cost.unfitted_sizes`). ``plugins``: plugin
     modules to import first (:mod:`uamcts.plugins`). ``models``: the GPs by size
     (default: fitted here); ``compared``: the other models by name and size (default:
     fitted here); the mixing GPs are fitted here."""
-    from uamcts.experiments.bench.mixing import fit_mixing_models, mixing_decisions
+    from uamcts.bench.mixing import fit_mixing_models, mixing_decisions
     from uamcts.mixing.model import MIXING_GP_NAME
 
     load_plugins(plugins)

@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from uamcts.engine.registry import get_planner_spec
-from uamcts.experiments.knob import BASELINE
+from uamcts.studies.knob import BASELINE
 
 __all__ = ["format_knob", "write_knob_report"]
 

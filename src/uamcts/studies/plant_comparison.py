@@ -26,14 +26,14 @@ import numpy as np
 
 from uamcts._params import check_fields, setting
 from uamcts.experiments.backend import execute
-from uamcts.experiments.paper import DATASET_SIZES, TABLE1_MSE
 from uamcts.experiments.settings import ReproduceSettings
 from uamcts.experiments.stats import wilson_interval
-from uamcts.experiments.table1 import fit_models, table1
 from uamcts.experiments.worker import run_one
 from uamcts.models.gp import GP_NAME, PAPER_GP_NAME
 from uamcts.pouring.data import make_paper_datasets
+from uamcts.pouring.model_fit import fit_models, table1
 from uamcts.pouring.oracle import NominalPlantModel
+from uamcts.pouring.paper import DATASET_SIZES, TABLE1_MSE
 from uamcts.pouring.plant import PouringPlant
 from uamcts.pouring.plant_config import default_action_grid
 from uamcts.pouring.plants import get_plant

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from uamcts.experiments.bench.timed import timed_class
+from uamcts.bench.timed import timed_class
 
 __all__ = ["MIXING_INFLATION_SIGNS", "fit_mixing_models", "mixing_decisions", "mixing_task"]
 

@@ -9,8 +9,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from uamcts.bench.timed import timed_task
 from uamcts.engine.config import PlannerConfig
-from uamcts.experiments.bench.timed import timed_task
 
 if TYPE_CHECKING:
     from uamcts.models.gp import GPModel
@@ -46,7 +46,7 @@ def package_search(
     else ``seconds``: the library a user would otherwise pick, driving the same GP (the
     task's batched ``step``, one transition per call) through the package's state
     interface, with uniformly random rollouts drawn from ``rng``. Returns the arguments
-    of :meth:`~uamcts.experiments.bench.timed.Tally.add` (iterations, seconds, model
+    of :meth:`~uamcts.bench.timed.Tally.add` (iterations, seconds, model
     seconds, model calls, no growing iterations, the tree size). The package breaks ties
     with Python's ``random``. ``c_uct``: the UCT constant of eq. (3), default the
     planners'."""

@@ -10,18 +10,15 @@ import time
 from collections.abc import Mapping, Sequence
 from dataclasses import replace
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
-from uamcts.experiments.paper import TABLE1_MSE, TABLE2
-from uamcts.experiments.settings import (
-    ReproduceSettings,
-    episode_planner,
-    trial_plant_seed,
-    trial_x_ref,
-)
-from uamcts.experiments.table1 import (
+from uamcts.models import load_model, model_from_dict
+from uamcts.pouring.data import PaperDatasets, make_paper_datasets
+from uamcts.pouring.diagnosis import format_level_diagnosis, level_diagnosis
+from uamcts.pouring.episode import run_episode
+from uamcts.pouring.model_fit import (
     ModelRow,
     UserDatasets,
     copy_datasets,
@@ -32,19 +29,17 @@ from uamcts.experiments.table1 import (
     save_datasets,
     table1,
 )
-from uamcts.models import load_model, model_from_dict
-from uamcts.pouring.data import PaperDatasets, make_paper_datasets
-from uamcts.pouring.diagnosis import format_level_diagnosis, level_diagnosis
-from uamcts.pouring.episode import run_episode
-from uamcts.pouring.knob import KnobMDE
 from uamcts.pouring.oracle import NominalPlantModel
+from uamcts.pouring.paper import TABLE1_MSE, TABLE2
 from uamcts.pouring.plant import PouringPlant
 from uamcts.pouring.plants import plant_config
 from uamcts.pouring.problem import PouringProblem, PouringProblemConfig
+from uamcts.pouring.ranked_mde import KnobMDE
 from uamcts.study.model_files import read_model_file
+from uamcts.study.seeds import episode_planner, trial_plant_seed, trial_x_ref
 
-if TYPE_CHECKING:
-    from uamcts.experiments.outcome import ReproductionOutcome
+#: A reproduction's ``ReproduceSettings`` (defined by the experiments, above this layer).
+ReproduceSettings = Any
 
 __all__ = ["NO_TABLE1", "POURING", "PouringStudy", "knob_seed"]
 
@@ -226,9 +221,7 @@ class PouringStudy:
         )
         return {"wall_s": time.perf_counter() - t0, **result.to_dict()}
 
-    def figures(
-        self, outcome: ReproductionOutcome, models: Mapping[int, Any]
-    ) -> list[tuple[str, str, str | None]]:
+    def figures(self, outcome: Any, models: Mapping[int, Any]) -> list[tuple[str, str, str | None]]:
         """Fig. 3 and Fig. 4 of the smallest data set's runs; the final-error histograms
         of every planner and size."""
         from uamcts.pouring.error_figures import (

@@ -2,7 +2,7 @@
 the GP of the same size (``docs/performance.md``).
 
 Every planner plans every benchmark decision with each named model right beside the GP
-(:mod:`~uamcts.experiments.bench.runner`); here are the models' names, their fits, and
+(:mod:`~uamcts.bench.runner`); here are the models' names, their fits, and
 the other thing they cost: the cost per row of ``predict_mean_mde(Z, mde,
 check_input=False)`` on rows like the search's, a level beside every action of the grid
 (the batch a node's expansion sends, one row per action) and a single row (a rollout
@@ -101,13 +101,13 @@ def fit_compared_models(
     models: Sequence[str], sizes: Sequence[int], data_seed: int
 ) -> dict[str, dict[int, Any]]:
     """The compared models per size: the reproduction's fit (data seed ``data_seed``,
-    fit seed 0, as :func:`~uamcts.experiments.table1.fit_models`) on each size the model
+    fit seed 0, as :func:`~uamcts.pouring.model_fit.fit_models`) on each size the model
     accepts; a model that needs no data, made once for every size."""
     import logging
 
-    from uamcts.experiments.paper import DATASET_SIZES
-    from uamcts.experiments.table1 import fit_models
     from uamcts.pouring.data import make_paper_datasets
+    from uamcts.pouring.model_fit import fit_models
+    from uamcts.pouring.paper import DATASET_SIZES
 
     logging.getLogger("uamcts").setLevel(logging.ERROR)
     skip = {(n["model"], n["dataset_size"]) for n in unfitted_sizes(models, sizes)}

@@ -20,12 +20,12 @@ import numpy as np
 
 from uamcts._params import check_fields, setting
 from uamcts._validation import check_int
-from uamcts.experiments.paper import DATASET_SIZES
 from uamcts.experiments.settings import ReproduceSettings
-from uamcts.experiments.table1 import load_datasets
 from uamcts.models import fit_model, get_model_spec, model_names
 from uamcts.pouring.data import PourDataset, collect_pours, make_paper_datasets
+from uamcts.pouring.model_fit import load_datasets
 from uamcts.pouring.oracle import NominalPlantModel
+from uamcts.pouring.paper import DATASET_SIZES
 from uamcts.pouring.plant import PlantConfig, PlantState, PouringPlant
 from uamcts.pouring.plants import DEFAULT_PLANT, get_plant, plant_config
 from uamcts.pouring.problem import TOLERANCE

@@ -1,5 +1,5 @@
 """The benchmark matrix as a plain-text table: one line per row of
-:func:`~uamcts.experiments.bench.runner.bench_row`, whatever the axes
+:func:`~uamcts.bench.runner.bench_row`, whatever the axes
 (``docs/performance.md``)."""
 
 from __future__ import annotations
