@@ -13,28 +13,24 @@ import uamcts
 SRC = Path(uamcts.__file__).parent
 ROOT = SRC.parent.parent
 
-#: What each layer may import from the package (besides itself and the shared helpers).
+#: What each layer may import from the package (besides itself and the shared helpers):
+#: the engine and the models nothing; the tasks (pouring, mixing) the study layer below
+#: them; the run framework (experiments) no task, study or benchmark, it reaches a task
+#: through the task registry only; the studies and the benchmark the run framework and
+#: the tasks; the command line everything.
+_BELOW_TASKS = {"engine", "models", "study"}
+_TASKS = {"pouring", "mixing"}
 ALLOWED = {
     "engine": set(),
     "models": set(),
     "study": {"engine", "models"},
-    "pouring": {"engine", "models", "study"},
-    "mixing": {"engine", "models", "study", "pouring"},
-    "experiments": {"engine", "models", "study", "pouring", "mixing", "studies"},
-    "studies": {"engine", "models", "study", "pouring", "mixing", "experiments"},
-    "bench": {"engine", "models", "study", "pouring", "mixing", "experiments"},
-    "ros": {"engine", "models", "study", "pouring", "mixing", "experiments"},
-    "cli": {
-        "engine",
-        "models",
-        "study",
-        "pouring",
-        "mixing",
-        "experiments",
-        "studies",
-        "bench",
-        "ros",
-    },
+    "pouring": _BELOW_TASKS,
+    "mixing": _BELOW_TASKS | {"pouring"},
+    "experiments": _BELOW_TASKS,
+    "studies": _BELOW_TASKS | _TASKS | {"experiments"},
+    "bench": _BELOW_TASKS | _TASKS | {"experiments"},
+    "ros": _BELOW_TASKS | _TASKS | {"experiments"},
+    "cli": _BELOW_TASKS | _TASKS | {"experiments", "studies", "bench", "ros"},
 }
 SHARED = {"_validation", "_registry", "_params", "plugins", "environment"}
 
@@ -48,22 +44,32 @@ def _layer(path: Path) -> str:
     return rel[0] if len(rel) > 1 else rel[0].removesuffix(".py")
 
 
-def _imported_layers(path: Path) -> set[str]:
-    tree = ast.parse(path.read_text(encoding="utf-8"))
+def _is_module(name: str) -> bool:
+    return (SRC / name).is_dir() or (SRC / f"{name}.py").is_file()
+
+
+def _imported_layers(text: str) -> set[str]:
+    """The package's top-level names a module's source imports (anywhere in it, also
+    under ``TYPE_CHECKING`` and inside functions)."""
     found = set()
-    for node in ast.walk(tree):
+    for node in ast.walk(ast.parse(text)):
         names = []
         if isinstance(node, ast.Import):
             names = [a.name for a in node.names]
         elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
             names = [node.module]
+            if node.module == "uamcts":  # from uamcts import bench (a module of it)
+                names = [f"uamcts.{a.name}" for a in node.names if _is_module(a.name)]
         for n in names:
             parts = n.split(".")
             if parts[0] == "uamcts" and len(parts) > 1:
                 found.add(parts[1])
-    if "__import__(" in path.read_text(encoding="utf-8"):
-        found |= set(re.findall(r"__import__\(\"uamcts\.(\w+)", path.read_text()))
+    found |= set(re.findall(r"__import__\(\"uamcts\.(\w+)", text))
     return found
+
+
+def _forbidden_imports(layer: str, text: str) -> set[str]:
+    return _imported_layers(text) - ALLOWED[layer] - SHARED - {layer}
 
 
 @pytest.mark.parametrize("path", _modules(), ids=lambda p: str(p.relative_to(SRC)))
@@ -71,8 +77,63 @@ def test_layers_import_only_what_they_may(path):
     layer = _layer(path)
     if layer not in ALLOWED:
         return  # the package's top level and the shared helpers
-    bad = _imported_layers(path) - ALLOWED[layer] - SHARED - {layer}
+    bad = _forbidden_imports(layer, path.read_text(encoding="utf-8"))
     assert not bad, f"{path.relative_to(SRC)} ({layer}) imports {sorted(bad)}"
+
+
+def _task_names_in_code(text: str) -> list[str]:
+    """The built-in task names that a module's code (not its docstrings) holds as a
+    string of its own: a comparison with ``settings.task``, a default, a dict key."""
+    from uamcts.study.tasks import task_names
+
+    tree = ast.parse(text)
+    docstrings = {
+        id(node.body[0].value)
+        for node in ast.walk(tree)
+        if isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef))
+        and node.body
+        and isinstance(node.body[0], ast.Expr)
+        and isinstance(node.body[0].value, ast.Constant)
+    }
+    names = set(task_names())
+    return sorted(
+        node.value
+        for node in ast.walk(tree)
+        if isinstance(node, ast.Constant) and node.value in names and id(node) not in docstrings
+    )
+
+
+@pytest.mark.parametrize(
+    "path",
+    sorted((SRC / "experiments").rglob("*.py")),
+    ids=lambda p: str(p.relative_to(SRC)),
+)
+def test_the_run_framework_names_no_task(path):
+    # experiments/ reaches a task through the registry (study/tasks.py) only: it imports
+    # no task and names none; a study or a benchmark of one task lives in studies/ or
+    # bench/, the task's own code in its package.
+    text = path.read_text(encoding="utf-8")
+    assert not _forbidden_imports("experiments", text), path
+    names = _task_names_in_code(text)
+    assert not names, f"{path.relative_to(SRC)} names the tasks {names}"
+
+
+def test_the_run_framework_sizes_are_the_tasks_data_sets():
+    from uamcts.experiments.sources import DATASET_SIZES
+    from uamcts.mixing.data import PAPER_SIZES
+    from uamcts.pouring.paper import DATASET_SIZES as PAPER
+
+    assert DATASET_SIZES == PAPER == PAPER_SIZES
+
+
+def test_the_layer_rules_find_a_violation():
+    lazy = "def f():\n    from uamcts.mixing.data import X\n"
+    assert _forbidden_imports("experiments", lazy) == {"mixing"}
+    assert _forbidden_imports("experiments", "from uamcts import bench\n") == {"bench"}
+    assert _forbidden_imports("experiments", "import uamcts.studies.tune\n") == {"studies"}
+    assert not _forbidden_imports("studies", "from uamcts.pouring.data import X\n")
+    assert _forbidden_imports("pouring", "from uamcts.studies import knob\n") == {"studies"}
+    assert _task_names_in_code('"""pouring"""\nif task == "mixing":\n    pass\n') == ["mixing"]
 
 
 _PLANNER_NAMES = ('"mcts"', '"ua-mcts-0"', '"mcts-inflated"', '"ua-mcts-1"')

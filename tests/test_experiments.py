@@ -29,6 +29,7 @@ from uamcts.experiments.reproduce import (
 from uamcts.experiments.store import folder_lock
 from uamcts.models import VarianceMDEMixin
 from uamcts.pouring.episode import run_episode
+from uamcts.pouring.paper import TABLE2
 from uamcts.pouring.problem import PouringProblem, PouringProblemConfig
 
 
@@ -456,8 +457,10 @@ def test_summarize_counts():
          "n_actions": n, "hit_action_limit": False}
         for t, (s, n) in enumerate([(True, 1), (False, 3), (True, 2)])
     ]  # fmt: skip
-    (row,) = summarize([*recs, {**recs[1], "success": True}], ["mcts"], [5])
+    (row,) = summarize([*recs, {**recs[1], "success": True}], ["mcts"], [5], TABLE2)
     assert row["success_rate"] == pytest.approx(2 / 3)
     assert row["actions_mean"] == pytest.approx(2.0)
     assert row["actions_std"] == pytest.approx(np.std([1, 3, 2]))
     assert row["paper_success_rate"] == 0.64
+    (row,) = summarize(recs, ["mcts"], [5])  # no paper numbers unless given
+    assert row["paper_success_rate"] is None

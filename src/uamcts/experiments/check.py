@@ -12,14 +12,17 @@ interrupted run). ``docs/folders.md``.
 
 from __future__ import annotations
 
+import importlib
 import json
 import os
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 from typing import Any
 
 from uamcts.experiments.folders import MARKER, folder_kind
+from uamcts.study.tasks import DEFAULT_TASK, get_task
 
 __all__ = ["FolderCheck", "check_folder_tree"]
 
@@ -86,38 +89,18 @@ def _check_model(path: Path, check: FolderCheck) -> None:
     check.files += 1
 
 
-def _check_pouring_csv(path: Path, check: FolderCheck) -> None:
-    from uamcts.pouring.data import load_csv
-
+def _check_data(task: str, path: Path, check: FolderCheck) -> None:
+    """A data-set file of the task ``task``, read by its study object's
+    ``check_data_file`` (a task without one has its data sets unchecked)."""
+    read = getattr(get_task(task).study(), "check_data_file", None)
+    if read is None:
+        return
     try:
-        load_csv(path)
+        read(path)
     except (ValueError, OSError) as exc:
         check.problems.append(str(exc))
         return
     check.files += 1
-
-
-def _check_mixing_csv(path: Path, check: FolderCheck) -> None:
-    import numpy as np
-
-    from uamcts.mixing.data import FEATURE_NAMES, TARGET_NAMES
-
-    columns = FEATURE_NAMES + TARGET_NAMES
-    try:
-        with path.open(encoding="utf-8") as fh:
-            header = fh.readline().strip()
-        data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
-    except (ValueError, OSError) as exc:
-        check.problems.append(f"{path}: not a data set of the mixing task ({exc})")
-        return
-    if header != ",".join(columns):
-        check.problems.append(f"{path}, line 1: the header must be {','.join(columns)}")
-    elif data.shape[1] != len(columns) or not np.isfinite(data).all():
-        check.problems.append(
-            f"{path}: every row must hold {len(columns)} finite numbers ({', '.join(columns)})"
-        )
-    else:
-        check.files += 1
 
 
 def _check_reproduction(folder: Path, check: FolderCheck) -> None:
@@ -125,7 +108,6 @@ def _check_reproduction(folder: Path, check: FolderCheck) -> None:
     from uamcts.experiments.stats import counted_episodes
     from uamcts.experiments.store import RESULTS, SETTINGS, check_results
     from uamcts.study.migrate import migrate
-    from uamcts.study.tasks import DEFAULT_TASK
 
     doc = _object(folder / SETTINGS, check)
     if doc is None:
@@ -173,9 +155,8 @@ def _check_reproduction(folder: Path, check: FolderCheck) -> None:
             check.problems.append(f"{path}: missing, although episodes of its model are recorded")
     data = folder / "data"
     if data.is_dir():
-        read = _check_mixing_csv if settings.task == "mixing" else _check_pouring_csv
         for path in sorted(data.glob("*.csv")):
-            read(path, check)
+            _check_data(settings.task, path, check)
 
 
 def _check_inner(folder: Path, check: FolderCheck) -> None:
@@ -207,24 +188,25 @@ def _check_study(folder: Path, check: FolderCheck, settings_file: str, cls: Any)
     _check_inner(folder, check)
 
 
-def _check_tune(folder: Path, check: FolderCheck) -> None:
-    from uamcts.studies.tune import SETTINGS, TuneSettings
+#: The study folders' kinds: the module that writes them (imported when a folder of the
+#: kind is checked) and its settings class, which the folder's ``SETTINGS`` file builds.
+_STUDIES = {
+    "tune": ("uamcts.studies.tune", "TuneSettings"),
+    "knob": ("uamcts.studies.knob", "KnobSettings"),
+}
 
-    _check_study(folder, check, SETTINGS, TuneSettings)
 
-
-def _check_knob(folder: Path, check: FolderCheck) -> None:
-    from uamcts.experiments.store import SETTINGS
-    from uamcts.studies.knob import KnobSettings
-
-    _check_study(folder, check, SETTINGS, KnobSettings)
+def _check_study_kind(folder: Path, check: FolderCheck, kind: str) -> None:
+    module, cls = _STUDIES[kind]
+    study = importlib.import_module(module)
+    _check_study(folder, check, study.SETTINGS, getattr(study, cls))
 
 
 def _check_table1(folder: Path, check: FolderCheck) -> None:
     for path in sorted(folder.glob("gp_*.json")):
         _check_model(path, check)
     for path in sorted(folder.glob("*.csv")):
-        _check_pouring_csv(path, check)
+        _check_data(DEFAULT_TASK, path, check)  # uamcts table1: the default task's
 
 
 def _check_camera_examples(folder: Path, check: FolderCheck) -> None:
@@ -247,8 +229,7 @@ def _check_camera_examples(folder: Path, check: FolderCheck) -> None:
 _CHECKS: dict[str, Callable[[Path, FolderCheck], None]] = {
     "reproduction": _check_reproduction,
     "sweep": _check_sweep,
-    "tune": _check_tune,
-    "knob": _check_knob,
+    **{kind: partial(_check_study_kind, kind=kind) for kind in _STUDIES},
     "table1": _check_table1,
     "camera-examples": _check_camera_examples,
 }

@@ -13,7 +13,6 @@ from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
     from uamcts.experiments.settings import ReproduceSettings
-    from uamcts.pouring.model_fit import ModelRow
 
 __all__ = ["ReproductionOutcome"]
 
@@ -25,12 +24,13 @@ class ReproductionOutcome:
     ``records`` are the folder's episode records of this run's trials, each
     (planner, dataset size, trial) once (:func:`~uamcts.experiments.stats.counted_episodes`);
     ``table2`` summarises them; ``beyond`` counts the recorded episodes of later trials
-    (of an earlier run with more trials), which they leave out.
+    (of an earlier run with more trials), which they leave out. ``table1`` holds the rows
+    of the task's Table I (``StudyTask.table1``).
     """
 
     out: Path
     settings: ReproduceSettings
-    table1: list[ModelRow]
+    table1: list[Any]
     table2: list[dict[str, Any]]
     ran: int
     skipped: int

@@ -30,9 +30,8 @@ from uamcts.engine.config import (
 )
 from uamcts.engine.registry import get_planner_spec, planner_names
 from uamcts.experiments.planner_parameters import PlannerParameters
-from uamcts.experiments.sources import BUILTIN_POURS, NO_DATA_SIZE, check_sources
+from uamcts.experiments.sources import BUILTIN_POURS, DATASET_SIZES, NO_DATA_SIZE, check_sources
 from uamcts.models import get_model_spec, model_names
-from uamcts.pouring.paper import DATASET_SIZES
 from uamcts.study.migrate import first_form, migrate
 from uamcts.study.seeds import episode_planner, planner_seed, trial_plant_seed, trial_x_ref
 from uamcts.study.tasks import DEFAULT_TASK, TaskSettings, TaskSpec, get_task, task_names

@@ -9,9 +9,12 @@ from __future__ import annotations
 from typing import Any
 
 from uamcts._validation import check_int
-from uamcts.pouring.paper import DATASET_SIZES
 
-__all__ = ["BUILTIN_POURS", "NO_DATA_SIZE", "check_sources"]
+__all__ = ["BUILTIN_POURS", "DATASET_SIZES", "NO_DATA_SIZE", "check_sources"]
+
+#: The data-set sizes of a run without ``--sizes``: the built-in tasks' data sets, the
+#: paper's (``uamcts.pouring.paper``; a test keeps them the same).
+DATASET_SIZES = (40, 20, 10, 5)
 
 #: The pours of the built-in data's largest training set: every size from 2 up to it is
 #: a nested random subset of it (:func:`~uamcts.pouring.data.make_paper_datasets`).

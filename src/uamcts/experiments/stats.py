@@ -18,8 +18,6 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from uamcts.pouring.paper import TABLE2
-
 if TYPE_CHECKING:
     from uamcts.experiments.outcome import ReproductionOutcome
 
@@ -121,11 +119,12 @@ def summarize(
     records: Iterable[dict[str, Any]],
     planners: Sequence[str],
     sizes: Sequence[int],
-    paper_table: Mapping[str, Mapping[int, tuple[float, float, float]]] = TABLE2,
+    paper_table: Mapping[str, Mapping[int, tuple[float, float, float]]] | None = None,
 ) -> list[dict[str, Any]]:
     """Table II rows: success rate with its Wilson interval and the number of actions,
-    beside the numbers of ``paper_table`` (default the paper's Table II; empty for a
-    task the paper did not run)."""
+    beside the numbers of ``paper_table`` (the task's ``paper_table2``; none by
+    default)."""
+    paper_table = paper_table or {}
     by = group_episodes(records)
     rows = []
     for size in sizes:

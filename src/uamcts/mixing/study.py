@@ -162,6 +162,23 @@ class MixingStudy:
             _write_pours(pours, folder / f"train_{n}.csv")
         _write_pours(data.test, folder / "test.csv")
 
+    def check_data_file(self, path: Path) -> None:
+        """Refuse a data-set file that is not :meth:`save_datasets`' format: its header,
+        then rows of finite numbers (``uamcts check``)."""
+        columns = FEATURE_NAMES + TARGET_NAMES
+        try:
+            with path.open(encoding="utf-8") as fh:
+                header = fh.readline().strip()
+            data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+        except (ValueError, OSError) as exc:
+            raise ValueError(f"{path}: not a data set of the mixing task ({exc})") from exc
+        if header != ",".join(columns):
+            raise ValueError(f"{path}, line 1: the header must be {','.join(columns)}")
+        if data.shape[1] != len(columns) or not np.isfinite(data).all():
+            raise ValueError(
+                f"{path}: every row must hold {len(columns)} finite numbers ({', '.join(columns)})"
+            )
+
     def table1(self, models: Mapping[int, Any], data: Any) -> list[MixingModelRow]:
         """The test MSE per output of each model, largest data set first."""
         rows: list[MixingModelRow] = []

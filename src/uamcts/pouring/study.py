@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from uamcts.models import load_model, model_from_dict
-from uamcts.pouring.data import PaperDatasets, make_paper_datasets
+from uamcts.pouring.data import PaperDatasets, load_csv, make_paper_datasets
 from uamcts.pouring.diagnosis import format_level_diagnosis, level_diagnosis
 from uamcts.pouring.episode import run_episode
 from uamcts.pouring.model_fit import (
@@ -166,6 +166,10 @@ class PouringStudy:
             copy_datasets(data, folder)
         elif data is not None:
             save_datasets(data, folder)
+
+    def check_data_file(self, path: Path) -> None:
+        """Refuse a data-set file that is not pours in the CSV format (``uamcts check``)."""
+        load_csv(path)
 
     def table1(self, models: Mapping[int, Any], data: Any) -> list[ModelRow]:
         return table1(models, data.test) if models else []

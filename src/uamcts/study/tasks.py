@@ -55,7 +55,9 @@ class StudyTask(Protocol):
     ``figures`` draws the report's figures into the outcome's folder and returns
     ``(title, file name, caption or None)`` each; ``paper_table2`` holds the paper's
     Table II numbers of the task, ``{planner: {size: (success, actions mean, std)}}``,
-    empty when the paper has none.
+    empty when the paper has none. Optionally ``check_data_file(path)`` raises
+    :class:`ValueError` for a data-set file that ``save_datasets`` would not have written
+    (``uamcts check`` reads the data sets with it).
     """
 
     paper_table2: Mapping[str, Mapping[int, tuple[float, float, float]]]
