@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from scipy.special import ndtri
 
 from uamcts.cli import main
 from uamcts.experiments.reproduce import ReproduceSettings
@@ -121,6 +122,9 @@ def test_knob_keeps_the_mean_and_the_model_s_scale(gp5, truth) -> None:  # type:
     err = exact.true_error(ref, m)
     order = np.argsort(err, kind="stable")
     assert np.all(np.diff(v[order]) >= -1e-9)
+    assert exact.r == 1.0  # not 2 sin(pi / 6) = 0.9999999999999999: no noise at all
+    s = exact.score(ref, m)
+    assert np.array_equal(s, ndtri(np.interp(err, exact._errors, exact._probs)))
     with pytest.raises(ValueError, match="rho"):
         KnobMDE(gp5, 1.2, truth=truth)
 
@@ -146,6 +150,12 @@ def test_knob_study_small_run_resumes_and_checks_mcts(tmp_path: Path) -> None:
     assert knob_summary(s, out)["rows"] == rows
     with pytest.raises(ValueError, match="other settings"):
         run_knob(replace(s, iterations=41), out, progress=False, say=lambda m: None)
+    # MCTS's check compares the trials every rho has; none in common is not "identical"
+    for f in (out / "table1-steady" / "rho-1").glob("results.jsonl"):
+        f.write_text("")
+    checked = knob_summary(s, out)
+    assert checked["mcts_identical"][0]["identical"] is None
+    assert checked["all_mcts_identical"] is False
 
 
 def test_knob_and_plants_bad_input(capsys: pytest.CaptureFixture[str]) -> None:

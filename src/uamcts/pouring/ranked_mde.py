@@ -108,7 +108,8 @@ class KnobMDE:
         self.seed = check_int("seed", seed, low=0, high=2**64 - 1)
         self.truth = truth if truth is not None else NominalPlantModel(plant_config)
         self.mde_kinds: tuple[str, ...] = tuple(model.mde_kinds)
-        self.r = 2.0 * math.sin(math.pi * self.rho / 6.0)
+        # 2 sin(pi / 6) is 0.9999999999999999 in floating point: rho 1 is r 1 exactly
+        self.r = 1.0 if self.rho == 1.0 else 2.0 * math.sin(math.pi * self.rho / 6.0)
         ref = reference_rows(actions=_grid(self.truth))
         self._ref = ref
         mean, _ = model.predict_mean_var(ref, check_input=False)

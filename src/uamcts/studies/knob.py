@@ -239,8 +239,13 @@ def knob_summary(settings: KnobSettings, out: str | Path) -> dict[str, Any]:
             ]
             common = set.intersection(*(set(m) for m in mcts_runs))
             same = all(m[t] == mcts_runs[0][t] for m in mcts_runs for t in common)
-            checks.append(
-                {"plant": plant, "dataset_size": size, "trials": len(common), "identical": same}
+            checks.append(  # no trial in common: nothing checked (None), not "identical"
+                {
+                    "plant": plant,
+                    "dataset_size": size,
+                    "trials": len(common),
+                    "identical": same if common else None,
+                }
             )
             for rho, recs in by_rho.items():
                 row: dict[str, Any] = {
@@ -268,7 +273,7 @@ def knob_summary(settings: KnobSettings, out: str | Path) -> dict[str, Any]:
         "rows": rows,
         "placements": model_placements(settings),
         "mcts_identical": checks,
-        "all_mcts_identical": all(c["identical"] for c in checks),
+        "all_mcts_identical": all(c["identical"] is True for c in checks),
     }
 
 

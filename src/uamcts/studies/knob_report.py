@@ -49,11 +49,12 @@ def format_knob(summary: Mapping[str, Any]) -> str:
         + (
             "identical (checked trial by trial)."
             if summary["all_mcts_identical"]
-            else "NOT identical: "
+            else "NOT identical or not checked: "
             + ", ".join(
-                f"{c['plant']} {c['dataset_size']} pt"
+                f"{c['plant']} {c['dataset_size']} pt "
+                + ("differ" if c["identical"] is False else "no trial common to every rho")
                 for c in summary["mcts_identical"]
-                if not c["identical"]
+                if c["identical"] is not True
             )
         ),
     ]
