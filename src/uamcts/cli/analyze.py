@@ -12,7 +12,11 @@ __all__ = ["add_parser", "run"]
 
 def add_parser(sub: Any) -> argparse.ArgumentParser:
     p = add_command(sub, "analyze", "diagnose reproduction folders: failures and MDE quality")
-    p.add_argument("folders", nargs="+", help="output folders of `uamcts reproduce`")
+    p.add_argument(
+        "folders",
+        nargs="+",
+        help="output folders of `uamcts reproduce` (with --data-seeds too: the pooled table)",
+    )
     p.add_argument(
         "--compare", action="store_true", help="success rates of the folders side by side"
     )
@@ -28,12 +32,17 @@ def run(args: argparse.Namespace) -> int:
         format_paired,
         load_run,
     )
+    from uamcts.experiments.folders import folder_kind
+    from uamcts.studies.data_seeds import read_pooled
     from uamcts.study.tasks import DEFAULT_TASK
 
     if args.compare:
         print(compare_runs(args.folders))
         return 0
     for folder in args.folders:
+        if folder_kind(folder) == "data-seeds":
+            print(f"{read_pooled(folder)}\n")
+            continue
         run = load_run(folder)
         settings, records = run.settings, run.records
         trials = settings.get("trials")

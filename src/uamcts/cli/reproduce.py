@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import os
 from collections.abc import Callable, Sequence
+from pathlib import Path
 from typing import Any
 
 from uamcts.cli._common import (
@@ -50,6 +51,15 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     p.add_argument("--out", default="runs/reproduce", help="output folder (resumable)")
     model_type = {"type": _model_choice(model_names(task=None))}
     add_options(p, ReproduceSettings, skip=first, overrides={"model": model_type})
+    p.add_argument(
+        "--data-seeds",
+        nargs="+",
+        type=int,
+        metavar="N|S",
+        help="many draws of the data: a count N (data seeds --data-seed .. --data-seed + "
+        "N - 1) or a list of data seeds; one reproduction per data seed in "
+        "OUT/data-seed-S, pooled in OUT/pooled.md",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress line")
     p.set_defaults(func=run)
     return p
@@ -75,6 +85,8 @@ def run(args: argparse.Namespace) -> int:
     from uamcts.study.tasks import get_task
 
     logging.getLogger("uamcts").setLevel(logging.ERROR)  # fit warnings go to the report
+    if args.data_seeds is not None:
+        return _run_data_seeds(args)
     check_output_folder(args.out, "--out", "reproduction")
     settings, notes = settings_from_args(args)
     outcome = run_reproduction(
@@ -93,6 +105,31 @@ def run(args: argparse.Namespace) -> int:
     print(f"\nran {outcome.ran} episodes ({outcome.skipped} resumed) with {workers}")
     print(f"results in {outcome.out}: results.jsonl, summary.json, summary.csv, report.md")
     return 130 if outcome.interrupted else 0
+
+
+def _run_data_seeds(args: argparse.Namespace) -> int:
+    from uamcts.studies.data_seeds import REPORT, data_seed_list, run_data_seeds
+
+    seeds = data_seed_list(args.data_seeds, first=args.data_seed)
+    check_output_folder(args.out, "--out", "data-seeds")
+    settings, notes = settings_from_args(args)
+    try:
+        run_data_seeds(
+            settings,
+            seeds,
+            args.out,
+            jobs=args.jobs,
+            backend=backend_from_args(args),
+            plugins=args.plugins,
+            progress=not args.quiet,
+        )
+    except KeyboardInterrupt:
+        print("interrupted: the finished episodes are kept; run the same command to resume")
+        return 130
+    for note in notes:
+        print(f"\n{note}")
+    print("\n" + (Path(args.out) / REPORT).read_text().rstrip())
+    return 0
 
 
 def _sources(args: argparse.Namespace) -> tuple[dict[str, Any], list[str]]:

@@ -177,6 +177,15 @@ def _check_sweep(folder: Path, check: FolderCheck) -> None:
     _check_inner(folder, check)
 
 
+def _check_data_seeds(folder: Path, check: FolderCheck) -> None:
+    _object(folder / "settings.json", check)
+    if (folder / "pooled.json").exists():
+        _object(folder / "pooled.json", check)
+    else:
+        check.notes.append(f"{folder}: no pooled.json yet (the study has not finished)")
+    _check_inner(folder, check)
+
+
 def _check_study(folder: Path, check: FolderCheck, settings_file: str, cls: Any) -> None:
     """A study folder: its settings file builds a ``cls``, and its runs check out."""
     doc = _object(folder / settings_file, check)
@@ -229,6 +238,7 @@ def _check_camera_examples(folder: Path, check: FolderCheck) -> None:
 _CHECKS: dict[str, Callable[[Path, FolderCheck], None]] = {
     "reproduction": _check_reproduction,
     "sweep": _check_sweep,
+    "data-seeds": _check_data_seeds,
     **{kind: partial(_check_study_kind, kind=kind) for kind in _STUDIES},
     "table1": _check_table1,
     "camera-examples": _check_camera_examples,

@@ -113,6 +113,7 @@ KINDS: dict[str, FolderKind] = {
     for k in (
         FolderKind("knob", "uamcts knob", _knob),
         FolderKind("reproduction", "uamcts reproduce", _reproduction),
+        FolderKind("data-seeds", "uamcts reproduce --data-seeds", lambda folder: False),
         FolderKind("sweep", "uamcts sweep", _sweep),
         FolderKind("tune", "uamcts tune", _tune),
         FolderKind("table1", "uamcts table1 --out", _table1),

@@ -127,13 +127,6 @@ class PooledDifference:
         d["per_seed"] = {str(k): v for k, v in self.per_seed.items()}
         return d
 
-    def text(self) -> str:
-        """``+10 [-3, +23] (p 0.18; below on 2/10 seeds)``."""
-        lo, hi = self.ci95
-        diff = f"{100 * self.difference:+.0f} [{100 * lo:+.0f}, {100 * hi:+.0f}]"
-        below = round(self.below_zero * self.seeds)
-        return f"{diff} (p {self.mcnemar_p:.2g}; below on {below}/{self.seeds} seeds)"
-
 
 def pooled_difference(
     per_seed: Mapping[int, tuple[Sequence[bool], Sequence[bool]]],
