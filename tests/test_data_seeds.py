@@ -72,5 +72,5 @@ def test_the_command_line_runs_resumes_and_analyze_prints_the_pooled_table(
         [sys.executable, "-m", "uamcts", "analyze", str(out)], capture_output=True, text=True
     )
     assert shown.returncode == 0 and "| 5 | ua-mcts-1 |" in shown.stdout
-    bad = subprocess.run(cmd[:5] + ["0"] + cmd[7:], capture_output=True, text=True)
+    bad = subprocess.run([*cmd[:5], "0", *cmd[7:]], capture_output=True, text=True)
     assert bad.returncode == 2 and "--data-seeds N is a count" in bad.stderr
