@@ -24,10 +24,13 @@ from uamcts._validation import check_int, check_real, range_text
 __all__ = [
     "Option",
     "add_options",
+    "applies",
+    "check_applies",
     "check_fields",
     "check_ranges",
     "command_words",
     "declarations",
+    "declare_again",
     "default_of",
     "option_of",
     "redeclare",
@@ -58,7 +61,10 @@ class Option:
     the option's default is the field's (shown in the help), else ``None`` (the field's
     default then applies unless the help names another). ``always``: written on every
     command line, not only off the default. ``omit``: a function of the settings, true
-    where the field is not written (it does not apply). ``shown``: a function of the
+    where the field is not written. ``applies``: a function of the settings, false where
+    the field does not apply (``applies_to`` says where it does, after "FLAG is for"):
+    there it is not written, not among a report's settings, and a command line that sets
+    it off its default is refused (:func:`check_applies`). ``shown``: a function of the
     settings, the value written instead of the field's. ``add``: whether
     :func:`add_options` adds the option (false: another field's option writes it).
     ``ros``: the ROS parameter ``~NAME`` that sets the field (``True``: the field's
@@ -79,6 +85,8 @@ class Option:
     cli_default: bool = True
     always: bool = False
     omit: Callable[[Any], bool] | None = None
+    applies: Callable[[Any], bool] | None = None
+    applies_to: str = ""
     shown: Callable[[Any], Any] | None = None
     add: bool = True
     ros: str | bool = False
@@ -173,6 +181,11 @@ def redeclare(cls: Any, name: str, default: Any = MISSING, **changes: Any) -> An
     """Field ``name`` of ``cls`` declared again for another class: the same default (or
     ``default``) and option, with ``changes`` to the option (a narrower range, a help)."""
     f, o = next((f, o) for f, o in declarations(cls) if f.name == name)
+    return declare_again(f, o, default, **changes)
+
+
+def declare_again(f: Field[Any], o: Option, default: Any = MISSING, **changes: Any) -> Any:
+    """The declared field ``f`` (option ``o``) as a new field (:func:`redeclare`)."""
     meta = {"option": replace(o, **changes)}
     if default is MISSING and f.default_factory is not MISSING:
         return field(default_factory=f.default_factory, compare=f.compare, metadata=meta)
@@ -191,6 +204,21 @@ def check_fields(obj: Any, *, store: bool = False, choices: bool = False) -> Non
         value = o.check(f.name, getattr(obj, f.name), obj=obj, choices=choices)
         if store:
             object.__setattr__(obj, f.name, value)
+
+
+def applies(o: Option, settings: Any) -> bool:
+    """Whether a field of option ``o`` applies to ``settings`` (``Option.applies``)."""
+    return o.applies is None or bool(o.applies(settings))
+
+
+def check_applies(settings: Any, given: Any) -> None:
+    """Refuse a field that ``given`` (the command line's parsed options) sets off its
+    default where it does not apply to ``settings``: ``--k-action is for --actions
+    continuous ...``."""
+    for f, o in declarations(settings):
+        value = getattr(given, f.name, None)
+        if not applies(o, settings) and value is not None and value != default_of(f):
+            raise ValueError(f"{o.flag_of(f.name)} is for {o.applies_to}")
 
 
 def check_ranges(obj: Any) -> None:
@@ -258,15 +286,16 @@ def _word(value: Any) -> str:
 
 def command_words(settings: Any, default: Any, first: Iterable[str] = ()) -> list[str]:
     """The options that give ``settings`` back: every field with a flag whose value is
-    set (not ``None``), applies (``omit``) and differs from ``default``'s (or is written
-    ``always``), as ``--flag value...``; the fields of ``first``, then the class's order."""
+    set (not ``None``), is written (``omit``), applies (``applies``) and differs from
+    ``default``'s (or is written ``always``), as ``--flag value...``; the fields of
+    ``first``, then the class's order."""
     words: list[str] = []
     front = list(first)
     declared = declarations(settings)
     declared.sort(key=lambda fo: front.index(fo[0].name) if fo[0].name in front else len(front))
     for f, o in declared:
         flag = o.flag_of(f.name)
-        if flag is None or (o.omit is not None and o.omit(settings)):
+        if flag is None or (o.omit is not None and o.omit(settings)) or not applies(o, settings):
             continue
         value = o.shown(settings) if o.shown is not None else getattr(settings, f.name)
         if value is None or (not o.always and value == getattr(default, f.name)):
