@@ -40,7 +40,8 @@ def test_a_changed_declaration_changes_the_table():
 
 def test_every_planner_parameter_is_declared_with_a_help_and_a_reason():
     declared = PlannerConfig.parameters()
-    assert list(declared) == [f.name for f in fields(PlannerConfig)]
+    # every field but own, the values of the planners' own parameters (declared by them)
+    assert list(declared) == [f.name for f in fields(PlannerConfig) if f.name != "own"]
     for name, option in declared.items():
         assert option.help, name
         assert option.why or name == "keep_tree", name

@@ -8,10 +8,11 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field, fields
 from typing import TYPE_CHECKING, Any
 
-from uamcts._params import Option, check_fields, declarations, redeclare, setting
+from uamcts._params import Option, check_fields, declarations, default_of, redeclare, setting
 
 if TYPE_CHECKING:
     from uamcts.engine.tree import Tree
@@ -45,6 +46,9 @@ class PlannerConfig:
     and the table of ``docs/defaults.md`` derive from the declarations. ``iterations``
     and ``seconds`` are the budget per decision: ``None`` is no limit of that kind, at
     least one must be set, and with both the search stops at whichever comes first.
+    ``own`` holds the values of the hyperparameters planners declare of their own
+    (``PlannerSpec.parameters``), by name: this planner's at their defaults unless given;
+    its phases read ``cfg.own[NAME]`` (:meth:`of` sorts parameters given by name).
     """
 
     name: str = setting(
@@ -153,19 +157,33 @@ class PlannerConfig:
         why="the paper's budget; larger values are typos",
     )
     keep_tree: bool = setting(False, help="return the search tree in info.tree", flag=None)
+    own: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        from uamcts.engine.registry import get_planner_spec
+        from uamcts.engine.registry import check_own, get_planner_spec, own_parameters
 
         get_planner_spec(self.name)  # raises for an unknown name, listing the known ones
         check_fields(self)
         check_budget(self.iterations, self.seconds)
         if not isinstance(self.keep_tree, bool):
             raise TypeError(f"keep_tree must be True or False, got {self.keep_tree!r}")
+        own = own_parameters().items()
+        mine = {n: default_of(p.field) for n, p in own if self.name in p.planners}
+        object.__setattr__(self, "own", {**mine, **check_own(self.own)})
+
+    @classmethod
+    def of(cls, name: str = "mcts", **params: Any) -> PlannerConfig:
+        """The configuration of planner ``name`` with ``params`` by name (the fields, and
+        the planners' own parameters, which go into ``own``)."""
+        from uamcts.engine.registry import pop_own
+
+        own = pop_own(params)
+        return cls(name=name, own=own, **params)
 
     def replace(self, **changes: Any) -> PlannerConfig:
-        """A copy with some fields changed (validated again)."""
-        return PlannerConfig(**{**asdict(self), **changes})
+        """A copy with some fields (or own parameters) changed (validated again)."""
+        d = asdict(self)
+        return PlannerConfig.of(**{**d.pop("own"), **d, **changes})
 
     @classmethod
     def parameters(cls) -> dict[str, Option]:
@@ -183,8 +201,12 @@ class PlannerConfig:
 
     @classmethod
     def parameter_names(cls) -> tuple[str, ...]:
-        """The fields ``make_planner`` accepts as keyword parameters (all but ``name``)."""
-        return tuple(f.name for f in fields(cls) if f.name != "name")
+        """The parameters ``make_planner`` accepts by name: the fields but ``name`` and
+        ``own``, then the planners' own parameters."""
+        from uamcts.engine.registry import own_parameters
+
+        mine = (f.name for f in fields(cls) if f.name not in ("name", "own"))
+        return (*mine, *own_parameters())
 
     @classmethod
     def params_of(cls, settings: Any) -> dict[str, Any]:

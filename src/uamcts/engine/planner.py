@@ -385,7 +385,8 @@ def make_planner(
 
     ``params`` are fields of :class:`PlannerConfig` (``c_uct``, ``tau``, ``h``, ``w``,
     ``max_depth``, ``n_rollouts``, ``gamma``, ``k_action``, ``alpha_action``,
-    ``iterations``, ``seconds``, ``keep_tree``). Every planner accepts every field, so
+    ``iterations``, ``seconds``, ``keep_tree``) or parameters that registered planners
+    declare of their own (``PlannerSpec.parameters``). Every planner accepts every one, so
     one set of parameters can drive all of them; each uses the ones its phases need. ``rng`` is a
     ``numpy.random.Generator`` or a seed.
     """
@@ -397,7 +398,7 @@ def make_planner(
             f"unknown planner parameter(s) {', '.join(unknown)}{hint}; "
             f"allowed: {', '.join(sorted(allowed))}"
         )
-    config = PlannerConfig(name=name, **params)
+    config = PlannerConfig.of(name, **params)
     return build_planner(problem, config, rng=rng)
 
 

@@ -1,8 +1,9 @@
 """The planner registry: every planner is registered here once, by name.
 
 A :class:`PlannerSpec` names a planner's phase strategies (built from a
-:class:`~uamcts.engine.config.PlannerConfig`), the configuration fields it reads and a
-line of help (whether a strategy has a compiled kernel is the strategy's ``kernel()``).
+:class:`~uamcts.engine.config.PlannerConfig`), the configuration fields it reads, the
+hyperparameters it declares of its own (:func:`own_parameters`) and a line of help
+(whether a strategy has a compiled kernel is the strategy's ``kernel()``).
 Every list of planner names in the package (command-line choices, experiments,
 benchmarks, ROS parameters) comes from :func:`planner_names`. How to add a planner:
 ``docs/architecture.md``.
@@ -10,12 +11,14 @@ benchmarks, ROS parameters) comes from :func:`planner_names`. How to add a plann
 
 from __future__ import annotations
 
+import dataclasses
 import warnings
 import zlib
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from dataclasses import Field, dataclass, field
+from typing import TYPE_CHECKING, Any, NamedTuple
 
+from uamcts._params import Option, declarations, default_of
 from uamcts._registry import Registry
 
 if TYPE_CHECKING:
@@ -32,11 +35,15 @@ if TYPE_CHECKING:
 
 __all__ = [
     "PLANNERS",
+    "OwnParameter",
     "Phases",
     "PlannerSpec",
+    "check_own",
     "get_planner_spec",
+    "own_parameters",
     "planner_names",
     "planner_seed_key",
+    "pop_own",
     "register_planner",
     "unregister_planner",
 ]
@@ -73,7 +80,13 @@ class PlannerSpec:
         help: one line: what differs from plain MCTS.
         paper: one of the four planners of the paper (the default of every experiment).
         search_space: the hyperparameters a tuning study varies, each with the bounds
-            ``(low, high)`` of a log-uniform prior (``uamcts tune``); a subset of ``reads``.
+            ``(low, high)`` of a log-uniform prior (``uamcts tune``); among ``reads`` and
+            ``parameters``.
+        parameters: hyperparameters of its own, beyond :class:`PlannerConfig`'s: a frozen
+            dataclass whose fields are declared with ``uamcts.setting(default, help=...,
+            low=..., high=...)``. The phases read their values from ``cfg.own[NAME]``;
+            each becomes an option ``--NAME`` of ``uamcts reproduce``. A name another
+            planner declares too must have the same declaration (it is one option).
     """
 
     name: str
@@ -83,6 +96,50 @@ class PlannerSpec:
     help: str
     paper: bool = False
     search_space: Mapping[str, tuple[float, float]] = field(default_factory=dict)
+    parameters: type | None = None
+
+
+class OwnParameter(NamedTuple):
+    """A hyperparameter that planners declare of their own: its field (name, default),
+    its option (help, range) and the planners that declare it."""
+
+    field: Field[Any]
+    option: Option
+    planners: tuple[str, ...]
+
+
+def _own(spec: PlannerSpec) -> list[tuple[Field[Any], Option]]:
+    return declarations(spec.parameters) if spec.parameters is not None else []
+
+
+def own_parameters(*, besides: str = "") -> dict[str, OwnParameter]:
+    """The hyperparameters the registered planners (but ``besides``) declare of their
+    own (``PlannerSpec.parameters``), by name, in registration order."""
+    out: dict[str, OwnParameter] = {}
+    for spec in PLANNERS.specs():
+        for f, o in _own(spec) if spec.name != besides else ():
+            known = out.get(f.name)
+            out[f.name] = OwnParameter(f, o, (*(known.planners if known else ()), spec.name))
+    return out
+
+
+def pop_own(params: dict[str, Any]) -> dict[str, Any]:
+    """Take the planners' own parameters (and an ``own`` mapping of them) out of
+    ``params``, parameters given by name."""
+    own = own_parameters()
+    return {**params.pop("own", {}), **{n: params.pop(n) for n in own if n in params}}
+
+
+def check_own(values: Mapping[str, Any]) -> dict[str, Any]:
+    """``values`` of planners' own parameters by name, each checked against its range."""
+    declared = own_parameters()
+    unknown = sorted(set(values) - set(declared))
+    if unknown:
+        raise TypeError(
+            f"unknown planner parameter(s) {', '.join(unknown)}; the planners declare "
+            f"{', '.join(declared) or 'none of their own'}"
+        )
+    return {n: declared[n].option.check(n, v) for n, v in values.items()}
 
 
 def _check(spec: PlannerSpec) -> None:
@@ -90,18 +147,42 @@ def _check(spec: PlannerSpec) -> None:
 
     if not spec.name or not isinstance(spec.name, str) or spec.name != spec.name.strip():
         raise ValueError(f"a planner name must be a non-empty word, got {spec.name!r}")
-    unknown = sorted(set(spec.reads) - set(PlannerConfig.parameter_names()))
+    config = [n for n in PlannerConfig.parameters() if n != "name"]
+    unknown = sorted(set(spec.reads) - set(config))
     if unknown:
         raise ValueError(
             f"planner {spec.name!r} reads unknown configuration fields {unknown}; "
-            f"allowed: {', '.join(PlannerConfig.parameter_names())}"
+            f"allowed: {', '.join(config)}"
         )
+    if spec.parameters is not None and (
+        not dataclasses.is_dataclass(spec.parameters)
+        or len(_own(spec)) != len(dataclasses.fields(spec.parameters))
+    ):
+        raise ValueError(
+            f"parameters of planner {spec.name!r} must be a dataclass whose fields are "
+            f"declared with uamcts.setting(default, help=..., ...), got {spec.parameters!r}"
+        )
+    others = own_parameters(besides=spec.name)
+    for f, o in _own(spec):
+        known = others.get(f.name)
+        if f.name in {g.name for g in dataclasses.fields(PlannerConfig)}:
+            raise ValueError(
+                f"planner {spec.name!r} declares a parameter {f.name!r} of its own, but "
+                f"PlannerConfig has it: name it in reads instead"
+            )
+        if known is not None and (default_of(known.field), known.option) != (default_of(f), o):
+            raise ValueError(
+                f"planner {spec.name!r} declares parameter {f.name!r} otherwise than planner "
+                f"{known.planners[0]!r} does: one name, one declaration (default, help, "
+                "range), whose option the planners share"
+            )
+    own = [f.name for f, _ in _own(spec)]
     for key, bounds in spec.search_space.items():
         ok = len(bounds) == 2 and 0.0 < float(bounds[0]) < float(bounds[1])
-        if key not in spec.reads or not ok:
+        if key not in (*spec.reads, *own) or not ok:
             raise ValueError(
-                f"search_space of planner {spec.name!r}: {key!r} must be a field it reads with "
-                f"bounds 0 < low < high, got {bounds!r}"
+                f"search_space of planner {spec.name!r}: {key!r} must be a field it reads "
+                f"or a parameter of its own, with bounds 0 < low < high, got {bounds!r}"
             )
 
 
