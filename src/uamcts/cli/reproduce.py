@@ -134,7 +134,7 @@ def _run_data_seeds(args: argparse.Namespace) -> int:
 
 def _sources(args: argparse.Namespace) -> tuple[dict[str, Any], list[str]]:
     """The settings that say where the models come from (the sizes, the model file's or
-    the data's digest, the widening parameters) and what to tell the user about them;
+    the data's digest) and what to tell the user about them;
     a flag that does not apply is a :class:`UsageError` naming it."""
     from uamcts.experiments.settings import NO_DATA_SIZE, ReproduceSettings
     from uamcts.models import get_model_spec, model_names
@@ -142,18 +142,7 @@ def _sources(args: argparse.Namespace) -> tuple[dict[str, Any], list[str]]:
     from uamcts.study.model_files import read_model_file
     from uamcts.study.tasks import get_task
 
-    d = ReproduceSettings()
-    widening = (("--k-action", args.k_action), ("--alpha-action", args.alpha_action))
-    given = [flag for flag, value in widening if value is not None]
-    if given and args.actions != "continuous":
-        raise UsageError(
-            f"{given[0]} is for --actions continuous (progressive widening); the grid's "
-            "actions are fixed"
-        )
-    out: dict[str, Any] = {
-        "k_action": d.k_action if args.k_action is None else args.k_action,
-        "alpha_action": d.alpha_action if args.alpha_action is None else args.alpha_action,
-    }
+    out: dict[str, Any] = {}
     task = get_task(args.task)
     name = task.default_model if args.model is None else args.model
     if name not in model_names(task=None):
@@ -214,5 +203,5 @@ def _sources(args: argparse.Namespace) -> tuple[dict[str, Any], list[str]]:
             f"model {name!r} needs no data: it runs once per planner and trial, recorded "
             f"as size {label}, and there is no Table I"
         ]
-    out["sizes"] = list(d.sizes) if args.sizes is None else args.sizes
+    out["sizes"] = list(ReproduceSettings().sizes) if args.sizes is None else args.sizes
     return out, []

@@ -9,9 +9,8 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from uamcts._params import command_words
+from uamcts._params import applies, command_words, declarations
 from uamcts.engine.config import PlannerConfig
-from uamcts.engine.planners import WIDEN
 from uamcts.engine.registry import get_planner_spec, planner_names
 from uamcts.environment import report_lines
 from uamcts.experiments.analysis import format_paired
@@ -36,19 +35,19 @@ def applicable_settings(settings: ReproduceSettings) -> dict[str, Any]:
     """The fields of ``settings.json`` that this run reads, in its order with ``task``
     and ``trials`` first: not another task's own fields (``TaskSettings.carried``), not
     ``mde_rho`` on a task without the MDE-quality knob, not a planner parameter that none
-    of the run's planners reads (``PlannerSpec.reads``), not the widening parameters with
-    grid actions, and no field left unset (``None``: a budget or an option not used)."""
+    of the run's planners reads (``PlannerSpec.reads``), not a field that does not apply
+    (``Option.applies``: the widening parameters with grid actions), and no field left
+    unset (``None``: a budget or an option not used)."""
     s = settings
     task = get_task(s.task)
     planner_fields = set(PlannerConfig.parameter_names())
     read_by_some = {f for p in planner_names() for f in get_planner_spec(p).reads}
     read_here = {f for p in s.planners for f in get_planner_spec(p).reads}
-    if s.actions != "continuous":
-        read_here -= set(WIDEN)
+    inapplicable = {f.name for f, o in declarations(s) if not applies(o, s)}
     doc = s.identity()
     out: dict[str, Any] = {"task": doc.pop("task"), "trials": s.trials}
     for name, value in doc.items():
-        if value is None or (name == "mde_rho" and not task.knob):
+        if value is None or (name == "mde_rho" and not task.knob) or name in inapplicable:
             continue
         if name in planner_fields and name in read_by_some and name not in read_here:
             continue

@@ -2,11 +2,13 @@
 
 :class:`ReproduceSettings` holds everything that determines a reproduction's results, in
 three parts: the run's (:class:`RunSettings`: budget, seeds, planners, sizes, models,
-the task), the planners' parameters (:class:`PlannerParameters`) and the task's own (a
-:class:`~uamcts.study.tasks.TaskSettings` of the task's ``TaskSpec.settings``). Its
-:meth:`~ReproduceSettings.identity_hash` is the ``settings_id`` of every episode record:
-a hash of the three parts' fields in one flat dict, in the shape the first result
-folders had (:func:`~uamcts.study.migrate.first_form`), so that older folders resume.
+the task), the planners' parameters (:class:`PlannerParameters`, with those planners
+declare of their own) and the task's own (a :class:`~uamcts.study.tasks.TaskSettings` of
+the task's ``TaskSpec.settings``). Its :meth:`~ReproduceSettings.identity_hash` is the
+``settings_id`` of every episode record: a hash of the three parts' fields in one flat
+dict, in the shape the first result folders had (:func:`~uamcts.study.migrate.first_form`),
+so that older folders resume; a planner's own parameter is part of it where a planner
+that declares it runs.
 The defaults and the seeding scheme are listed in ``docs/defaults.md`` (section
 "Experiment").
 """
@@ -20,7 +22,7 @@ from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import asdict, dataclass, fields
 from typing import Any
 
-from uamcts._params import check_ranges, setting
+from uamcts._params import applies, check_applies, check_ranges, declarations, setting
 from uamcts._validation import check_int
 from uamcts.engine.config import (
     MAX_ITERATIONS,
@@ -28,8 +30,8 @@ from uamcts.engine.config import (
     PlannerConfig,
     check_budget,
 )
-from uamcts.engine.registry import get_planner_spec, planner_names
-from uamcts.experiments.planner_parameters import PlannerParameters
+from uamcts.engine.registry import get_planner_spec, own_parameters, planner_names
+from uamcts.experiments.planner_parameters import PlannerParameters, own_part
 from uamcts.experiments.sources import BUILTIN_POURS, DATASET_SIZES, NO_DATA_SIZE, check_sources
 from uamcts.models import get_model_spec, model_names
 from uamcts.study.migrate import first_form, migrate
@@ -288,8 +290,11 @@ def _split(flat: Mapping[str, Any]) -> tuple[RunSettings, PlannerParameters, Tas
     task = get_task(flat.get("task", DEFAULT_TASK), "task")
     classes: tuple[type[Any], ...] = (RunSettings, PlannerParameters, task.settings)
     kw: list[dict[str, Any]] = [{} for _ in classes]
+    own = own_parameters()
     for name, value in flat.items():
         index = next((i for i, c in enumerate(classes) if name in _names(c)), None)
+        if index is None and name in own:
+            index = 1
         if index is not None:
             kw[index][name] = value
             continue
@@ -300,19 +305,37 @@ def _split(flat: Mapping[str, Any]) -> tuple[RunSettings, PlannerParameters, Tas
             raise ValueError(
                 f"{name} is a setting of the {owner.name} task, not of task {task.name!r}"
             )
-    return RunSettings(**kw[0]), PlannerParameters(**kw[1]), task.settings(**kw[2])
+    return RunSettings(**kw[0]), PlannerParameters.of(**kw[1]), task.settings(**kw[2])
+
+
+def _own_part() -> type:
+    """:func:`~uamcts.experiments.planner_parameters.own_part`, whose names must be
+    their own."""
+    part = own_part()
+    for f in fields(part):
+        if f.name in _names(RunSettings) or _owner(f.name) is not None:
+            raise ValueError(
+                f"planner parameter {f.name!r} is a reproduction setting already; "
+                "a planner's own parameter needs a name of its own"
+            )
+    return part
 
 
 class _Parts:
     """``ReproduceSettings.declared_parts``: the classes whose fields the options of
-    :mod:`uamcts._params` declare: on the class, every registered task's settings
-    besides the run's and the planners' (``uamcts reproduce``'s options); on an
-    instance, its own task's (its ``command_line``)."""
+    :mod:`uamcts._params` declare: the run's, the planners' (with their own parameters)
+    and on the class every registered task's settings (``uamcts reproduce``'s options),
+    on an instance its own task's (its ``command_line``)."""
 
     def __get__(self, obj: Any, owner: type) -> Any:
         if obj is None:
-            return lambda: (RunSettings, PlannerParameters, *(t.settings for t in _tasks()))
-        return lambda: (RunSettings, PlannerParameters, type(obj.task_settings))
+            return lambda: (
+                RunSettings,
+                PlannerParameters,
+                _own_part(),
+                *(t.settings for t in _tasks()),
+            )
+        return lambda: (RunSettings, PlannerParameters, _own_part(), type(obj.task_settings))
 
 
 class _Defaults(type):
@@ -374,6 +397,8 @@ class ReproduceSettings(metaclass=_Defaults):
         for part in (self.run, self.planner, self.task_settings):
             if name in _names(type(part)):
                 return getattr(part, name)
+        if name in own_parameters():
+            return getattr(self.planner, name)
         raise AttributeError(f"{type(self).__name__!r} has no field {name!r}")
 
     def replace(self, **changes: Any) -> ReproduceSettings:
@@ -406,7 +431,12 @@ class ReproduceSettings(metaclass=_Defaults):
         or another task's field off its default, raises :class:`SettingsMismatchError`."""
         kw = migrate(d, "reproduce")
         task = get_task(kw.get("task", DEFAULT_TASK), "task")
-        own = {*_names(RunSettings), *_names(PlannerParameters), *_names(task.settings)}
+        own = {
+            *_names(RunSettings),
+            *_names(PlannerParameters),
+            *own_parameters(),
+            *_names(task.settings),
+        }
         implied = migrate({}, "reproduce")  # what a document of any task may hold
         for name in set(kw) - own:
             if name in implied and kw[name] == implied[name]:
@@ -423,7 +453,9 @@ class ReproduceSettings(metaclass=_Defaults):
     def from_args(cls, args: argparse.Namespace, **overrides: Any) -> ReproduceSettings:
         """The settings named by a command line: every field of the options that ``args``
         has (lists become tuples; ``None``, an option not given, keeps a default that is
-        not ``None``), then ``overrides``; the others keep their defaults."""
+        not ``None``), then ``overrides``; the others keep their defaults. An option set
+        off its default where its field does not apply is refused
+        (:func:`~uamcts._params.check_applies`)."""
         kw = {
             f.name: getattr(args, f.name)
             for part in cls.declared_parts()
@@ -431,14 +463,20 @@ class ReproduceSettings(metaclass=_Defaults):
             if hasattr(args, f.name) and (getattr(args, f.name) is not None or f.default is None)
         }
         kw.update(overrides)
-        return cls.from_dict(kw)
+        settings = cls.from_dict(kw)
+        check_applies(settings, args)
+        return settings
 
     def identity(self) -> dict[str, Any]:
         """The settings that must match for results to be combined (all but ``trials``),
-        one flat dict of the three parts' fields."""
+        one flat dict of the three parts' fields; of the planners' own parameters, those
+        of the planners that run (at their values, set or default)."""
         d: dict[str, Any] = {}
         for part in self.parts():
             d.update(asdict(part))
+        del d["own"]
+        own = declarations(own_part())
+        d.update((f.name, getattr(self, f.name)) for f, o in own if applies(o, self))
         d.pop("trials")
         for name in LOCATIONS:
             d.pop(name)

@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from uamcts._params import check_fields, setting
-from uamcts.engine.config import PlannerConfig, check_budget
+from uamcts.engine.config import check_budget
 from uamcts.engine.registry import get_planner_spec, planner_names
 from uamcts.experiments.backend import Backend
 from uamcts.experiments.folders import claim_folder, make_folder
@@ -207,7 +207,6 @@ def _held_out(
     tell: Callable[[str], None],
 ) -> dict[str, Any]:
     """The best candidate and the paper's values of every cell on the held-out trials."""
-    defaults = PlannerConfig()
     rows = []
     held: dict[tuple[str, int, str], list[dict[str, Any]]] = {}
     for planner, size, _study, best, tuning_value in cells:
@@ -230,7 +229,7 @@ def _held_out(
                 "planner": planner,
                 "dataset_size": size,
                 "tuned": best,
-                "paper": {k: getattr(defaults, k) for k in best},
+                "paper": {k: getattr(base, k) for k in best},
                 "tuning_success": tuning_value,
                 "held_out_tuned": diff.rate_a,
                 "held_out_paper": diff.rate_b,
