@@ -1,10 +1,15 @@
 """``command_line`` and the options of ``uamcts reproduce`` come from one declaration of
 the settings (``uamcts._params``): for any valid settings of every task, the
-command a report prints parses back to the same settings."""
+command a report prints parses back to the same settings, with the planners and the
+model of ``tests/plugins/toy_uamcts_plugin.py`` registered (one planner declares a
+parameter of its own, ``toy_bonus``)."""
 
 from __future__ import annotations
 
+import argparse
+import runpy
 import shlex
+from collections.abc import Iterator
 from dataclasses import fields
 from pathlib import Path
 from typing import Any
@@ -16,11 +21,13 @@ from hypothesis import strategies as st
 from uamcts._params import option_of
 from uamcts.cli import build_parser
 from uamcts.cli.reproduce import settings_from_args
+from uamcts.engine import registry
 from uamcts.engine.config import MAX_ITERATIONS, MAX_K_ACTION, MAX_SECONDS, PlannerConfig
-from uamcts.engine.registry import planner_names
+from uamcts.engine.registry import own_parameters, planner_names
 from uamcts.experiments.report import command_line
 from uamcts.experiments.settings import BUILTIN_POURS, MAX_TRIALS, ReproduceSettings
 from uamcts.models import fit_model, get_model_spec, model_names
+from uamcts.models.registry import MODELS
 from uamcts.pouring.data import make_paper_datasets, write_csv
 from uamcts.pouring.model_fit import data_digest
 from uamcts.pouring.plants import plant_names
@@ -28,12 +35,26 @@ from uamcts.pouring.problem import REWARDS
 from uamcts.study.model_files import file_sha256
 from uamcts.study.tasks import get_task
 
-PARSER = build_parser()
+PLUGIN = Path(__file__).parent / "plugins" / "toy_uamcts_plugin.py"
+PARSER: argparse.ArgumentParser
 PROPERTY = settings(
     max_examples=60,
     deadline=None,
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much],
 )
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _plugin() -> Iterator[None]:
+    """The toy plugin's planners and model registered for this module's tests (as
+    ``--plugin`` registers them), and the command line's parser built with them."""
+    global PARSER
+    with pytest.MonkeyPatch.context() as mp:
+        for entries in (registry.PLANNERS, MODELS):
+            mp.setattr(entries, "_entries", dict(entries._entries))
+        runpy.run_path(str(PLUGIN))
+        PARSER = build_parser()
+        yield
 
 
 def parse_back(s: ReproduceSettings) -> ReproduceSettings:
@@ -110,6 +131,11 @@ def reproduce_settings(draw: Any, task: str, source: str = "builtin", **fixed: A
     if kw["actions"] == "continuous":  # the widening parameters apply to it only
         kw["k_action"] = draw(_real(0.0, MAX_K_ACTION, low_open=True))
         kw["alpha_action"] = draw(_real(0.0, 1.0, low_open=True, high_open=True))
+    for name, p in own_parameters().items():  # a planner's own: drawn where it applies
+        if set(p.planners) & set(kw["planners"]):
+            low, high = p.option.bounds()
+            opts = {"low_open": p.option.low_open, "high_open": p.option.high_open}
+            kw[name] = draw(_real(low, high, **opts))
     own = {f.name for f in fields(spec.settings)}
     if "tolerance_y" in own:
         kw["tolerance_y"] = draw(_real(0.0, 10.0, low_open=True))
@@ -196,7 +222,14 @@ def test_every_planner_parameter_can_be_set_from_reproduce() -> None:
     budget_and_tree = {"iterations", "seconds", "keep_tree"}
     assert set(PlannerConfig.parameter_names()) - budget_and_tree <= settable
     help_text = PARSER._subparsers._group_actions[0].choices["reproduce"].format_help()  # type: ignore[union-attr]
-    for flag in ("--c-uct", "--n-rollouts", "--gamma", "--max-depth", "--tolerance "):
+    for flag in (
+        "--c-uct",
+        "--n-rollouts",
+        "--gamma",
+        "--max-depth",
+        "--tolerance ",
+        "--toy-bonus",
+    ):
         assert flag in help_text
 
 
@@ -218,3 +251,18 @@ def test_a_new_planner_parameter_out_of_range_names_its_flag(tmp_path, capsys) -
         assert main(["reproduce", *argv, "--out", str(tmp_path / "r")]) == 2
         err = capsys.readouterr().err
         assert words in err and err.count("\n") == 1, err
+
+
+def test_a_planners_own_parameter_is_written_and_identified_where_its_planner_runs() -> None:
+    s = ReproduceSettings(planners=("toy-bonus", "mcts"), toy_bonus=2.5)
+    assert "--toy-bonus 2.5" in command_line(s) and parse_back(s) == s
+    assert s.to_dict()["toy_bonus"] == 2.5 and ReproduceSettings.from_dict(s.to_dict()) == s
+    at_default = ReproduceSettings(planners=("toy-bonus",))
+    assert at_default.to_dict()["toy_bonus"] == 0.5  # in the id wherever its planner runs
+    assert "--toy-bonus" not in command_line(at_default)
+    assert (
+        at_default.identity_hash() != s.replace(toy_bonus=0.5, planners=("mcts",)).identity_hash()
+    )
+    # without its planner it is no part of the settings
+    assert "toy_bonus" not in ReproduceSettings().to_dict()
+    assert ReproduceSettings().identity_hash() == "decfd4990d38e05f"

@@ -1,10 +1,13 @@
-"""A plugin as a user would write it, outside the package: a planner and a model.
+"""A plugin as a user would write it, outside the package: planners and a model.
 
 - planner ``ua-select-only``: UA-MCTS-1's selection (eq. 4) with plain MCTS's full
   expansion, an ablation of Alg. 3; its selection and backup bring their compiled
   kernels along, and ``uamcts tune`` can tune its ``tau``.
 - planner ``uct-numpy``: plain MCTS with a selection of its own that has no compiled
   kernel (the planner says so).
+- planner ``toy-bonus``: UCT whose exploration constant is raised by ``toy_bonus``, a
+  hyperparameter it declares of its own (an option ``--toy-bonus`` of ``uamcts
+  reproduce``, tunable by ``uamcts tune``).
 - model ``toy-knn``: the mean of the k nearest training pours, a variance that grows
   with the distance to them; saved and loaded through the package's file format.
 
@@ -13,6 +16,7 @@ Loaded by ``uamcts --plugin toy_uamcts_plugin ...`` with this folder on ``PYTHON
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -62,6 +66,20 @@ def _uct(cfg: uamcts.PlannerConfig) -> uamcts.Phases:
     )
 
 
+@dataclass(frozen=True)
+class ToyBonusParameters:
+    """The hyperparameter that ``toy-bonus`` declares of its own."""
+
+    toy_bonus: float = uamcts.setting(
+        0.5, help="toy-bonus: what it adds to the UCT constant c_uct", low=0.0, high=10.0
+    )
+
+
+def _bonus(cfg: uamcts.PlannerConfig) -> uamcts.Phases:
+    selection = UCTSelection(cfg.c_uct + cfg.own["toy_bonus"])
+    return uamcts.Phases(ModelStep(), selection, FullExpansion(), UniformRollout(), SumBackup())
+
+
 class KNN(VarianceMDEMixin):
     """Mean of the ``k`` nearest rows (scaled features); variance = mean squared distance."""
 
@@ -109,6 +127,12 @@ uamcts.register_planner(
 uamcts.register_planner(
     uamcts.PlannerSpec("uct-numpy", "UCT (numpy)", _uct, ("c_uct",), "MCTS without a kernel")
 )
+uamcts.register_planner(
+    uamcts.PlannerSpec(
+        "toy-bonus", "UCT+bonus", _bonus, ("c_uct",), "UCT with a larger exploration constant",
+        parameters=ToyBonusParameters, search_space={"toy_bonus": (0.01, 10.0)},
+    )
+)  # fmt: skip
 register_model(
     ModelSpec(
         "toy-knn",
