@@ -230,7 +230,7 @@ def test_the_report_links_the_histogram_and_every_figure_loads(tmp_path: Path) -
     assert "band ±c = ±2.5 % level" in report
     for name in ("final_errors.png", "fig3_levels.png"):
         _loads_as_png(tmp_path / name)
-    assert "- planners: `iterations=50`, `h=10`, `tau=0.1`, `c_uct=1.41421`" in report
+    assert "- planners: `iterations=50`, `c_uct=1.41421`, `tau=0.1`, `h=10`" in report
 
 
 def test_without_matplotlib_the_report_skips_every_figure(

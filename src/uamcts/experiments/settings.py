@@ -7,10 +7,8 @@ declare of their own) and the task's own (a :class:`~uamcts.study.tasks.TaskSett
 the task's ``TaskSpec.settings``). Its :meth:`~ReproduceSettings.identity_hash` is the
 ``settings_id`` of every episode record: a hash of the three parts' fields in one flat
 dict, in the shape the first result folders had (:func:`~uamcts.study.migrate.first_form`),
-so that older folders resume; a planner's own parameter is part of it where a planner
-that declares it runs.
-The defaults and the seeding scheme are listed in ``docs/defaults.md`` (section
-"Experiment").
+so that older folders resume (a planner's own parameter: where its planner runs). The
+defaults and the seeding scheme are listed in ``docs/defaults.md`` (section "Experiment").
 """
 
 from __future__ import annotations
@@ -276,7 +274,9 @@ class RunSettings:
 
 
 def _names(cls: type) -> tuple[str, ...]:
-    return tuple(f.name for f in fields(cls))
+    """The fields of a part, by name (of the planners': with their own parameters)."""
+    own = tuple(own_parameters()) if cls is PlannerParameters else ()
+    return (*(f.name for f in fields(cls)), *own)
 
 
 def _owner(name: str) -> TaskSpec | None:
@@ -290,11 +290,8 @@ def _split(flat: Mapping[str, Any]) -> tuple[RunSettings, PlannerParameters, Tas
     task = get_task(flat.get("task", DEFAULT_TASK), "task")
     classes: tuple[type[Any], ...] = (RunSettings, PlannerParameters, task.settings)
     kw: list[dict[str, Any]] = [{} for _ in classes]
-    own = own_parameters()
     for name, value in flat.items():
         index = next((i for i, c in enumerate(classes) if name in _names(c)), None)
-        if index is None and name in own:
-            index = 1
         if index is not None:
             kw[index][name] = value
             continue
@@ -309,8 +306,7 @@ def _split(flat: Mapping[str, Any]) -> tuple[RunSettings, PlannerParameters, Tas
 
 
 def _own_part() -> type:
-    """:func:`~uamcts.experiments.planner_parameters.own_part`, whose names must be
-    their own."""
+    """The planners' own parameters (``own_part``), each a name no other setting has."""
     part = own_part()
     for f in fields(part):
         if f.name in _names(RunSettings) or _owner(f.name) is not None:
@@ -328,14 +324,8 @@ class _Parts:
     on an instance its own task's (its ``command_line``)."""
 
     def __get__(self, obj: Any, owner: type) -> Any:
-        if obj is None:
-            return lambda: (
-                RunSettings,
-                PlannerParameters,
-                _own_part(),
-                *(t.settings for t in _tasks()),
-            )
-        return lambda: (RunSettings, PlannerParameters, _own_part(), type(obj.task_settings))
+        tasks = [t.settings for t in _tasks()] if obj is None else [type(obj.task_settings)]
+        return lambda: (RunSettings, PlannerParameters, _own_part(), *tasks)
 
 
 class _Defaults(type):
@@ -397,8 +387,6 @@ class ReproduceSettings(metaclass=_Defaults):
         for part in (self.run, self.planner, self.task_settings):
             if name in _names(type(part)):
                 return getattr(part, name)
-        if name in own_parameters():
-            return getattr(self.planner, name)
         raise AttributeError(f"{type(self).__name__!r} has no field {name!r}")
 
     def replace(self, **changes: Any) -> ReproduceSettings:
@@ -431,12 +419,7 @@ class ReproduceSettings(metaclass=_Defaults):
         or another task's field off its default, raises :class:`SettingsMismatchError`."""
         kw = migrate(d, "reproduce")
         task = get_task(kw.get("task", DEFAULT_TASK), "task")
-        own = {
-            *_names(RunSettings),
-            *_names(PlannerParameters),
-            *own_parameters(),
-            *_names(task.settings),
-        }
+        own = {*_names(RunSettings), *_names(PlannerParameters), *_names(task.settings)}
         implied = migrate({}, "reproduce")  # what a document of any task may hold
         for name in set(kw) - own:
             if name in implied and kw[name] == implied[name]:
