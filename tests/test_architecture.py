@@ -209,7 +209,7 @@ def _project_files() -> list[Path]:
 
 
 #: Markdown files the package writes into output folders (not documents of the repository).
-OUTPUT_MARKDOWN = {"report.md", "tune.md", "knob.md"}
+OUTPUT_MARKDOWN = {"report.md", "tune.md", "knob.md", "pooled.md"}
 
 
 def test_the_project_stands_alone():

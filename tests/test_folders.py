@@ -146,7 +146,8 @@ def test_a_folder_says_its_kind_and_old_folders_are_recognised(run, tmp_path):
         "table1": {"train_40.csv": "", "test.csv": "", "gp_40.json": "{}"},
         "camera-examples": {"params.txt": "# rendered by uamcts.pouring.camera\n"},
     }
-    assert set(legacy) == set(KINDS)
+    # a data-seeds folder is written with its marker from the start: none lacks it
+    assert set(legacy) == set(KINDS) - {"data-seeds"}
     for kind, files in legacy.items():
         folder = tmp_path / kind
         for name, text in files.items():

@@ -120,7 +120,7 @@ def test_tune_takes_a_plugins_planner_with_a_search_space(tmp_path):
     r = _uamcts("tune", "--planners", "uct-numpy", "--out", str(tmp_path / "t"), cwd=tmp_path)
     assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
     assert "--planners 'uct-numpy' has no search space to tune" in r.stderr
-    assert "tunable: mcts, ua-mcts-0, mcts-inflated, ua-mcts-1, ua-select-only" in r.stderr
+    assert "tunable: mcts, ua-mcts-0, mcts-inflated, ua-mcts-1, ua-risk, ua-select-only" in r.stderr
     assert not (tmp_path / "t").exists()
 
 

@@ -1,15 +1,20 @@
-"""The four planners of the paper, registered by name (``docs/planners.md``).
+"""The planners, registered by name (``docs/planners.md``).
 
-They share the loop of Alg. 1 and differ only in the phase strategies below:
-MCTS (eq. 3), UA-MCTS-0 (Kohankhaki et al., AAAI 2024), MCTS-inflated (Sec. VI-A)
-and UA-MCTS-1 (eq. 4, Alg. 2 and Alg. 3). Each also names the widening strategy that
-replaces its expansion on a continuous action space (the paper's Remark 2).
+They share the loop of Alg. 1 and differ only in the phase strategies below: the
+paper's four, MCTS (eq. 3), UA-MCTS-0 (Kohankhaki et al., AAAI 2024), MCTS-inflated
+(Sec. VI-A) and UA-MCTS-1 (eq. 4, Alg. 2 and Alg. 3), and ours, UA-risk: MCTS on the
+problem's beliefs (:mod:`uamcts.engine.risk`). Each also names the widening strategy
+that replaces its expansion on a continuous action space (the paper's Remark 2).
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
+from uamcts._params import setting
 from uamcts.engine.config import PlannerConfig
 from uamcts.engine.registry import Phases, PlannerSpec, register_planner
+from uamcts.engine.risk import RiskView
 from uamcts.engine.strategies import (
     FullExpansion,
     InflatedModelStep,
@@ -74,6 +79,34 @@ def _ua_mcts_1(cfg: PlannerConfig) -> Phases:
     )
 
 
+@dataclass(frozen=True)
+class RiskParameters:
+    """The hyperparameter UA-risk declares of its own."""
+
+    delta: float = setting(
+        0.1,
+        help="ua-risk: the accepted probability of overshooting the goal with a pour, in "
+        "(0, 1] (1: no constraint)",
+        low=0.0,
+        high=1.0,
+        low_open=True,
+        why="a probability; 0 would forbid every pour",
+    )
+
+
+def _ua_risk(cfg: PlannerConfig) -> Phases:
+    delta = cfg.own["delta"]
+    return Phases(
+        ModelStep(),
+        UCTSelection(cfg.c_uct),
+        FullExpansion(),
+        UniformRollout(),
+        SumBackup(),
+        widening=PlainWidening(),
+        view=lambda problem: RiskView(problem, delta),
+    )
+
+
 #: Log-uniform bounds of the tuning study (``uamcts tune``, ``docs/results.md``): wide,
 #: a decade or more on each side of the paper's values (c_uct sqrt 2, tau 0.1, h 10, w 2).
 C_UCT = (0.05, 10.0)
@@ -103,6 +136,12 @@ for _spec in (
         "ua-mcts-1", "UA-MCTS-1", _ua_mcts_1, ("c_uct", "tau", "h", *WIDEN),
         "selection by eq. 4, expansion by Alg. 3 (the paper's)", paper=True,
         search_space={"h": H, "tau": TAU, "c_uct": C_UCT},
+    ),
+    PlannerSpec(
+        "ua-risk", "UA-risk", _ua_risk, ("c_uct", *WIDEN),
+        "MCTS on the predicted level's distribution: the chance of landing in the goal, "
+        "overshoot at most delta", parameters=RiskParameters,
+        search_space={"delta": (0.01, 1.0), "c_uct": C_UCT},
     ),
 ):  # fmt: skip
     register_planner(_spec)

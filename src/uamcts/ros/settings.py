@@ -13,8 +13,9 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, fields
 from typing import Any
 
-from uamcts._params import check_fields, declarations, setting
+from uamcts._params import check_fields, declarations, redeclare, setting
 from uamcts.engine.config import PlannerConfig, check_budget
+from uamcts.engine.planners import RiskParameters
 from uamcts.engine.registry import get_planner_spec
 from uamcts.pouring.plant import DEFAULT_ALPHA_GRID, DEFAULT_D_GRID
 from uamcts.pouring.problem import ACTION_KINDS, MDE_KINDS, PouringProblemConfig
@@ -76,6 +77,7 @@ class PlannerSettings:
     max_depth: int = _planner("max_depth")
     n_rollouts: int = _planner("n_rollouts")
     gamma: float = _planner("gamma")
+    delta: float = redeclare(RiskParameters, "delta", ros=True)
     model_file: str = _node(
         "",
         help="a saved model file of any registered model (`GPModel.save`, "
