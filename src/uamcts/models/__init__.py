@@ -9,8 +9,11 @@
 - :mod:`~uamcts.models.ensemble`, :mod:`~uamcts.models.gbr`,
   :mod:`~uamcts.models.error_model`, :mod:`~uamcts.models.heteroscedastic`: other MDEs,
   registered as ``"gp-ensemble"``, ``"gbr-ensemble"``, ``"gp-error"``, ``"gp-hetero"``.
+- :mod:`~uamcts.models.calibrated`: :class:`CalibratedModel`, any of them with a
+  predictive distribution calibrated on its leave-one-out residuals (:func:`fit_calibrated`).
 """
 
+from uamcts.models.calibrated import CalibratedModel, fit_calibrated
 from uamcts.models.ensemble import GPEnsemble
 from uamcts.models.error_model import GPErrorModel
 from uamcts.models.fileformat import ModelFileError
@@ -38,6 +41,7 @@ from uamcts.models.registry import (
 
 __all__ = [
     "MDE_KINDS",
+    "CalibratedModel",
     "GBREnsemble",
     "GPEnsemble",
     "GPErrorModel",
@@ -49,6 +53,7 @@ __all__ = [
     "UncertainRegressor",
     "VarianceMDEMixin",
     "check_mde_name",
+    "fit_calibrated",
     "fit_model",
     "get_model_spec",
     "load_model",
