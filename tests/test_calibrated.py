@@ -123,7 +123,7 @@ def test_a_std_three_times_too_small_is_recovered_and_covers_90_percent() -> Non
 
 def test_a_right_std_stays_about_right() -> None:
     X, y = line_data(np.random.default_rng(3), N_TRAIN)
-    cal = fit_calibrated(line_spec(1.0), X, y, seed=0, asymmetric=False)
+    cal = fit_calibrated(line_spec(1.0), X, y, seed=0)
     assert cal.scale_below_ == cal.scale_above_ == pytest.approx(1.0, rel=0.1)
     X_new, y_new = line_data(np.random.default_rng(4), N_FRESH)
     assert coverage(cal, X_new, y_new, 0.9) == pytest.approx(0.9, abs=TOLERANCE)
@@ -133,7 +133,7 @@ def test_skewed_residuals_give_the_two_scales_and_both_tails() -> None:
     # Errors 1 std below the model's mean, 3 above: it under-predicts by more.
     X, y = line_data(np.random.default_rng(5), N_TRAIN, below=1.0, above=3.0)
     X_new, y_new = line_data(np.random.default_rng(6), N_FRESH, below=1.0, above=3.0)
-    cal = fit_calibrated(line_spec(1.0, least_squares=False), X, y, seed=0)
+    cal = fit_calibrated(line_spec(1.0, least_squares=False), X, y, seed=0, asymmetric=True)
     # About 100 residuals fall below, 300 above: relative standard errors near 0.07 and
     # 0.04; 0.2 is over 2.5 of them.
     assert cal.scale_below_ == pytest.approx(1.0, rel=0.2)
@@ -142,7 +142,7 @@ def test_skewed_residuals_give_the_two_scales_and_both_tails() -> None:
     assert np.mean(y_new < lo) == pytest.approx(0.05, abs=0.02)
     assert np.mean(y_new > hi) == pytest.approx(0.05, abs=0.02)
     # One scale for both sides puts about 11 % above the 90 % interval, none below it.
-    sym = CalibratedModel(cal.model_, cal.residuals_, asymmetric=False)
+    sym = CalibratedModel(cal.model_, cal.residuals_)  # one scale, the default
     lo, hi = sym.interval(X_new, 0.9)
     assert np.mean(y_new > hi) > 0.08 and np.mean(y_new < lo) < 0.01
     # The distribution's mean moves toward the longer side, its variance is the draws'.
@@ -175,7 +175,7 @@ def test_scales_match_the_second_moment_and_the_likelihoods_ratio(z: np.ndarray)
     s2 = (PRIOR_RESIDUALS + np.sum(z**2)) / (n + PRIOR_RESIDUALS - 2)
     sym = two_piece_scales(z, asymmetric=False)
     assert sym[0] == sym[1] == pytest.approx(math.sqrt(s2))
-    sb, sa = two_piece_scales(z)
+    sb, sa = two_piece_scales(z, asymmetric=True)
     pseudo = PRIOR_RESIDUALS / 2 * np.mean(z**2)
     assert sa / sb == pytest.approx(
         _mle_ratio(pseudo + np.sum(z[z < 0] ** 2), pseudo + np.sum(z[z > 0] ** 2)), rel=1e-5
@@ -188,11 +188,12 @@ def test_few_residuals_are_pulled_toward_the_models_own_std() -> None:
     # Five residuals of 0: the prior's two keep the scale at sqrt(2 / 5), not 0.
     assert two_piece_scales(np.zeros(5)) == pytest.approx((math.sqrt(0.4),) * 2)
     # Five under-predictions of 1.5 std: the side that saw none keeps a scale.
-    below, above = two_piece_scales(np.full(5, 1.5))
+    below, above = two_piece_scales(np.full(5, 1.5), asymmetric=True)
     assert 0.8 < below < 1.1 and 1.8 < above < 2.2
     # With 400 the data decide.
     rng = np.random.default_rng(0)
-    assert two_piece_scales(2.0 * rng.standard_normal(400)) == pytest.approx((2.0, 2.0), rel=0.1)
+    z = 2.0 * rng.standard_normal(400)
+    assert two_piece_scales(z, asymmetric=True) == pytest.approx((2.0, 2.0), rel=0.1)
 
 
 # ------------------------------------------------------- the distribution
@@ -262,6 +263,9 @@ def test_every_fitted_pouring_model_calibrates(name: str) -> None:
     again = CalibratedModel.from_dict(copy.deepcopy(cal.to_dict()), "m.json")
     for a, b in zip(again.predict_dist(Z), cal.predict_dist(Z), strict=True):
         np.testing.assert_array_equal(a, b)
+    two = CalibratedModel(cal.model_, cal.residuals_, asymmetric=True)
+    _, below, above = two.predict_dist(Z)
+    assert np.all(below > 0.0) and np.all(above > 0.0) and np.all(np.isfinite(two.sf(Z, 50.0)))
     if len(y) == 11:
         ten = DATA.train[10]
         with pytest.raises(ValueError, match=f"calibrating model '{name}' needs at least 11 rows"):
@@ -284,7 +288,8 @@ def test_leave_one_out_is_deterministic_for_a_seed() -> None:
 
 
 def test_the_saved_document_is_checked(tmp_path: Any) -> None:
-    cal = CalibratedModel(GPModel().fit(*_smallest_data("gp")), [0.5, -1.0, 2.0])
+    cal = CalibratedModel(GPModel().fit(*_smallest_data("gp")), [0.5, -1.0, 2.0], asymmetric=True)
+    assert CalibratedModel.from_dict(cal.to_dict()).scale_above_ == cal.scale_above_
     path = cal.save(tmp_path / "cal.json")
     assert path.read_bytes() == CalibratedModel.load(path).save(tmp_path / "b.json").read_bytes()
     doc = cal.to_dict()
@@ -398,3 +403,33 @@ def test_wider_for_a_higher_level_and_cdf_monotone(
     lo, hi = model.interval(Z, levels[0])
     np.testing.assert_allclose(model.cdf(Z, lo), 0.5 - levels[0] / 2, atol=1e-9)
     np.testing.assert_allclose(model.sf(Z, hi), 0.5 - levels[0] / 2, atol=1e-9)
+
+
+# -------------------------------------------- docs/model.md: what few rows allow
+
+#: The residual distributions of the table, as (cdf, sampler): the standardised errors
+#: of a model, their truth known.
+TRUTHS: dict[str, tuple[Any, Any]] = {
+    "N(0, 1)": (norm(0.0, 1.0).cdf, lambda rng, n: rng.standard_normal(n)),
+    "N(0, 3^2)": (norm(0.0, 3.0).cdf, lambda rng, n: 3.0 * rng.standard_normal(n)),
+    "two-piece (1, 3)": (
+        lambda y: two_piece_cdf(y, 0.0, 1.0, 3.0),
+        lambda rng, n: draw_two_piece(rng, n, 1.0, 3.0),
+    ),
+    "N(3, 3^2)": (norm(3.0, 3.0).cdf, lambda rng, n: 3.0 + 3.0 * rng.standard_normal(n)),
+}
+
+
+def few_rows_coverage(truth: str, n: int, asymmetric: bool) -> tuple[float, float, float]:
+    """The mean, over 4000 sets of ``n`` residuals drawn from ``truth``, of the exact
+    coverage of the calibrated 90 % interval for a new residual, and of the shares below
+    and above it."""
+    cdf, draw = TRUTHS[truth]
+    rng = np.random.default_rng(0)
+    below, above = [], []
+    for _ in range(4000):
+        sb, sa = two_piece_scales(draw(rng, n), asymmetric=asymmetric)
+        below.append(cdf(two_piece_ppf(0.05, 0.0, sb, sa)))
+        above.append(1.0 - cdf(two_piece_ppf(0.95, 0.0, sb, sa)))
+    low, high = float(np.mean(below)), float(np.mean(above))
+    return 1.0 - low - high, low, high

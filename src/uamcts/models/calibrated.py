@@ -3,7 +3,8 @@
 :func:`fit_calibrated` fits a registered model and refits it without each training row
 in turn (leave-one-out, through the model's own :attr:`ModelSpec.fit` and seed); the
 left-out rows' residuals, standardised by the refitted models' predicted standard
-deviations, fix the two scales of a two-piece normal around the model's mean.
+deviations, fix the scale of a normal around the model's mean (``asymmetric=True``: the
+two scales of a two-piece normal).
 :class:`CalibratedModel` is the result: a model of the protocol whose variance is the
 calibrated one, with :meth:`~CalibratedModel.cdf`, :meth:`~CalibratedModel.sf` and
 :meth:`~CalibratedModel.interval`. The ``two_piece_*`` functions are the distribution's
@@ -88,7 +89,7 @@ def predictive_variance(model: Any, Z: np.ndarray) -> tuple[np.ndarray, np.ndarr
 
 
 def two_piece_scales(
-    z: Any, *, asymmetric: bool = True, prior_residuals: float = PRIOR_RESIDUALS
+    z: Any, *, asymmetric: bool = False, prior_residuals: float = PRIOR_RESIDUALS
 ) -> tuple[float, float]:
     """The scales ``(s_below, s_above)`` of standardised residuals ``z`` (``n`` of them,
     ``k = prior_residuals``; ``docs/model.md``).
@@ -224,7 +225,7 @@ def fit_calibrated(
     y: Any,
     *,
     seed: int = 0,
-    asymmetric: bool = True,
+    asymmetric: bool = False,
     prior_residuals: float = PRIOR_RESIDUALS,
 ) -> CalibratedModel:
     """The model ``model`` fitted on ``(X, y)`` with the seed ``seed`` and calibrated on
@@ -247,7 +248,7 @@ class CalibratedModel(DocumentModel):
     ``sd_above = s_above sigma(z)`` above it, ``sigma^2`` the model's
     :func:`predictive_variance` and ``(s_below, s_above)`` the :func:`two_piece_scales`
     of standardised residuals the model did not see (:func:`fit_calibrated`: its
-    leave-one-out ones).
+    leave-one-out ones); one scale, a normal, unless ``asymmetric``.
 
     ``predict_mean_var_prior`` gives the distribution's mean and variance
     (:func:`two_piece_moments`; the variance in place of a prior variance, so the MDEs
@@ -266,7 +267,7 @@ class CalibratedModel(DocumentModel):
         model: Any,
         residuals: Any,
         *,
-        asymmetric: bool = True,
+        asymmetric: bool = False,
         prior_residuals: float = PRIOR_RESIDUALS,
     ) -> None:
         if not isinstance(model, MeanVarianceRegressor):
