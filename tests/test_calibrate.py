@@ -21,15 +21,19 @@ from uamcts.experiments.calibrate import (
     evaluation_pours,
     fittable_models,
     gaussian_nll,
+    interval_scores,
     observation_variance,
     repeated_pours,
     spearman,
 )
 from uamcts.experiments.table1 import save_datasets
-from uamcts.models import GPModel, VarianceMDEMixin
+from uamcts.models import GPModel, VarianceMDEMixin, get_model_spec
 from uamcts.pouring.data import make_paper_datasets
 
-ROW_KEYS = {"model", "dataset_size", "mse", "spearman", "auroc", "nll"}
+LEVELS = (80, 90, 95)
+INTERVAL_KEYS = {f"{r}{k}{p}" for r in ("raw_", "") for k in ("coverage", "width") for p in LEVELS}
+ROW_KEYS = {"model", "dataset_size", "mse", "spearman", "auroc", "nll", "nll_median"}
+ROW_KEYS |= INTERVAL_KEYS
 
 
 # ---------------------------------------------------------------- metrics
@@ -64,6 +68,19 @@ def test_gaussian_nll_on_hand_made_data() -> None:
         0.5 * math.log(8 * math.pi) + 0.25
     )
     assert math.isfinite(gaussian_nll([1.0], [0.0], [0.0]))  # floored, not infinite
+    y, mean, var = [0.0, 0.0, 30.0], [0.0, 0.0, 0.0], [1.0, 1.0, 1e-12]
+    assert gaussian_nll(y, mean, var, median=True) == pytest.approx(0.5 * math.log(2 * math.pi))
+
+
+def test_interval_scores_on_hand_made_data() -> None:
+    y = np.array([0.0, 1.0, 2.0, 3.0])
+
+    def intervals(level: float) -> tuple[np.ndarray, np.ndarray]:
+        return np.full(4, 0.5), np.full(4, 0.5 + 10.0 * level)  # ends included
+
+    out = interval_scores("raw_", y, intervals)
+    assert out["raw_coverage80"] == 0.75 and out["raw_width80"] == pytest.approx(8.0)
+    assert set(out) == {k for k in INTERVAL_KEYS if k.startswith("raw_")}
 
 
 def test_observation_variance_rules() -> None:
@@ -136,7 +153,7 @@ def test_calibrate_json_on_a_small_run(capsys: pytest.CaptureFixture[str]) -> No
     argv = ["calibrate", "--models", "gp", "gp-error", "--sizes", "10", "5"]
     assert main([*argv, "--n-eval", "40", "--json", "--quiet"]) == 0
     out = json.loads(capsys.readouterr().out)
-    assert set(out) == {"settings", "rows", "skipped", "noise_floor"}
+    assert set(out) == {"settings", "rows", "skipped", "not_calibrated", "noise_floor"}
     s = out["settings"]
     assert s["models"] == ["gp", "gp-error"] and s["sizes"] == [10, 5]
     assert s["n_test"] == 40 and s["tolerance"] == 2.5 and s["data"] is None
@@ -150,7 +167,17 @@ def test_calibrate_json_on_a_small_run(capsys: pytest.CaptureFixture[str]) -> No
     for r in rows:
         assert set(r) == ROW_KEYS
         assert r["mse"] > 0.0 and -1.0 <= r["spearman"] <= 1.0 and 0.0 <= r["auroc"] <= 1.0
-        assert math.isfinite(r["nll"])
+        assert math.isfinite(r["nll"]) and math.isfinite(r["nll_median"])
+        calibrated = r["model"] == "gp"  # gp-error's fits need 10 rows: none on 9
+        check_intervals(r, calibrated=calibrated)
+    assert out["not_calibrated"] == [
+        {
+            "model": "gp-error",
+            "dataset_size": 10,
+            "reason": "calibrating model 'gp-error' needs at least 11 rows of data (it is "
+            "refitted without each row in turn and fits on at least 10), got 10",
+        }
+    ]
     assert out["skipped"] == [
         {
             "model": "gp-error",
@@ -160,6 +187,36 @@ def test_calibrate_json_on_a_small_run(capsys: pytest.CaptureFixture[str]) -> No
         }
     ]
     assert len(out["noise_floor"]["oracle_spearman"]) == len(rows)
+
+
+def check_intervals(row: dict, *, calibrated: bool) -> None:
+    for prefix in ("raw_", ""):
+        if prefix == "" and not calibrated:
+            assert all(row[f"{k}{p}"] is None for k in ("coverage", "width") for p in LEVELS)
+            continue
+        cover = [row[f"{prefix}coverage{p}"] for p in LEVELS]
+        width = [row[f"{prefix}width{p}"] for p in LEVELS]
+        assert all(0.0 <= c <= 1.0 for c in cover) and cover == sorted(cover)
+        assert 0.0 < width[0] < width[1] < width[2]
+
+
+@pytest.mark.slow
+def test_calibrate_json_has_the_intervals_of_every_model_and_size(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    assert main(["calibrate", "--n-eval", "20", "--json", "--quiet"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    rows = {(r["model"], r["dataset_size"]): r for r in out["rows"]}
+    fitted = {(s["model"], s["dataset_size"]) for s in out["skipped"]}
+    uncalibrated = {(s["model"], s["dataset_size"]) for s in out["not_calibrated"]}
+    for name in fittable_models():
+        spec_rows = get_model_spec(name).min_rows
+        for size in (40, 20, 10, 5):
+            if size < spec_rows:
+                assert (name, size) in fitted and (name, size) not in rows
+                continue
+            check_intervals(rows[name, size], calibrated=size > spec_rows)
+            assert ((name, size) in uncalibrated) == (size == spec_rows)
 
 
 def test_calibrate_table_on_a_users_data(
@@ -178,6 +235,11 @@ def test_calibrate_table_on_a_users_data(
     line = next(ln for ln in text.splitlines() if ln.startswith("gbr-ensemble"))
     assert line.split()[1] == "10" and line.split()[-1] == "-"  # no NLL, no oracle column
     assert "oracle" not in text
+    # The intervals' table: raw and calibrated coverage, then widths, at 80, 90 and 95 %.
+    line = [ln for ln in text.splitlines() if ln.startswith("gbr-ensemble")][1]
+    assert line.split()[:2] == ["gbr-ensemble", "10"] and len(line.split()) == 14
+    assert line.split()[3::2][:3] == ["-"] * 3  # 10 pours: not calibrated
+    assert "not calibrated:\n  gbr-ensemble on 10 pours: calibrating model" in text
 
 
 @pytest.mark.parametrize(

@@ -20,7 +20,8 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     p = add_command(
         sub,
         "calibrate",
-        "score each model's MDE against its error on held-out pours (MSE, Spearman, AUROC, NLL)",
+        "score each model's MDE against its error on held-out pours (MSE, Spearman, AUROC, "
+        "NLL) and its intervals' coverage, raw and calibrated",
     )
     add = p.add_argument
     add(

@@ -14,6 +14,7 @@ import math
 import textwrap
 from collections.abc import Callable, Mapping
 from dataclasses import asdict, dataclass, field, fields
+from functools import partial
 from typing import Any, cast
 
 import numpy as np
@@ -24,6 +25,12 @@ from uamcts.experiments.paper import DATASET_SIZES
 from uamcts.experiments.settings import ReproduceSettings
 from uamcts.experiments.table1 import load_datasets
 from uamcts.models import fit_model, get_model_spec, model_names
+from uamcts.models.calibrated import (
+    CalibratedModel,
+    loo_residuals,
+    observation_variance,
+    predictive_variance,
+)
 from uamcts.pouring.data import PourDataset, collect_pours, make_paper_datasets
 from uamcts.pouring.oracle import NominalPlantModel
 from uamcts.pouring.plant import PlantConfig, PlantState, PouringPlant
@@ -32,6 +39,7 @@ from uamcts.pouring.task import TOLERANCE
 
 __all__ = [
     "EVAL_SPAWN_KEY",
+    "INTERVAL_LEVELS",
     "CalibrateSettings",
     "Calibration",
     "CalibrationRow",
@@ -42,6 +50,7 @@ __all__ = [
     "fittable_models",
     "format_calibration",
     "gaussian_nll",
+    "interval_scores",
     "observation_variance",
     "repeated_pours",
     "score",
@@ -63,6 +72,9 @@ infinite)."""
 
 NOISE_REPEATS = 20
 """Repeats of each held-out pour from its hidden state (:func:`repeated_pours`)."""
+
+INTERVAL_LEVELS = (80, 90, 95)
+"""The central intervals scored, in % (the keys ``coverage90``, ``width90``, ...)."""
 
 
 def fittable_models() -> tuple[str, ...]:
@@ -221,25 +233,25 @@ def auroc(mde: Any, is_large: Any) -> float | None:
     return float(u / (labels.sum() * (~labels).sum()))
 
 
-def gaussian_nll(y: Any, mean: Any, var: Any) -> float:
-    """Mean negative log likelihood of ``y`` under Gaussians ``N(mean, var)``, the variance
-    floored at :data:`VAR_FLOOR`."""
+def gaussian_nll(y: Any, mean: Any, var: Any, *, median: bool = False) -> float:
+    """Mean (``median``: median) negative log likelihood of ``y`` under Gaussians
+    ``N(mean, var)``, the variance floored at :data:`VAR_FLOOR`."""
     v = np.maximum(np.asarray(var, dtype=float), VAR_FLOOR)
     r = np.asarray(y, dtype=float) - np.asarray(mean, dtype=float)
-    return float(np.mean(0.5 * np.log(2.0 * math.pi * v) + 0.5 * r * r / v))
+    nll = 0.5 * np.log(2.0 * math.pi * v) + 0.5 * r * r / v
+    return float(np.median(nll) if median else np.mean(nll))
 
 
-def observation_variance(model: Any, Z: np.ndarray) -> np.ndarray | None:
-    """The variance of a new measurement where the model is probabilistic: its own
-    ``predict_observation_var(Z)`` if it has one, else its predictive variance plus its
-    fitted constant noise ``noise_variance_`` (the GP); ``None`` for other models."""
-    own = getattr(model, "predict_observation_var", None)
-    if own is not None:
-        return np.asarray(own(Z), dtype=float)
-    noise = getattr(model, "noise_variance_", None)
-    if noise is None:
-        return None
-    return np.asarray(model.predict_mean_var(Z)[1] + float(noise), dtype=float)
+def interval_scores(prefix: str, y: np.ndarray, intervals: Callable[[float], Any]) -> dict:
+    """``{prefix + "coverage80": ..., prefix + "width80": ..., ...}``: for each level of
+    :data:`INTERVAL_LEVELS`, the share of ``y`` inside ``intervals(level) -> (lo, hi)``
+    (ends included) and the intervals' mean width."""
+    out: dict[str, float] = {}
+    for pct in INTERVAL_LEVELS:
+        lo, hi = intervals(pct / 100.0)
+        out[f"{prefix}coverage{pct}"] = float(np.mean((lo <= y) & (y <= hi)))
+        out[f"{prefix}width{pct}"] = float(np.mean(hi - lo))
+    return out
 
 
 # -------------------------------------------------------------- scoring
@@ -247,7 +259,9 @@ def observation_variance(model: Any, Z: np.ndarray) -> np.ndarray | None:
 
 @dataclass(frozen=True)
 class CalibrationRow:
-    """The scores of one model fitted on one training set."""
+    """The scores of one model fitted on one training set: those of :func:`score` and,
+    where the model could be calibrated, its calibrated distribution's coverage and mean
+    width of the central intervals (:func:`interval_scores`)."""
 
     model: str
     dataset_size: int
@@ -255,6 +269,19 @@ class CalibrationRow:
     spearman: float | None
     auroc: float | None
     nll: float | None
+    nll_median: float | None = None
+    raw_coverage80: float | None = None
+    raw_coverage90: float | None = None
+    raw_coverage95: float | None = None
+    raw_width80: float | None = None
+    raw_width90: float | None = None
+    raw_width95: float | None = None
+    coverage80: float | None = None
+    coverage90: float | None = None
+    coverage95: float | None = None
+    width80: float | None = None
+    width90: float | None = None
+    width95: float | None = None
 
 
 @dataclass(frozen=True)
@@ -272,19 +299,34 @@ class Calibration:
     floor: dict[str, float | None] | None = None
     oracle: list[float | None] | None = None
     true_rho: list[float | None] | None = None
+    #: The (model, size) pairs fitted but not calibrated, with the reason.
+    not_calibrated: list[tuple[str, int, str]] = field(default_factory=list)
 
 
 def score(model: Any, test: PourDataset, tolerance: float) -> dict[str, Any]:
-    """Test MSE, Spearman and AUROC of the ``"variance"`` MDE, and the NLL (or ``None``)."""
+    """Test MSE, Spearman and AUROC of the ``"variance"`` MDE, the mean and median NLL
+    (or ``None``), and the raw Gaussian's intervals (:func:`interval_scores`, prefix
+    ``raw_``): ``N(mean, var)``, ``var`` the variance a calibration scales
+    (:func:`~uamcts.models.calibrated.predictive_variance`)."""
+    from scipy.special import ndtri
+
     Z, y = test.features(), test.targets()
     mean, mde = model.predict_mean_mde(Z, "variance")
     abs_error = np.abs(mean - y)
     obs_var = observation_variance(model, Z)
+    sd = np.sqrt(predictive_variance(model, Z)[1])
+
+    def gaussian(level: float) -> tuple[np.ndarray, np.ndarray]:
+        half = float(ndtri(0.5 + 0.5 * level)) * sd
+        return mean - half, mean + half
+
     return {
         "mse": float(np.mean(abs_error**2)),
         "spearman": spearman(mde, abs_error),
         "auroc": auroc(mde, abs_error > tolerance),
         "nll": None if obs_var is None else gaussian_nll(y, mean, obs_var),
+        "nll_median": None if obs_var is None else gaussian_nll(y, mean, obs_var, median=True),
+        **interval_scores("raw_", y, gaussian),
     }
 
 
@@ -318,6 +360,7 @@ def calibrate(
     true_rho: list[float | None] = []
     truth = NominalPlantModel(plant_config(settings.plant)) if rep is not None else None
     skipped: list[tuple[str, int, str]] = []
+    uncalibrated: list[tuple[str, int, str]] = []
     pairs = [(m, s) for m in settings.models for s in sorted(settings.sizes, reverse=True)]
     for i, (name, size) in enumerate(pairs):
         ds = train[size]
@@ -326,7 +369,15 @@ def calibrate(
         except ValueError as exc:
             skipped.append((name, size, str(exc)))
         else:
-            rows.append(CalibrationRow(name, size, **score(model, test, settings.tolerance)))
+            scores = score(model, test, settings.tolerance)
+            try:
+                z = loo_residuals(name, ds.features(), ds.targets(), seed=settings.seed)
+            except ValueError as exc:
+                uncalibrated.append((name, size, str(exc)))
+            else:  # the calibrated distribution's intervals, without a prefix
+                cal = partial(CalibratedModel(model, z).interval, test.features())
+                scores.update(interval_scores("", test.targets(), cal))
+            rows.append(CalibrationRow(name, size, **scores))
             if rep is not None and truth is not None:
                 Z = test.features()
                 mean, mde = model.predict_mean_mde(Z, "variance")
@@ -335,17 +386,19 @@ def calibrate(
         if progress is not None:
             progress(i + 1, len(pairs), f"{name} on {size} pours")
     if rep is None:
-        return Calibration(rows, skipped, source, len(test))
-    return Calibration(rows, skipped, source, len(test), rep.floor(), oracle, true_rho)
+        return Calibration(rows, skipped, source, len(test), not_calibrated=uncalibrated)
+    return Calibration(
+        rows, skipped, source, len(test), rep.floor(), oracle, true_rho, uncalibrated
+    )
 
 
 # --------------------------------------------------------------- output
 
 
-def _cell(v: float | None) -> str:
+def _cell(v: float | None, digits: int = 2) -> str:
     if v is None:
         return "-"
-    return f"{v:.2f}" if abs(v) < 1e4 else f"{v:.1e}"
+    return f"{v:.{digits}f}" if abs(v) < 1e4 else f"{v:.1e}"
 
 
 def format_calibration(result: Calibration, tolerance: float) -> str:
@@ -354,10 +407,13 @@ def format_calibration(result: Calibration, tolerance: float) -> str:
     notes = [
         f"Scored on {result.source}. Test MSE in (% level)^2; Spearman: rank correlation "
         f'of the "variance" MDE with |error|; AUROC: the MDE as a detector of |error| > '
-        f"{tolerance:g} % level; NLL: mean Gaussian negative log likelihood per pour (- "
-        "where the model has no predictive distribution)."
+        f"{tolerance:g} % level; NLL, NLL med: mean and median Gaussian negative log "
+        "likelihood per pour (- where the model has no predictive distribution)."
     ]
-    head = f"{'model':<14}{'size':>5}{'test MSE':>10}{'Spearman':>10}{'AUROC':>8}{'NLL':>10}"
+    head = (
+        f"{'model':<14}{'size':>5}{'test MSE':>10}{'Spearman':>10}{'AUROC':>8}{'NLL':>10}"
+        f"{'NLL med':>9}"
+    )
     if oracle is not None and result.floor is not None:
         head += f"{'oracle':>8}{'true rho':>10}"
         notes.append(
@@ -372,20 +428,48 @@ def format_calibration(result: Calibration, tolerance: float) -> str:
     for i, r in enumerate(result.rows):
         lines.append(
             f"{r.model:<14}{r.dataset_size:>5d}{r.mse:>10.1f}{_cell(r.spearman):>10}"
-            f"{_cell(r.auroc):>8}{_cell(r.nll):>10}"
+            f"{_cell(r.auroc):>8}{_cell(r.nll):>10}{_cell(r.nll_median):>9}"
             + (f"{_cell(oracle[i]):>8}" if oracle is not None else "")
             + (f"{_cell(result.true_rho[i]):>10}" if result.true_rho is not None else "")
         )
-    if result.skipped:
-        lines += ["", "not fitted:"]
-        lines += [f"  {name} on {size} pours: {why}" for name, size, why in result.skipped]
+    lines += ["", *_interval_table(result)]
+    for title, pairs in (("not fitted", result.skipped), ("not calibrated", result.not_calibrated)):
+        if pairs:
+            lines += ["", f"{title}:"]
+            lines += [f"  {name} on {size} pours: {why}" for name, size, why in pairs]
     return "\n".join(lines)
 
 
+def _interval_table(result: Calibration) -> list[str]:
+    note = (
+        "Central intervals on the same pours: coverage (the share of pours inside) and mean "
+        "width (% level) of the 80, 90 and 95 % intervals; raw: the model's Gaussian N(mean, "
+        "var), var the variance of a new measurement where the model has one, else its "
+        "predictive variance; cal: the distribution calibrated on the model's leave-one-out "
+        "residuals, uamcts.models.calibrated (- where the model cannot be refitted on one "
+        "pour less)."
+    )
+    levels = "".join(f"{f'{p} %':>11}" for p in INTERVAL_LEVELS)
+    wide = "".join(f"{f'{p} %':>15}" for p in INTERVAL_LEVELS)
+    head = f"{'model':<14}{'size':>5}{levels}{wide}"
+    over = f"{'':<19}{'coverage (raw, cal)':>33}{'mean width, % level (raw, cal)':>45}"
+    lines = [textwrap.fill(note, 100), "", over, head, "-" * len(head)]
+    for r in result.rows:
+        cells = [f"{r.model:<14}{r.dataset_size:>5d}"]
+        for kind, digits, width in (("coverage", 2, 4), ("width", 1, 6)):
+            for p in INTERVAL_LEVELS:
+                raw, cal = (_cell(getattr(r, f"{k}{p}"), digits) for k in (f"raw_{kind}", kind))
+                cells.append(f"  {raw:>{width}} {cal:>{width}}")
+        lines.append("".join(cells))
+    return lines
+
+
 def calibration_json(settings: CalibrateSettings, result: Calibration) -> dict[str, Any]:
-    """``{"settings": ..., "rows": [...], "skipped": [...], "noise_floor": ...}`` for
-    ``--json``; ``noise_floor`` (``None`` with ``--data``) holds the plant's floor and
-    the best possible Spearman of each row (``oracle_spearman``, in the rows' order)."""
+    """``{"settings": ..., "rows": [...], "skipped": [...], "not_calibrated": [...],
+    "noise_floor": ...}`` for ``--json``; a row holds the fields of
+    :class:`CalibrationRow`; ``noise_floor`` (``None`` with ``--data``) holds the plant's
+    floor and the best possible Spearman of each row (``oracle_spearman``, in the rows'
+    order)."""
     return {
         "settings": {
             **asdict(settings),
@@ -397,6 +481,9 @@ def calibration_json(settings: CalibrateSettings, result: Calibration) -> dict[s
         },
         "rows": [asdict(r) for r in result.rows],
         "skipped": [{"model": m, "dataset_size": s, "reason": why} for m, s, why in result.skipped],
+        "not_calibrated": [
+            {"model": m, "dataset_size": s, "reason": why} for m, s, why in result.not_calibrated
+        ],
         "noise_floor": None
         if result.floor is None
         else {**result.floor, "oracle_spearman": result.oracle, "true_rho": result.true_rho},
