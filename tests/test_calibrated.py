@@ -9,6 +9,8 @@ import copy
 import itertools
 import logging
 import math
+import re
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -433,3 +435,26 @@ def few_rows_coverage(truth: str, n: int, asymmetric: bool) -> tuple[float, floa
         above.append(1.0 - cdf(two_piece_ppf(0.95, 0.0, sb, sa)))
     low, high = float(np.mean(below)), float(np.mean(above))
     return 1.0 - low - high, low, high
+
+
+def test_the_docs_table_of_what_few_rows_allow() -> None:
+    text = (Path(__file__).parents[1] / "docs" / "model.md").read_text(encoding="utf-8")
+    rows = re.findall(r"^\| `([^`]+)` \| (two-piece|one scale) \|(.*)\|$", text, flags=re.M)
+    assert [(t, kind) for t, kind, _ in rows] == [
+        (t, kind) for t in TRUTHS for kind in ("two-piece", "one scale")
+    ]
+    for truth, kind, cells in rows:
+        for n, cell in zip((5, 10, 40), cells.split("|"), strict=True):
+            got = "{:.2f} ({:.2f} / {:.2f})".format(
+                *few_rows_coverage(truth, n, kind == "two-piece")
+            )
+            assert cell.strip() == got, (truth, kind, n)
+    # "from 5 residuals it is anywhere from 1.6 to 4.5 (90 % of the sets)"
+    rng = np.random.default_rng(0)
+    s = [two_piece_scales(3.0 * rng.standard_normal(5))[0] for _ in range(4000)]
+    assert np.round(np.quantile(s, [0.05, 0.95]), 1).tolist() == [1.6, 4.5]
+    # "the ratio s_above / s_below of 5 or 10 lies anywhere from 0.6 to 1.8"
+    for n in (5, 10):
+        pairs = [two_piece_scales(rng.standard_normal(n), asymmetric=True) for _ in range(4000)]
+        ratio = [above / below for below, above in pairs]
+        assert np.round(np.quantile(ratio, [0.05, 0.95]), 1).tolist() == [0.6, 1.8]
