@@ -32,7 +32,7 @@ ALLOWED = {
     "ros": _BELOW_TASKS | _TASKS | {"experiments"},
     "cli": _BELOW_TASKS | _TASKS | {"experiments", "studies", "bench", "ros"},
 }
-SHARED = {"_validation", "_registry", "_params", "plugins", "environment"}
+SHARED = {"_validation", "_registry", "_params", "_two_piece", "plugins", "environment"}
 
 
 def _modules() -> list[Path]:

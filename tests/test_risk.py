@@ -11,11 +11,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.stats import norm
 
+from uamcts._two_piece import two_piece_cdf
 from uamcts.engine.config import PlannerConfig
 from uamcts.engine.examples import ToyFillProblem
 from uamcts.engine.planner import Planner
 from uamcts.engine.registry import get_planner_spec
-from uamcts.engine.risk import RiskView, box_probabilities, two_piece_cdf
+from uamcts.engine.risk import RiskView, box_probabilities
 from uamcts.pouring import PouringProblem, PouringProblemConfig
 
 pos = st.floats(0.05, 20.0)

@@ -22,30 +22,13 @@ domain's goal reward times the probability that the state lands in the goal
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
-from scipy.special import ndtr
 
+from uamcts._two_piece import two_piece_cdf
 from uamcts._validation import check_real
 from uamcts.engine.problem import ModelOutputError, Problem
 
-__all__ = ["RiskView", "box_probabilities", "two_piece_cdf"]
-
-
-def two_piece_cdf(y: Any, loc: Any, sd_low: Any, sd_high: Any) -> np.ndarray:
-    """The distribution function at ``y`` of the two-piece normal with mode ``loc``,
-    spread ``sd_low`` below it and ``sd_high`` above it (each ``> 0``), elementwise:
-
-    ``F(y) = 2 sd_low / (sd_low + sd_high) * Phi((y - loc) / sd_low)`` for ``y <= loc``,
-    ``1 - 2 sd_high / (sd_low + sd_high) * (1 - Phi((y - loc) / sd_high))`` above."""
-    y, loc = np.asarray(y, dtype=np.float64), np.asarray(loc, dtype=np.float64)
-    lo, hi = np.asarray(sd_low, dtype=np.float64), np.asarray(sd_high, dtype=np.float64)
-    z = y - loc
-    below = z <= 0.0
-    tail = ndtr(-np.abs(z) / np.where(below, lo, hi))  # the mass beyond y on its side
-    total = lo + hi
-    return np.asarray(np.where(below, (2.0 * lo / total) * tail, 1.0 - (2.0 * hi / total) * tail))
+__all__ = ["RiskView", "box_probabilities"]
 
 
 def box_probabilities(
