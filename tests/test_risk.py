@@ -138,3 +138,40 @@ def test_a_problem_without_a_predictive_distribution_says_what_it_lacks() -> Non
 def test_a_bad_delta_is_refused_with_its_range(delta: float) -> None:
     with pytest.raises(ValueError, match="delta"):
         RiskView(_pouring(), delta)
+
+
+def test_ua_risk_runs_through_reproduce_on_calibrated_models(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """The reproduction calibrates the models for ua-risk (and only for it) and its
+    episodes are the same in a second folder; a bad delta is one line, exit 2."""
+    import json
+    import subprocess
+    import sys
+
+    from uamcts.experiments.reproduce import ReproduceSettings, run_reproduction
+
+    s = ReproduceSettings(
+        trials=2, iterations=60, seconds=None, planners=("mcts", "ua-risk"), sizes=(5,)
+    )
+    runs = []
+    for name in ("a", "b"):
+        out = tmp_path / name
+        run_reproduction(s, out, progress=False, report=False, on_message=lambda m: None)
+        runs.append(sorted((out / "results.jsonl").read_text().splitlines()))
+        doc = json.loads((out / "models" / "gp_5_calibrated.json").read_text())
+        assert doc["format"].endswith("CalibratedModel")
+
+    def strip(line: str) -> dict:  # type: ignore[type-arg]
+        r = json.loads(line)
+        for k in ("wall_s", "environment"):
+            r.pop(k, None)
+        for step in r["steps"]:
+            step.pop("elapsed_s", None)
+        return r
+
+    assert [strip(x) for x in runs[0]] == [strip(x) for x in runs[1]]
+    bad = subprocess.run(
+        [sys.executable, "-m", "uamcts", "reproduce", "--planners", "ua-risk", "--delta", "0",
+         "--trials", "1", "--iterations", "10", "--out", str(tmp_path / "c")],
+        capture_output=True, text=True,
+    )  # fmt: skip
+    assert bad.returncode == 2 and "--delta" in bad.stderr and len(bad.stderr.splitlines()) == 1

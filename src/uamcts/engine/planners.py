@@ -140,7 +140,7 @@ for _spec in (
     PlannerSpec(
         "ua-risk", "UA-risk", _ua_risk, ("c_uct", *WIDEN),
         "MCTS on the predicted level's distribution: the chance of landing in the goal, "
-        "overshoot at most delta", parameters=RiskParameters,
+        "overshoot at most delta", parameters=RiskParameters, calibrated=True,
         search_space={"delta": (0.01, 1.0), "c_uct": C_UCT},
     ),
 ):  # fmt: skip

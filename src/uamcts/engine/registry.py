@@ -82,6 +82,9 @@ class PlannerSpec:
         search_space: the hyperparameters a tuning study varies, each with the bounds
             ``(low, high)`` of a log-uniform prior (``uamcts tune``); among ``reads`` and
             ``parameters``.
+        calibrated: the planner plans on the model's predictive distribution
+            (``Problem.predictive``): an experiment gives it the calibrated form of its
+            model (``uamcts.models.calibrated``), when the task can calibrate one.
         parameters: hyperparameters of its own, beyond :class:`PlannerConfig`'s: a frozen
             dataclass whose fields are declared with ``uamcts.setting(default, help=...,
             low=..., high=...)``. The phases read their values from ``cfg.own[NAME]``;
@@ -97,6 +100,7 @@ class PlannerSpec:
     paper: bool = False
     search_space: Mapping[str, tuple[float, float]] = field(default_factory=dict)
     parameters: type | None = None
+    calibrated: bool = False
 
 
 class OwnParameter(NamedTuple):

@@ -17,10 +17,11 @@ import os
 import signal
 import sys
 import threading
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from uamcts.engine.registry import get_planner_spec
 from uamcts.experiments.backend import (
     DEFAULT_JOBS,
     Backend,
@@ -151,6 +152,39 @@ def effective_jobs(
     return jobs, why
 
 
+def _calibrated_docs(
+    study: Any,
+    settings: ReproduceSettings,
+    data: Any,
+    models: Mapping[int, Any],
+    todo: Sequence[tuple[str, int, int]],
+    out: Path,
+    say: Callable[[str], None],
+) -> dict[Any, Any]:
+    """The calibrated models' documents by size for the planners that plan on a
+    calibrated predictive distribution (``PlannerSpec.calibrated``) and have episodes to
+    run, if the task can calibrate (``study.calibrate``); their planners under ``"for"``.
+    Written to ``models/`` beside the models."""
+    need = sorted({p for p, _, _ in todo if get_planner_spec(p).calibrated})
+    if not need or not models:
+        return {}
+    calibrate = getattr(study, "calibrate", None)
+    if calibrate is None:
+        say(
+            f"task {settings.task!r} cannot calibrate its models: {', '.join(need)} plan on "
+            "the models' own variances"
+        )
+        return {}
+    say(f"calibrating the models for {', '.join(need)} (leave-one-out refits)")
+    docs: dict[Any, Any] = {"for": need}
+    for size, model in calibrate(settings, data, models).items():
+        docs[size] = model.to_dict()
+        write_document(
+            out / "models" / f"{settings.fitted_model}_{size}_calibrated.json", docs[size]
+        )
+    return docs
+
+
 def run_reproduction(
     settings: ReproduceSettings,
     out: str | Path,
@@ -223,8 +257,19 @@ def run_reproduction(
             say(f"running {len(todo)} episodes on {workers}")
         bar = Progress(total, skipped, pending=[(p, s) for p, s, _ in todo]) if progress else None
         interrupted = ""  # why the run stopped early
+        calibrated = _calibrated_docs(study, settings, data, models, todo, store.out, say)
         sdict = settings.to_dict()
-        tasks = [(sdict, docs.get(s, {}), p, s, t, plugins) for p, s, t in todo]
+        tasks = [
+            (
+                sdict,
+                (calibrated if p in calibrated.get("for", ()) else docs).get(s, {}),
+                p,
+                s,
+                t,
+                plugins,
+            )
+            for p, s, t in todo
+        ]
         results = execute(tasks, run_one, n_jobs, backend=backend)
         try:
             with _sigterm_interrupts(), _closing(results):

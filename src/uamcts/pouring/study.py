@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from uamcts.models import load_model, model_from_dict
+from uamcts.models.calibrated import CalibratedModel, fit_calibrated
 from uamcts.pouring.data import PaperDatasets, load_csv, make_paper_datasets
 from uamcts.pouring.diagnosis import format_level_diagnosis, level_diagnosis
 from uamcts.pouring.episode import run_episode
@@ -76,7 +77,10 @@ def _model(settings: ReproduceSettings, doc: dict[str, Any], size: int) -> Any:
         return _MODEL_CACHE[key]
     key = (str(doc.get("sha256")),)
     if key not in _MODEL_CACHE:
-        _MODEL_CACHE[key] = model_from_dict(doc, "<reproduction model>")
+        if doc.get("format") == CalibratedModel.FORMAT:  # for a planner on beliefs
+            _MODEL_CACHE[key] = CalibratedModel.from_dict(doc, "<reproduction model>")
+        else:
+            _MODEL_CACHE[key] = model_from_dict(doc, "<reproduction model>")
     if settings.mde_rho is None:
         return _MODEL_CACHE[key]
     knob_key = (*key, plant, settings.mde_rho, settings.data_seed, size)
@@ -158,6 +162,21 @@ class PouringStudy:
         return fit_paper_models(
             settings.data_seed, settings.sizes, settings.fitted_model, plant_config(settings.plant)
         )
+
+    def calibrate(
+        self, settings: ReproduceSettings, data: Any, models: Mapping[int, Any]
+    ) -> dict[int, Any]:
+        """Each size's model calibrated on the leave-one-out residuals of its own
+        training pours (:func:`~uamcts.models.calibrated.fit_calibrated`, the seed the
+        models are fitted with); none for a model file (its pours are not at hand)."""
+        if settings.model_sha256 is not None or data is None:
+            return {}
+        return {
+            size: fit_calibrated(
+                settings.fitted_model, data.train[size].features(), data.train[size].targets()
+            )
+            for size in models
+        }
 
     def save_datasets(self, data: Any, folder: Path) -> None:
         """The data sets into ``folder``: the user's files as they are, the built-in
