@@ -11,4 +11,7 @@
 - :mod:`~uamcts.studies.tune` and :mod:`~uamcts.studies.tune_report` (``uamcts tune``):
   the planners' hyperparameters, tuned with Optuna.
 - :mod:`~uamcts.studies.sweep` (``uamcts sweep``): the reproduction over budgets.
+- :mod:`~uamcts.studies.data_seeds` (``uamcts reproduce --data-seeds``): the
+  reproduction over draws of the training data, pooled.
+- :mod:`~uamcts.studies.cells`: a study's runs, one reproduction per labelled cell.
 """

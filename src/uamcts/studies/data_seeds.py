@@ -23,9 +23,10 @@ import numpy as np
 from uamcts.experiments.backend import Backend
 from uamcts.experiments.folders import claim_folder, make_folder
 from uamcts.experiments.paired import paired_successes, pooled_difference
-from uamcts.experiments.reproduce import ReproduceSettings, run_reproduction
+from uamcts.experiments.reproduce import ReproduceSettings
 from uamcts.experiments.stats import counted_episodes
 from uamcts.experiments.store import RESULTS, check_study_folder, folder_lock, load_results
+from uamcts.studies.cells import run_cells
 
 __all__ = [
     "BASELINE",
@@ -102,19 +103,10 @@ def run_data_seeds(
     make_folder(out, "data-seeds")
     with folder_lock(out):
         (out / SETTINGS).write_text(json.dumps(_document(settings, seeds), indent=2) + "\n")
-        for i, s in enumerate(seeds):
-            tell(f"[{i + 1}/{len(seeds)}] data seed {s}")
-            outcome = run_reproduction(
-                settings.replace(data_seed=s),
-                seed_folder(out, s),
-                jobs=jobs,
-                backend=backend,
-                plugins=plugins,
-                progress=progress,
-                on_message=tell,
-            )
-            if outcome.interrupted:
-                raise KeyboardInterrupt
+        cells = [
+            (f"data seed {s}", settings.replace(data_seed=s), seed_folder(out, s)) for s in seeds
+        ]
+        run_cells(cells, say=tell, jobs=jobs, backend=backend, plugins=plugins, progress=progress)
         summary = pooled_summary(settings, seeds, out)
         (out / POOLED).write_text(json.dumps(summary, indent=2) + "\n")
         (out / REPORT).write_text(format_pooled(summary) + "\n")

@@ -28,7 +28,7 @@ from uamcts.engine.registry import get_planner_spec, planner_names
 from uamcts.experiments.backend import Backend
 from uamcts.experiments.folders import claim_folder, make_folder
 from uamcts.experiments.paired import paired_difference, paired_successes
-from uamcts.experiments.reproduce import ReproduceSettings, run_reproduction
+from uamcts.experiments.reproduce import ReproduceSettings
 from uamcts.experiments.settings import MAX_TRIALS, check_sizes
 from uamcts.experiments.stats import counted_episodes
 from uamcts.experiments.store import (
@@ -40,6 +40,7 @@ from uamcts.experiments.store import (
 )
 from uamcts.pouring.paper import DATASET_SIZES
 from uamcts.pouring.plants import get_plant
+from uamcts.studies.cells import run_cells
 
 __all__ = ["BASELINE", "KnobSettings", "knob_summary", "run_knob"]
 
@@ -126,21 +127,15 @@ def run_knob(
     make_folder(out, "knob")
     with folder_lock(out):
         (out / SETTINGS).write_text(json.dumps(settings.to_dict(), indent=2) + "\n")
-        cells = [(p, r) for p in settings.plants for r in settings.rhos]
-        for i, (plant, rho) in enumerate(cells):
-            tell(f"[{i + 1}/{len(cells)}] plant {plant}, rho {rho:g}")
-            outcome = run_reproduction(
-                settings.reproduction(plant, rho),
-                folder(out, plant, rho),
-                jobs=jobs,
-                backend=backend,
-                plugins=plugins,
-                progress=progress,
-                report=False,
-                on_message=tell,
-            )
-            if outcome.interrupted:
-                raise KeyboardInterrupt
+        cells = [
+            (f"plant {p}, rho {r:g}", settings.reproduction(p, r), folder(out, p, r))
+            for p in settings.plants
+            for r in settings.rhos
+        ]
+        run_cells(
+            cells, say=tell, jobs=jobs, backend=backend, plugins=plugins, progress=progress,
+            report=False,
+        )  # fmt: skip
         summary = knob_summary(settings, out)
         (out / SUMMARY).write_text(json.dumps(summary, indent=2) + "\n")
         from uamcts.studies.knob_report import write_knob_report
