@@ -204,14 +204,18 @@ def check_intervals(row: dict, *, calibrated: bool) -> None:
 def test_calibrate_json_has_the_intervals_of_every_model_and_size(
     capsys: pytest.CaptureFixture[str],
 ) -> None:
-    assert main(["calibrate", "--n-eval", "20", "--json", "--quiet"]) == 0
+    # 20 points take every path 40 takes (a model calibrated above its min_rows, not
+    # calibrated at it, skipped below it); 40 would double the refits and CI's time
+    sizes = (20, 10, 5)
+    argv = ["calibrate", "--n-eval", "20", "--sizes", *map(str, sizes), "--json", "--quiet"]
+    assert main(argv) == 0
     out = json.loads(capsys.readouterr().out)
     rows = {(r["model"], r["dataset_size"]): r for r in out["rows"]}
     fitted = {(s["model"], s["dataset_size"]) for s in out["skipped"]}
     uncalibrated = {(s["model"], s["dataset_size"]) for s in out["not_calibrated"]}
     for name in fittable_models():
         spec_rows = get_model_spec(name).min_rows
-        for size in (40, 20, 10, 5):
+        for size in sizes:
             if size < spec_rows:
                 assert (name, size) in fitted and (name, size) not in rows
                 continue
