@@ -160,29 +160,28 @@ def _calibrated_docs(
     todo: Sequence[tuple[str, int, int]],
     out: Path,
     say: Callable[[str], None],
-) -> dict[Any, Any]:
-    """The calibrated models' documents by size for the planners that plan on a
-    calibrated predictive distribution (``PlannerSpec.calibrated``) and have episodes to
-    run, if the task can calibrate (``study.calibrate``); their planners under ``"for"``.
-    Written to ``models/`` beside the models."""
-    need = sorted({p for p, _, _ in todo if get_planner_spec(p).calibrated})
-    if not need or not models:
-        return {}
+) -> tuple[frozenset[str], dict[int, Any]]:
+    """The planners of ``todo`` that plan on a calibrated predictive distribution
+    (``PlannerSpec.calibrated``), and the calibrated models' documents by size if the
+    task can calibrate them (``study.calibrate``), written to ``models/`` beside the
+    models. A size without one runs those planners on its model's own variance."""
+    need = frozenset(p for p, _, _ in todo if get_planner_spec(p).calibrated)
     calibrate = getattr(study, "calibrate", None)
-    if calibrate is None:
-        say(
-            f"task {settings.task!r} cannot calibrate its models: {', '.join(need)} plan on "
-            "the models' own variances"
-        )
-        return {}
-    say(f"calibrating the models for {', '.join(need)} (leave-one-out refits)")
-    docs: dict[Any, Any] = {"for": need}
-    for size, model in calibrate(settings, data, models).items():
+    if not need or not models:
+        return need, {}
+    names = ", ".join(sorted(need))
+    fitted = calibrate(settings, data, models) if calibrate is not None else {}
+    if not fitted:
+        say(f"{names}: the models cannot be calibrated here; planning on their own variances")
+        return need, {}
+    say(f"calibrated the models for {names} (leave-one-out refits)")
+    docs = {}
+    for size, model in fitted.items():
         docs[size] = model.to_dict()
         write_document(
             out / "models" / f"{settings.fitted_model}_{size}_calibrated.json", docs[size]
         )
-    return docs
+    return need, docs
 
 
 def run_reproduction(
@@ -257,19 +256,10 @@ def run_reproduction(
             say(f"running {len(todo)} episodes on {workers}")
         bar = Progress(total, skipped, pending=[(p, s) for p, s, _ in todo]) if progress else None
         interrupted = ""  # why the run stopped early
-        calibrated = _calibrated_docs(study, settings, data, models, todo, store.out, say)
+        need, calibrated = _calibrated_docs(study, settings, data, models, todo, store.out, say)
         sdict = settings.to_dict()
-        tasks = [
-            (
-                sdict,
-                (calibrated if p in calibrated.get("for", ()) else docs).get(s, {}),
-                p,
-                s,
-                t,
-                plugins,
-            )
-            for p, s, t in todo
-        ]
+        mine = {p: calibrated if p in need else docs for p in settings.planners}
+        tasks = [(sdict, mine[p].get(s, docs.get(s, {})), p, s, t, plugins) for p, s, t in todo]
         results = execute(tasks, run_one, n_jobs, backend=backend)
         try:
             with _sigterm_interrupts(), _closing(results):
