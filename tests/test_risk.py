@@ -175,3 +175,13 @@ def test_ua_risk_runs_through_reproduce_on_calibrated_models(tmp_path) -> None: 
         capture_output=True, text=True,
     )  # fmt: skip
     assert bad.returncode == 2 and "--delta" in bad.stderr and len(bad.stderr.splitlines()) == 1
+    # a model file's pours are not at hand: ua-risk plans on its own variance, and says so
+    from_file = subprocess.run(
+        [sys.executable, "-m", "uamcts", "reproduce", "--planners", "ua-risk", "--model",
+         str(tmp_path / "a" / "models" / "gp_5.json"), "--trials", "1", "--iterations", "20",
+         "--out", str(tmp_path / "d")],
+        capture_output=True, text=True,
+    )  # fmt: skip
+    assert from_file.returncode == 0, from_file.stderr
+    assert "cannot be calibrated here" in from_file.stderr
+    assert not list((tmp_path / "d" / "models").glob("*_calibrated.json"))
