@@ -204,9 +204,10 @@ def check_intervals(row: dict, *, calibrated: bool) -> None:
 def test_calibrate_json_has_the_intervals_of_every_model_and_size(
     capsys: pytest.CaptureFixture[str],
 ) -> None:
-    # 20 points take every path 40 takes (a model calibrated above its min_rows, not
-    # calibrated at it, skipped below it); 40 would double the refits and CI's time
-    sizes = (20, 10, 5)
+    # 10 and 5 points take every path of the command (a model calibrated above its
+    # min_rows, not calibrated at it, skipped below it); each model's calibration at more
+    # points is test_calibrated's, and 20 or 40 here would multiply the refits
+    sizes = (10, 5)
     argv = ["calibrate", "--n-eval", "20", "--sizes", *map(str, sizes), "--json", "--quiet"]
     assert main(argv) == 0
     out = json.loads(capsys.readouterr().out)
