@@ -9,7 +9,7 @@ that replaces its expansion on a continuous action space (the paper's Remark 2).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from uamcts._params import setting
 from uamcts.engine.config import PlannerConfig
@@ -96,15 +96,7 @@ class RiskParameters:
 
 def _ua_risk(cfg: PlannerConfig) -> Phases:
     delta = cfg.own["delta"]
-    return Phases(
-        ModelStep(),
-        UCTSelection(cfg.c_uct),
-        FullExpansion(),
-        UniformRollout(),
-        SumBackup(),
-        widening=PlainWidening(),
-        view=lambda problem: RiskView(problem, delta),
-    )
+    return replace(_mcts(cfg), view=lambda problem: RiskView(problem, delta))
 
 
 #: Log-uniform bounds of the tuning study (``uamcts tune``, ``docs/results.md``): wide,
